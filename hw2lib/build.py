@@ -1,0 +1,83 @@
+"""Execute every notebook headless into build/: executed .ipynb, an HTML page each, summary.json.
+
+    python -m hw2lib.build [--out build] [--only P2]
+
+Each notebook records its key figures with `hw2lib.report.key_figures`; they are collected into
+build/summary.json and printed as one table.
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from hw2lib.paths import REPO_ROOT
+
+NOTEBOOK_DIR = REPO_ROOT / "notebooks"
+
+
+def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800) -> dict:
+    import nbformat
+    from nbclient import NotebookClient
+    from nbconvert import HTMLExporter
+
+    nb = nbformat.read(path, as_version=4)
+    client = NotebookClient(nb, timeout=timeout, kernel_name="python3",
+                            resources={"metadata": {"path": str(path.parent)}})
+    start = time.perf_counter()
+    error = None
+    try:
+        client.execute()
+    except Exception as err:  # the executed notebook, with its traceback, is still written
+        error = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
+    seconds = time.perf_counter() - start
+    nbformat.write(nb, out_dir / path.name)
+    html, _ = HTMLExporter(embed_images=True).from_notebook_node(nb)
+    (out_dir / path.with_suffix(".html").name).write_text(html)
+    return {"notebook": path.name, "seconds": round(seconds, 1), "ok": error is None, "error": error}
+
+
+def summary_table(runs: list[dict], figures: dict) -> str:
+    lines = []
+    for run in runs:
+        status = "ok" if run["ok"] else f"FAILED ({run['error']})"
+        lines.append(f"{run['notebook']:<32} {run['seconds']:>7.1f} s  {status}")
+        problem = run["notebook"].split("_")[0]
+        for key, value in figures.get(problem, {}).items():
+            shown = f"{value:.4g}" if isinstance(value, float) else value
+            lines.append(f"    {key:<40} {shown}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=REPO_ROOT / "build")
+    parser.add_argument("--only", nargs="*", help="problem prefixes to run, e.g. P1 P2")
+    args = parser.parse_args(argv)
+
+    out_dir = args.out.resolve()
+    summary_dir = out_dir / "summary"
+    summary_dir.mkdir(parents=True, exist_ok=True)
+    os.environ["HW2_SUMMARY_DIR"] = str(summary_dir)
+    os.environ.setdefault("MPLBACKEND", "Agg")
+
+    notebooks = sorted(NOTEBOOK_DIR.glob("P*.ipynb"))
+    if args.only:
+        notebooks = [nb for nb in notebooks if nb.name.split("_")[0] in args.only]
+    runs = []
+    for nb in notebooks:
+        print(f"running {nb.name} ...", flush=True)
+        runs.append(execute_notebook(nb, out_dir))
+
+    figures = {p.stem: json.loads(p.read_text()) for p in sorted(summary_dir.glob("*.json"))}
+    (out_dir / "summary.json").write_text(json.dumps({"notebooks": runs, "figures": figures}, indent=2))
+    print()
+    print(summary_table(runs, figures))
+    print(f"\nexecuted notebooks and HTML pages in {out_dir}; figures in {out_dir / 'summary.json'}")
+    return 0 if all(run["ok"] for run in runs) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,30 @@
+"""Commands whose problem has not been built yet: they say so instead of failing obscurely."""
+
+HELP = "not yet built"
+
+PLANNED = {
+    "svm": "Problem 3 (HOG + linear SVM)",
+    "retrain": "Problem 4 (transfer learning)",
+    "classify": "Problem 4 (transfer learning)",
+    "detect": "Problem 4 (sliding-window / convolutional detection, saliency)",
+    "handout": "the student handout builder",
+    "calibrate": "Problem 1 (camera calibration)",
+    "sim": "Problem 0 (MuJoCo TurtleBot world)",
+    "teleop": "Problem 0 (MuJoCo TurtleBot world)",
+}
+
+
+def help_for(name: str) -> str:
+    return f"{PLANNED.get(name, name)}: not yet built"
+
+
+def add_arguments_for(name, parser):
+    parser.add_argument("rest", nargs="*", help="ignored until this command is built")
+    parser.set_defaults(_later=name)
+
+
+def run(args) -> dict:
+    name = args._later
+    return {"command": name, "status": "not yet built",
+            "message": f"`hw2 {name}` belongs to {PLANNED.get(name, name)}, which is not built yet.",
+            "exit_status": 3}

@@ -1,0 +1,22 @@
+import os
+
+import pytest
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from hw2lib.paths import SHARED_DATA, shared_path  # noqa: E402
+
+
+@pytest.fixture
+def shared_data():
+    """Return a function giving a path under the original course data, skipping when it is absent."""
+
+    def get(*parts):
+        path = shared_path(*parts)
+        if path is None:
+            pytest.skip(f"original course data not found at {SHARED_DATA.joinpath(*parts)} "
+                        "(set HW2_SHARED_DATA to the folder holding astra_23/ and range_scans/)")
+        return path
+
+    return get
