@@ -1,0 +1,154 @@
+"""hw2lib.lines (split-and-merge) and hw2lib.line_quality, against the known room."""
+
+import numpy as np
+import pytest
+
+from hw2lib.lidar import COURSE_SCANS, Scan, beam_angles, course_scan_name, course_scan_paths, read_scan_csv
+from hw2lib.line_quality import assess_lines
+from hw2lib.lines import (ExtractLines, FindBreakpoints, FindSplit, FitLine, LineParamsError,
+                          MergeColinearNeighbors, SplitLinesRecursive, extract_scan_lines, line_params, wrap_angle)
+
+# The sparse 90-beam scan needs the range-adaptive breakpoint test to keep one corner point from
+# bridging a box and the wall behind it (see the P2 notebook, part (ii)).
+SCAN_PARAMS = {360: {}, 180: {}, 90: {"ADAPTIVE_LAMBDA": np.deg2rad(30)}}
+
+
+def _polar(points):
+    return np.arctan2(points[:, 1], points[:, 0]), np.hypot(points[:, 0], points[:, 1])
+
+
+def test_fitline_matches_total_least_squares_by_svd():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        alpha, r = rng.uniform(-np.pi, np.pi), rng.uniform(0.5, 5)
+        t = rng.uniform(-2, 2, 50)
+        pts = r * np.array([np.cos(alpha), np.sin(alpha)]) + t[:, None] * np.array([-np.sin(alpha), np.cos(alpha)])
+        pts += rng.normal(0, 0.01, pts.shape)
+        a_fit, r_fit = FitLine(*_polar(pts))
+        # Reference: the normal is the smallest singular vector of the centred points.
+        centred = pts - pts.mean(axis=0)
+        normal = np.linalg.svd(centred)[2][-1]
+        r_ref = pts.mean(axis=0) @ normal
+        if r_ref < 0:
+            normal, r_ref = -normal, -r_ref
+        assert r_fit == pytest.approx(r_ref, abs=1e-9)
+        assert wrap_angle(a_fit - np.arctan2(normal[1], normal[0])) == pytest.approx(0, abs=1e-9)
+        assert -np.pi < a_fit <= np.pi and r_fit >= 0
+
+
+def test_fitline_factored_sums_equal_the_handouts_double_sums():
+    rng = np.random.default_rng(1)
+    theta, rho = rng.uniform(0, 1, 30), rng.uniform(1, 3, 30)
+    n = len(rho)
+    # Eq. (3) literally, with the O(n^2) double sums.
+    num = np.sum(rho**2 * np.sin(2 * theta)) - 2 / n * np.sum(np.outer(rho * np.cos(theta), rho * np.sin(theta)))
+    den = np.sum(rho**2 * np.cos(2 * theta)) - 1 / n * np.sum(np.outer(rho, rho) * np.cos(np.add.outer(theta, theta)))
+    alpha = 0.5 * np.arctan2(num, den) + np.pi / 2
+    r = np.mean(rho * np.cos(theta - alpha))
+    if r < 0:
+        alpha, r = alpha + np.pi, -r
+    a_fit, r_fit = FitLine(theta, rho)
+    assert r_fit == pytest.approx(r, abs=1e-12)
+    assert wrap_angle(a_fit - alpha) == pytest.approx(0, abs=1e-12)
+
+
+def _corner_points():
+    # An L: 10 points along x = 2 (y from -1 to 0.9) then 10 along y = 1 (x from 1.9 down to 1.0).
+    leg1 = np.stack([np.full(10, 2.0), np.linspace(-1, 0.9, 10)], axis=1)
+    leg2 = np.stack([np.linspace(1.9, 1.0, 10), np.full(10, 1.0)], axis=1)
+    return _polar(np.vstack([leg1, leg2]))
+
+
+def test_findsplit_finds_the_corner_and_accepts_a_straight_line():
+    theta, rho = _corner_points()
+    alpha, r = FitLine(theta, rho)
+    assert FindSplit(theta, rho, alpha, r) in (9, 10, 11)
+    a1, r1 = FitLine(theta[:10], rho[:10])
+    assert FindSplit(theta[:10], rho[:10], a1, r1) == -1
+    assert (a1, r1) == pytest.approx((0.0, 2.0), abs=1e-9)
+
+
+def test_split_then_merge_gives_the_two_legs():
+    theta, rho = _corner_points()
+    alpha, r, idx = SplitLinesRecursive(theta, rho, 0, len(rho))
+    alpha, r, idx = MergeColinearNeighbors(theta, rho, alpha, r, idx)
+    assert len(alpha) == 2
+    assert idx.tolist() == [[0, 10], [10, 20]]
+    assert r == pytest.approx([2.0, 1.0], abs=1e-9)
+    # Two halves of one straight line merge back into one.
+    a, rr = FitLine(theta[:10], rho[:10])
+    merged = MergeColinearNeighbors(theta[:10], rho[:10], [a, a], [rr, rr], np.array([[0, 5], [5, 10]]))
+    assert merged[2].tolist() == [[0, 10]]
+
+
+@pytest.mark.parametrize("source", ["ours", "original"])
+@pytest.mark.parametrize("x_r,y_r,n", COURSE_SCANS)
+def test_quality_against_the_known_room(shared_data, source, x_r, y_r, n):
+    path = (course_scan_paths()[COURSE_SCANS.index((x_r, y_r, n))] if source == "ours"
+            else shared_data("range_scans", course_scan_name(x_r, y_r, n)))
+    scan = read_scan_csv(path)
+    lines = extract_scan_lines(scan, SCAN_PARAMS[n])
+    q = assess_lines(lines.segend, scan.x_r, scan.y_r, lines.theta)
+    assert q.on_boundary == 1.0, f"segments off the boundary: max error {q.max_error.max():.3f} m"
+    assert q.coverage >= 0.90
+    assert q.n_bridging == 0
+
+
+def test_default_parameters_are_the_handouts():
+    p = line_params()
+    assert (p["LINE_POINT_DIST_THRESHOLD"], p["MIN_POINTS_PER_SEGMENT"], p["MIN_SEG_LENGTH"],
+            p["MAX_P2P_DIST"]) == (0.02, 4, 0.05, 1.0)
+    assert p["ADAPTIVE_LAMBDA"] is None
+
+
+def test_partial_scans_and_offset_angles_work():
+    # Beams need not start at 0 nor span 2 pi. Over random poses about one scan in three has one
+    # bridge between collinear-by-chance objects (notebook part (ii)), hence <= 1 here.
+    from hw2lib.lidar import cast_scan
+
+    full_theta = beam_angles(360)
+    for theta in (full_theta[:180] - np.pi / 2, full_theta + 1.234):
+        rho = cast_scan((4, 9), theta) + np.random.default_rng(0).normal(0, 0.005, len(theta))
+        scan = Scan(4, 9, theta, rho)
+        lines = extract_scan_lines(scan)
+        q = assess_lines(lines.segend, 4, 9, lines.theta)
+        assert q.on_boundary >= 0.9 and q.coverage >= 0.9 and q.n_bridging <= 1
+
+
+def test_invalid_returns_are_dropped_and_counted():
+    scan = read_scan_csv(course_scan_paths()[1])
+    rho = scan.rho.copy()
+    rho[[3, 50, 51, 52, 120]] = [np.nan, np.inf, 0.0, -1.0, np.nan]
+    lines = extract_scan_lines(Scan(scan.x_r, scan.y_r, scan.theta, rho))
+    assert lines.n_invalid == 5 and len(lines.rho) == len(rho) - 5
+    q = assess_lines(lines.segend, scan.x_r, scan.y_r, lines.theta)
+    assert q.on_boundary == 1.0 and q.coverage >= 0.9
+
+
+def test_a_dropout_gap_breaks_the_scan():
+    theta = np.linspace(0, 1, 11)
+    keep = np.r_[0:5, 8:11]
+    assert FindBreakpoints(theta[keep], np.ones(8)).tolist() == [5]
+
+
+def test_too_few_points_give_no_lines_not_an_error():
+    lines = extract_scan_lines(Scan(0, 0, [0.0, 0.1, 0.2], [1.0, 1.0, 1.0]))
+    assert lines.n_lines == 0 and lines.segend.shape == (0, 4)
+    assert extract_scan_lines(Scan(0, 0, [0.0, 0.1], [np.nan, np.inf])).n_invalid == 2
+
+
+def test_bad_parameters_and_inputs_are_clear():
+    with pytest.raises(LineParamsError, match="unknown line extraction parameter 'THRESHOLD'"):
+        line_params({"THRESHOLD": 0.1})
+    with pytest.raises(LineParamsError, match="MIN_POINTS_PER_SEGMENT"):
+        line_params({"MIN_POINTS_PER_SEGMENT": 1})
+    with pytest.raises(ValueError, match="valid returns only"):
+        ExtractLines(np.array([0.0, 0.1, 0.2, 0.3]), np.array([1.0, np.nan, 1.0, 1.0]))
+
+
+def test_segments_and_lines_agree_in_the_room_frame():
+    scan = read_scan_csv(course_scan_paths()[0])
+    lines = extract_scan_lines(scan)
+    for (x1, y1, x2, y2), a, r in zip(lines.segend, lines.alpha, lines.r, strict=True):
+        for x, y in ((x1, y1), (x2, y2)):
+            assert x * np.cos(a) + y * np.sin(a) == pytest.approx(r, abs=1e-9)
