@@ -1,0 +1,363 @@
+"""Chessboards for Problem 1: synthetic images from a known camera, and corner extraction.
+
+The synthetic set replaces (and mimics) the course's 23 Astra images: a 7 x 9 inner-corner board
+with 20.5 mm squares, seen in 640 x 480 grey images through a pinhole camera with Zhang's radial
+distortion (eq. 11-12 of Zhang 2000, the same model as OpenCV's k1, k2),
+
+    x_d = x (1 + k1 r^2 + k2 r^4),   u = fx x_d + cx,   v = fy y_d + cy,
+
+with defocus blur, uneven lighting and sensor noise. Each image is rendered by inverse mapping: every
+pixel is supersampled, its sub-samples are undistorted to normalised rays and intersected with the
+board plane (the inverse of H = [r1 r2 t]), and the board's albedo is looked up there.
+
+The board carries one small white disc in the black square between corners 0, 1, n_cols and
+n_cols + 1. A 7 x 9 board (8 x 10 squares) looks the same turned by 180 degrees, so OpenCV alone
+cannot tell which end is corner 0; the disc can (`order_corners`). Boards without the disc (the
+Astra set) keep OpenCV's order, made right-handed.
+
+Pixel coordinates follow OpenCV: u right, v down, integer values at pixel centres.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hw2lib.paths import CHESSBOARDS_DIR
+
+N_COLS, N_ROWS = 7, 9  # inner corners as OpenCV counts them: n_cols per row, n_rows rows
+SQUARE = 0.0205  # metres
+IMAGE_SIZE = (640, 480)  # (width, height)
+
+# The synthetic camera (Astra-like): fx != fy, principal point off centre, pincushion distortion.
+K_TRUE = np.array([[512.0, 0.0, 328.5],
+                   [0.0, 478.0, 236.0],
+                   [0.0, 0.0, 1.0]])
+DIST_K_TRUE = np.array([0.12, -0.03])
+N_VIEWS = 20
+NOISE_SIGMA = 1.5  # grey levels, Gaussian sensor noise
+SUPERSAMPLE = 3  # sub-samples per pixel side
+
+ALBEDO_BLACK, ALBEDO_WHITE = 0.10, 0.82
+MARKER_RADIUS = 0.16  # in squares
+PAPER_MARGIN = 0.7  # white paper beyond the outer squares, in squares
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"}
+
+
+class ChessboardError(ValueError):
+    """Bad chessboard input: the message names the file and the problem."""
+
+
+# ----------------------------------------------------------------------------------------------
+# Rendering
+# ----------------------------------------------------------------------------------------------
+
+def _rot(axis, angle: float) -> np.ndarray:
+    """Rotation matrix about a unit axis (Rodrigues)."""
+    R, _ = cv2.Rodrigues(np.asarray(axis, float).reshape(3, 1) * angle)
+    return R
+
+
+def sample_board_poses(rng: np.random.Generator, n_views: int = N_VIEWS, K=K_TRUE, dist_k=DIST_K_TRUE,
+                       image_size=IMAGE_SIZE, n_cols=N_COLS, n_rows=N_ROWS, square=SQUARE):
+    """Random board poses (R, t), world -> camera, with the whole sheet inside the image.
+
+    Tilt 10-50 degrees about a random in-plane axis, any in-plane rotation (so about half the boards
+    are upside down), distance 0.22-0.42 m, centre anywhere in the middle of the image. The printed
+    face looks at the camera: world Z (= X x Y) points away from it.
+    """
+    w, h = image_size
+    c_world = np.array([(n_cols - 1) * square / 2, (n_rows - 1) * square / 2, 0.0])
+    m = (1 + PAPER_MARGIN) * square
+    sheet = np.array([[-m, -m, 0], [(n_cols - 1) * square + m, -m, 0],
+                      [(n_cols - 1) * square + m, (n_rows - 1) * square + m, 0],
+                      [-m, (n_rows - 1) * square + m, 0]])
+    poses = []
+    while len(poses) < n_views:
+        tilt = np.deg2rad(rng.uniform(10, 50))
+        phi = rng.uniform(0, 2 * np.pi)
+        psi = rng.uniform(-np.pi, np.pi)
+        z = rng.uniform(0.22, 0.42)
+        u0, v0 = rng.uniform(0.25 * w, 0.75 * w), rng.uniform(0.25 * h, 0.75 * h)
+        R = _rot([np.cos(phi), np.sin(phi), 0], tilt) @ _rot([0, 0, 1], psi)
+        ray = np.linalg.solve(K, [u0, v0, 1.0])
+        t = z * ray - R @ c_world
+        uv = project_points(sheet, R, t, K, dist_k)
+        inside = (uv[:, 0] > 6) & (uv[:, 0] < w - 7) & (uv[:, 1] > 6) & (uv[:, 1] < h - 7)
+        if inside.all():
+            poses.append((R, t))
+    return poses
+
+
+def board_corners_world(n_cols=N_COLS, n_rows=N_ROWS, square=SQUARE) -> np.ndarray:
+    """(n_rows * n_cols, 3) inner corners in OpenCV's order: row by row, X along a row, Z = 0."""
+    X, Y = np.meshgrid(np.arange(n_cols) * square, np.arange(n_rows) * square)
+    return np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)])
+
+
+def project_points(P_world, R, t, K, dist_k) -> np.ndarray:
+    """Pixel coordinates of world points (OpenCV's projectPoints: the generator's own oracle)."""
+    rvec, _ = cv2.Rodrigues(np.asarray(R, float))
+    dist = np.array([dist_k[0], dist_k[1], 0.0, 0.0, 0.0])
+    uv, _ = cv2.projectPoints(np.asarray(P_world, float).reshape(-1, 1, 3), rvec,
+                              np.asarray(t, float).reshape(3, 1), np.asarray(K, float), dist)
+    return uv.reshape(-1, 2)
+
+
+def undistort_normalised(x_d: np.ndarray, y_d: np.ndarray, dist_k, iterations: int = 30):
+    """Invert x_d = x (1 + k1 r^2 + k2 r^4) by fixed-point iteration (vectorised)."""
+    k1, k2 = dist_k
+    x, y = x_d.copy(), y_d.copy()
+    for _ in range(iterations):
+        r2 = x * x + y * y
+        D = 1 + k1 * r2 + k2 * r2 * r2
+        x, y = x_d / D, y_d / D
+    return x, y
+
+
+def _subsample_rays(K, dist_k, image_size, ss: int):
+    """Undistorted normalised coordinates of ss x ss sub-samples per pixel, shape (ss*ss, h, w)."""
+    w, h = image_size
+    offsets = (np.arange(ss) + 0.5) / ss - 0.5
+    du, dv = np.meshgrid(offsets, offsets)
+    u = np.arange(w)[None, None, :] + du.reshape(-1, 1, 1)
+    v = np.arange(h)[None, :, None] + dv.reshape(-1, 1, 1)
+    u, v = np.broadcast_arrays(u, v)
+    fx, gamma, cx = K[0]
+    fy, cy = K[1, 1], K[1, 2]
+    y_d = (v - cy) / fy
+    x_d = (u - cx - gamma * y_d) / fx
+    return undistort_normalised(x_d, y_d, dist_k)
+
+
+def board_albedo(X: np.ndarray, Y: np.ndarray, n_cols=N_COLS, n_rows=N_ROWS, square=SQUARE,
+                 marker: bool = True) -> np.ndarray:
+    """Albedo of the printed sheet at world points; NaN off the sheet.
+
+    Square (a, b) spans [a, a+1] x [b, b+1] squares; (0, 0) is black and holds the marker disc.
+    """
+    a, b = np.floor(X / square), np.floor(Y / square)
+    checker = (a >= -1) & (a <= n_cols - 1) & (b >= -1) & (b <= n_rows - 1)
+    black = checker & ((a + b) % 2 == 0)
+    if marker:
+        disc = np.hypot(X / square - 0.5, Y / square - 0.5) < MARKER_RADIUS
+        black &= ~disc
+    m = 1 + PAPER_MARGIN
+    on_sheet = ((X / square > -m) & (X / square < n_cols - 1 + m)
+                & (Y / square > -m) & (Y / square < n_rows - 1 + m))
+    albedo = np.where(black, ALBEDO_BLACK, ALBEDO_WHITE)
+    return np.where(on_sheet, albedo, np.nan)
+
+
+def _smooth_field(rng, image_size, cells=(4, 3), lo=0.0, hi=1.0):
+    w, h = image_size
+    coarse = rng.uniform(lo, hi, size=(cells[1], cells[0])).astype(np.float32)
+    return cv2.resize(coarse, (w, h), interpolation=cv2.INTER_CUBIC).astype(float)
+
+
+def render_view(R, t, rays, rng: np.random.Generator, image_size=IMAGE_SIZE, n_cols=N_COLS,
+                n_rows=N_ROWS, square=SQUARE, noise_sigma=NOISE_SIGMA, blur_sigma=0.8):
+    """One grey uint8 image of the board at pose (R, t), given the sub-sample rays of the camera."""
+    x, y = rays
+    Hn = np.column_stack([R[:, 0], R[:, 1], t])  # normalised image <- world plane (Zhang eq. 2)
+    Hinv = np.linalg.inv(Hn)
+    s = Hinv[2, 0] * x + Hinv[2, 1] * y + Hinv[2, 2]
+    X = (Hinv[0, 0] * x + Hinv[0, 1] * y + Hinv[0, 2]) / s
+    Y = (Hinv[1, 0] * x + Hinv[1, 1] * y + Hinv[1, 2]) / s
+    albedo = board_albedo(X, Y, n_cols, n_rows, square)
+    background = 0.25 + 0.45 * _smooth_field(rng, image_size, (6, 5))
+    albedo = np.where(np.isnan(albedo) | (s <= 0), background[None], albedo).mean(axis=0)
+    w, h = image_size
+    cx, cy = rng.uniform(0, w), rng.uniform(0, h)
+    vv, uu = np.mgrid[0:h, 0:w]
+    spot = np.exp(-((uu - cx) ** 2 + (vv - cy) ** 2) / (2 * (0.6 * w) ** 2))
+    light = 175 + 90 * spot + 30 * (_smooth_field(rng, image_size) - 0.5)
+    image = cv2.GaussianBlur(albedo * light, (0, 0), blur_sigma)
+    image = image + rng.normal(0.0, noise_sigma, size=image.shape)
+    return np.clip(np.rint(image), 0, 255).astype(np.uint8)
+
+
+def write_dataset(seed: int = 0, out_dir: str | Path | None = None, n_views: int = N_VIEWS) -> dict:
+    """Render the synthetic chessboard set and its ground truth (`ground_truth.json`).
+
+    Same seed, same bytes. Returns {"files": images written, "dir": where, ...}.
+    """
+    out = Path(out_dir) if out_dir is not None else CHESSBOARDS_DIR
+    out.mkdir(parents=True, exist_ok=True)
+    for old in out.glob("board_*.png"):
+        old.unlink()
+    rng = np.random.default_rng(seed)
+    poses = sample_board_poses(rng, n_views)
+    rays = _subsample_rays(K_TRUE, DIST_K_TRUE, IMAGE_SIZE, SUPERSAMPLE)
+    corners_world = board_corners_world()
+    views = []
+    for i, (R, t) in enumerate(poses):
+        name = f"board_{i + 1:02d}.png"
+        blur = float(rng.uniform(0.6, 1.1))
+        image = render_view(R, t, rays, rng, blur_sigma=blur)
+        cv2.imwrite(str(out / name), image, [cv2.IMWRITE_PNG_COMPRESSION, 9])
+        uv = project_points(corners_world, R, t, K_TRUE, DIST_K_TRUE)
+        views.append({"file": name, "R": R.tolist(), "t": t.tolist(), "blur_sigma": blur,
+                      "corners_px": uv.tolist()})
+    truth = {"seed": seed, "image_size": list(IMAGE_SIZE), "corners": [N_COLS, N_ROWS], "square": SQUARE,
+             "K": K_TRUE.tolist(), "dist_k": DIST_K_TRUE.tolist(), "noise_sigma_grey": NOISE_SIGMA,
+             "marker": "white disc in the black square between corners 0, 1, n_cols, n_cols+1",
+             "views": views}
+    (out / "ground_truth.json").write_text(json.dumps(truth, indent=1) + "\n")
+    size = sum(p.stat().st_size for p in out.glob("board_*.png"))
+    return {"files": len(views), "dir": str(out), "megabytes": round(size / 2**20, 2)}
+
+
+def load_ground_truth(directory: str | Path = CHESSBOARDS_DIR) -> dict:
+    """The generator's ground truth with arrays: K, dist_k, and per view R, t, corners_px."""
+    path = Path(directory) / "ground_truth.json"
+    if not path.exists():
+        raise ChessboardError(f"{path}: no ground truth here (run `hw2 data chessboards`)")
+    truth = json.loads(path.read_text())
+    truth["K"] = np.array(truth["K"])
+    truth["dist_k"] = np.array(truth["dist_k"])
+    for view in truth["views"]:
+        for key in ("R", "t", "corners_px"):
+            view[key] = np.array(view[key])
+    return truth
+
+
+# ----------------------------------------------------------------------------------------------
+# Corner extraction
+# ----------------------------------------------------------------------------------------------
+
+def list_images(directory: str | Path) -> list[Path]:
+    """Image files in a folder, sorted by name; a clear error when there are none."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise ChessboardError(f"{directory}: not a folder of images")
+    files = sorted(p for p in directory.iterdir() if p.is_file() and not p.name.startswith("."))
+    images = [p for p in files if p.suffix.lower() in IMAGE_SUFFIXES]
+    if not images:
+        raise ChessboardError(f"{directory}: no images found (looked for {', '.join(sorted(IMAGE_SUFFIXES))})")
+    return images
+
+
+def read_grey(path: str | Path) -> np.ndarray:
+    """Read an image as grey uint8; ChessboardError naming the file when it cannot be decoded."""
+    path = Path(path)
+    data = np.fromfile(path, dtype=np.uint8) if path.exists() else None
+    image = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE) if data is not None and data.size else None
+    if image is None:
+        raise ChessboardError(f"{path}: not a readable image")
+    return image
+
+
+def _bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Bilinear samples of a grey image at float pixel positions uv (N, 2)."""
+    img = image.astype(float)
+    u = np.clip(uv[:, 0], 0, img.shape[1] - 1.001)
+    v = np.clip(uv[:, 1], 0, img.shape[0] - 1.001)
+    u0, v0 = np.floor(u).astype(int), np.floor(v).astype(int)
+    a, b = u - u0, v - v0
+    return ((1 - a) * (1 - b) * img[v0, u0] + a * (1 - b) * img[v0, u0 + 1]
+            + (1 - a) * b * img[v0 + 1, u0] + a * b * img[v0 + 1, u0 + 1])
+
+
+def _square_mean(image, quad: np.ndarray, radius: float = 0.08) -> float:
+    """Mean grey value in the middle of a square given its 4 corners (bilinear within the quad)."""
+    s = np.linspace(0.5 - radius, 0.5 + radius, 5)
+    a, b = (g.ravel()[:, None] for g in np.meshgrid(s, s))
+    p00, p01, p10, p11 = quad[0, 0], quad[0, 1], quad[1, 0], quad[1, 1]
+    pts = (1 - a) * (1 - b) * p00 + a * (1 - b) * p01 + (1 - a) * b * p10 + a * b * p11
+    return float(_bilinear(image, pts).mean())
+
+
+def order_corners(corners: np.ndarray, n_cols: int, n_rows: int, image: np.ndarray | None = None):
+    """Order detected corners to match `board_corners_world`: row-major, right-handed, marker first.
+
+    1. Right-handed: in the image (u right, v down) the row direction X turned clockwise must give the
+       column direction Y, i.e. det[dX dY] > 0, as for a printed face seen from the front. Otherwise
+       the rows are reversed along X.
+    2. The 180-degree ambiguity of an even x even-square board: if the square at the far end is
+       clearly brighter than the one at corner 0 (it holds the white marker disc), turn the grid round.
+
+    Returns (corners (n_rows * n_cols, 2), how) with how "marker" or "unmarked".
+    """
+    grid = np.asarray(corners, float).reshape(n_rows, n_cols, 2)
+    dX = (grid[:, -1] - grid[:, 0]).mean(axis=0)
+    dY = (grid[-1, :] - grid[0, :]).mean(axis=0)
+    if dX[0] * dY[1] - dX[1] * dY[0] < 0:
+        grid = grid[:, ::-1]
+    how = "unmarked"
+    if image is not None and n_cols >= 3 and n_rows >= 2:
+        first = _square_mean(image, grid[0:2, 0:2])
+        last = _square_mean(image, grid[-2:, -2:][::-1, ::-1])
+        white = _square_mean(image, grid[0:2, 1:3])  # square (1, 0): white
+        contrast = white - min(first, last)
+        if contrast > 10 and abs(first - last) > 0.3 * contrast:
+            how = "marker"
+            if last > first:
+                grid = grid[::-1, ::-1]
+    return grid.reshape(-1, 2), how
+
+
+def find_corners(image: np.ndarray, n_cols: int = N_COLS, n_rows: int = N_ROWS):
+    """Inner corners of a chessboard to sub-pixel accuracy, ordered (`order_corners`); None if absent.
+
+    findChessboardCorners (adaptive threshold, normalised image; findChessboardCornersSB as a
+    fallback), then cornerSubPix with a window scaled to the corner spacing.
+    """
+    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+    found, corners = cv2.findChessboardCorners(image, (n_cols, n_rows), flags=flags)
+    if not found:
+        found, corners = cv2.findChessboardCornersSB(image, (n_cols, n_rows), flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
+        if not found:
+            return None, "chessboard not found"
+    corners = corners.reshape(-1, 2).astype(np.float32)
+    grid = corners.reshape(n_rows, n_cols, 2)
+    spacing = min(np.linalg.norm(np.diff(grid, axis=0), axis=2).min(),
+                  np.linalg.norm(np.diff(grid, axis=1), axis=2).min())
+    half = int(np.clip(round(0.33 * spacing), 3, 11))
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-3)
+    corners = cv2.cornerSubPix(image, corners.reshape(-1, 1, 2), (half, half), (-1, -1), criteria)
+    return order_corners(corners.reshape(-1, 2).astype(float), n_cols, n_rows, image)
+
+
+@dataclass
+class Detections:
+    """Corners found in a folder of chessboard images."""
+    directory: Path
+    image_size: tuple[int, int]  # (width, height)
+    files: list[Path]  # images with a board, in the order of `corners`
+    corners: list[np.ndarray]  # each (n_rows * n_cols, 2), ordered as board_corners_world
+    orientation: list[str]  # "marker" or "unmarked" per used image
+    skipped: list[dict] = field(default_factory=list)  # {"file", "reason"}
+    n_images: int = 0
+
+
+def detect_folder(directory: str | Path, n_cols: int = N_COLS, n_rows: int = N_ROWS) -> Detections:
+    """Find the board in every image of a folder. Boards not found are skipped and named, not fatal.
+
+    ChessboardError for: no images, an unreadable file, images of different sizes.
+    """
+    paths = list_images(directory)
+    size, size_from = None, None
+    det = Detections(Path(directory), (0, 0), [], [], [], [], len(paths))
+    for path in paths:
+        image = read_grey(path)
+        hw = (image.shape[1], image.shape[0])
+        if size is None:
+            size, size_from = hw, path.name
+        elif hw != size:
+            raise ChessboardError(f"{path}: image is {hw[0]}x{hw[1]} but {size_from} is "
+                                  f"{size[0]}x{size[1]}; all views must come from one camera mode")
+        corners, how = find_corners(image, n_cols, n_rows)
+        if corners is None:
+            det.skipped.append({"file": path.name, "reason": f"{how} ({n_cols}x{n_rows} inner corners)"})
+            continue
+        det.files.append(path)
+        det.corners.append(corners)
+        det.orientation.append(how)
+    det.image_size = size
+    return det
