@@ -4,8 +4,20 @@ import numpy as np
 import pytest
 
 from hw2lib import lidar
-from hw2lib.lidar import (COURSE_SCANS, ROOM, Scan, ScanFormatError, beam_angles, cast_scan, course_scan_name,
-                          course_scan_paths, read_scan_csv, simulate_scan, write_course_scans, write_scan_csv)
+from hw2lib.lidar import (
+    COURSE_SCANS,
+    ROOM,
+    Scan,
+    ScanFormatError,
+    beam_angles,
+    cast_scan,
+    course_scan_name,
+    course_scan_paths,
+    read_scan_csv,
+    simulate_scan,
+    write_course_scans,
+    write_scan_csv,
+)
 from hw2lib.line_quality import residual_sigma
 from hw2lib.lines import extract_scan_lines
 

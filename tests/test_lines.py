@@ -5,8 +5,18 @@ import pytest
 
 from hw2lib.lidar import COURSE_SCANS, Scan, beam_angles, course_scan_name, course_scan_paths, read_scan_csv
 from hw2lib.line_quality import assess_lines
-from hw2lib.lines import (ExtractLines, FindBreakpoints, FindSplit, FitLine, LineParamsError,
-                          MergeColinearNeighbors, SplitLinesRecursive, extract_scan_lines, line_params, wrap_angle)
+from hw2lib.lines import (
+    ExtractLines,
+    FindBreakpoints,
+    FindSplit,
+    FitLine,
+    LineParamsError,
+    MergeColinearNeighbors,
+    SplitLinesRecursive,
+    extract_scan_lines,
+    line_params,
+    wrap_angle,
+)
 
 # The sparse 90-beam scan needs the range-adaptive breakpoint test to keep one corner point from
 # bridging a box and the wall behind it (see the P2 notebook, part (ii)).
