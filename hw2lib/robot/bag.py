@@ -1,0 +1,57 @@
+"""Record a run as a ROS 2 bag (rosbags writer) and read it back; ROS tools and Foxglove replay it.
+
+Timestamps are sim time in nanoseconds; every message is CDR-serialised with the typestore that
+defines it (DetectedObject included, its definition is stored in the bag).
+"""
+
+from pathlib import Path
+
+from rosbags.rosbag2 import Reader, Writer
+
+from hw2lib.robot import messages as M
+
+
+class BagRecorder:
+    """Writes every message published on `graph` (or only `topics`) to a new bag directory `path`."""
+
+    def __init__(self, path, graph, topics=None):
+        self.path = Path(path)
+        if self.path.exists():
+            raise FileExistsError(f"{self.path}: a bag (or file) already exists there; choose a new path")
+        self.topics = set(topics) if topics else None
+        self.writer = Writer(self.path, version=9)
+        self.writer.open()
+        self.connections = {}
+        self.count = 0
+        self.graph = graph
+        graph.listeners.append(self.on_message)
+
+    def on_message(self, topic, msg, t):
+        if self.topics is not None and topic not in self.topics:
+            return
+        conn = self.connections.get(topic)
+        if conn is None:
+            conn = self.connections[topic] = self.writer.add_connection(topic, M.msgtype(msg),
+                                                                        typestore=M.TYPESTORE)
+        self.writer.write(conn, int(round(t * 1e9)), M.serialize(msg))
+        self.count += 1
+
+    def close(self):
+        if self.on_message in self.graph.listeners:
+            self.graph.listeners.remove(self.on_message)
+        self.writer.close()
+
+
+def read_bag(path) -> dict[str, list]:
+    """{topic: [(t_seconds, message), ...]} of a ROS 2 bag, deserialised with the workbook's typestore."""
+    out: dict[str, list] = {}
+    with Reader(Path(path)) as reader:
+        for conn, timestamp, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((timestamp * 1e-9, M.deserialize(raw, conn.msgtype)))
+    return out
+
+
+def bag_topics(path) -> dict[str, tuple[str, int]]:
+    """{topic: (message type, message count)} from the bag's metadata."""
+    with Reader(Path(path)) as reader:
+        return {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}

@@ -1,0 +1,79 @@
+"""The pose controller of HW1 (the "parking" law of Aicardi et al. 1995), as a node.
+
+With rho the distance to the goal, alpha the angle from the heading to the line of sight to the
+goal and delta the angle of that line in the goal frame,
+    alpha = wrap(atan2(y_g - y, x_g - x) - th),   delta = wrap(alpha + th - th_g),
+    V  = K1 rho cos(alpha),
+    om = K2 alpha + K1 (sin(alpha) cos(alpha) / alpha) (alpha + K3 delta),
+saturated to |V| <= V_MAX, |om| <= OM_MAX, and zero once rho < RHO_STOP.
+"""
+
+import numpy as np
+
+from hw2lib.robot import messages as M
+from hw2lib.robot.graph import Node
+
+K1, K2, K3 = 0.4, 0.8, 0.8
+V_MAX, OM_MAX = 0.2, 1.0
+RHO_STOP = 0.03  # m
+RATE = 10.0  # Hz
+
+
+def wrap_angle(a):
+    """Wrap angles to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - np.asarray(a, float), 2 * np.pi)
+
+
+def parking_law(pose, goal, k1: float = K1, k2: float = K2, k3: float = K3, v_max: float = V_MAX,
+                om_max: float = OM_MAX, rho_stop: float = RHO_STOP) -> tuple[float, float]:
+    """(V, om) of the parking law for the robot at `pose` (x, y, th) and `goal` (x_g, y_g, th_g)."""
+    x, y, th = pose
+    xg, yg, thg = goal
+    rho = float(np.hypot(xg - x, yg - y))
+    if rho < rho_stop:
+        return 0.0, 0.0
+    alpha = float(wrap_angle(np.arctan2(yg - y, xg - x) - th))
+    delta = float(wrap_angle(alpha + th - thg))
+    sinc_cos = np.sinc(alpha / np.pi) * np.cos(alpha)  # sin(a) cos(a) / a, = 1 at a = 0
+    V = k1 * rho * np.cos(alpha)
+    om = k2 * alpha + k1 * sinc_cos * (alpha + k3 * delta)
+    return float(np.clip(V, -v_max, v_max)), float(np.clip(om, -om_max, om_max))
+
+
+class PoseController(Node):
+    """Subscribes /cmd_pose (Pose2D), publishes /cmd_vel (Twist) at 10 Hz.
+
+    Parameter `sim` (as in the course): True uses the simulator's ground truth (/ground_truth/pose),
+    False the wheel odometry (/odom). No goal yet: publishes nothing.
+    """
+
+    name = "pose_controller"
+    rate = RATE
+
+    def __init__(self, name=None, rate=None, gains=(K1, K2, K3)):
+        super().__init__(name, rate)
+        self.gains = gains
+        self.goal = None
+        self.pose = None
+        self.last_cmd = (0.0, 0.0)
+
+    def setup(self):
+        self.use_ground_truth = bool(self.graph.get_param("sim", True))
+        pose_topic = "/ground_truth/pose" if self.use_ground_truth else "/odom"
+        self.subscribe("/cmd_pose", self.on_goal, "geometry_msgs/msg/Pose2D")
+        self.subscribe(pose_topic, self.on_pose)
+        self.advertise("/cmd_vel", "geometry_msgs/msg/Twist")
+
+    def on_goal(self, msg):
+        self.goal = (msg.x, msg.y, msg.theta)
+
+    def on_pose(self, msg):
+        if msg.__msgtype__ == "nav_msgs/msg/Odometry":
+            msg = M.odometry_pose2d(msg)
+        self.pose = (msg.x, msg.y, msg.theta)
+
+    def tick(self, t):
+        if self.goal is None or self.pose is None:
+            return
+        self.last_cmd = parking_law(self.pose, self.goal, *self.gains)
+        self.publish("/cmd_vel", M.twist(*self.last_cmd))

@@ -1,0 +1,199 @@
+"""Wire a simulated TurtleBot to the robot nodes and run it: `Robot` and `run_to_goal`.
+
+`Robot` is the running graph of Problem 0: the simulator's driver nodes (base, lidar, camera), any
+nodes you add (pose controller, teleop, later the detector and supervisor), a recorder for plots,
+and optionally a ROS 2 bag of every topic.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+
+from hw2lib.robot import messages as M
+from hw2lib.robot.graph import Graph, Node, Scheduler
+from hw2lib.robot.pose_controller import PoseController, wrap_angle
+from hw2lib.robot.sim_nodes import CameraNode, LidarNode, TurtleBotBase
+
+POS_EPS = 0.1  # m, the supervisor's "at the goal"
+THETA_EPS = 0.3  # rad
+
+
+@dataclass
+class Trajectory:
+    """Time series recorded at the base's rate: ground truth, odometry, commanded and actual twist."""
+
+    t: list = field(default_factory=list)
+    pose: list = field(default_factory=list)
+    odom: list = field(default_factory=list)
+    cmd: list = field(default_factory=list)
+    velocity: list = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v, float) for k, v in self.__dict__.items()}
+
+
+class Recorder(Node):
+    """Keeps what the notebook plots: the trajectory and (optionally) every `keep_every`-th camera frame."""
+
+    name = "recorder"
+
+    def __init__(self, sim, keep_frames: bool = False, keep_every: int = 1):
+        super().__init__()
+        self.sim = sim
+        self.keep_frames, self.keep_every = keep_frames, keep_every
+        self.trajectory = Trajectory()
+        self.frames: list[np.ndarray] = []
+        self.frame_times: list[float] = []
+        self._odom = None
+        self._cmd = (0.0, 0.0)
+        self._n_images = 0
+
+    def setup(self):
+        self.subscribe("/ground_truth/pose", self.on_pose)
+        self.subscribe("/odom", self.on_odom)
+        self.subscribe("/cmd_vel", self.on_cmd)
+        self.subscribe("/camera/image_raw", self.on_image)
+
+    def on_odom(self, msg):
+        p = M.odometry_pose2d(msg)
+        self._odom = (p.x, p.y, p.theta)
+
+    def on_cmd(self, msg):
+        self._cmd = (msg.linear.x, msg.angular.z)
+
+    def on_pose(self, msg):
+        tr = self.trajectory
+        tr.t.append(self.now)
+        tr.pose.append((msg.x, msg.y, msg.theta))
+        tr.odom.append(self._odom if self._odom is not None else (msg.x, msg.y, msg.theta))
+        tr.cmd.append(self._cmd)
+        tr.velocity.append(tuple(self.sim.velocity()))
+
+    def on_image(self, msg):
+        if self.keep_frames and self._n_images % self.keep_every == 0:
+            self.frames.append(M.image_array(msg).copy())
+            self.frame_times.append(self.now)
+        self._n_images += 1
+
+
+class Robot:
+    """A TurtleBot in a world with its driver nodes, ready for more nodes and `run(seconds)`."""
+
+    def __init__(self, world=None, seed: int = 0, camera_hz: float | None = 10.0, lidar_hz: float | None = 5.0,
+                 renderer: str | None = None, params: dict | None = None, keep_frames: bool = False,
+                 bag=None, start=None):
+        from hw2lib.sim.simulator import TurtleBotSim
+
+        self.sim = TurtleBotSim(world, seed=seed, renderer=renderer)
+        self.sim.reset(start)
+        self.graph = Graph({"sim": True, **(params or {})})
+        self.scheduler = Scheduler(self.sim, self.graph)
+        self.recorder = Recorder(self.sim, keep_frames)
+        self.bag = None
+        if bag is not None:
+            from hw2lib.robot.bag import BagRecorder
+
+            self.bag = BagRecorder(bag, self.graph)
+        self.add(TurtleBotBase(self.sim))
+        if lidar_hz:
+            self.add(LidarNode(self.sim, rate=lidar_hz))
+        if camera_hz:
+            self.add(CameraNode(self.sim, rate=camera_hz))
+        self.add(self.recorder)
+        self.wall_seconds = 0.0
+
+    @property
+    def world(self):
+        return self.sim.world
+
+    def add(self, node: Node) -> Node:
+        return self.scheduler.add(node)
+
+    def run(self, seconds: float, until=None) -> float:
+        start = time.perf_counter()
+        t = self.scheduler.run(seconds, until)
+        self.wall_seconds += time.perf_counter() - start
+        return t
+
+    def publish(self, topic: str, msg) -> None:
+        self.graph.publish(topic, msg)
+
+    def rostopic_pub(self, topic: str, type_name: str, yaml_text: str) -> None:
+        """`rostopic pub TOPIC TYPE 'YAML'`, e.g. ('/cmd_pose', 'geometry_msgs/Pose2D', '{x: 1.5, y: -4}')."""
+        values = yaml.safe_load(yaml_text) or {}
+        if not isinstance(values, dict):
+            raise ValueError(f"message {yaml_text!r}: expected a YAML mapping such as '{{x: 1.0, y: 2.0}}'")
+        self.publish(topic, M.from_dict(type_name, values))
+
+    def pose(self) -> np.ndarray:
+        return self.sim.pose()
+
+    def close(self) -> None:
+        if self.bag is not None:
+            self.bag.close()
+            self.bag = None
+        self.sim.close()
+
+
+def goal_errors(pose, goal) -> tuple[float, float]:
+    """(position error m, |heading error| rad) of a pose from a goal."""
+    return (float(np.hypot(pose[0] - goal[0], pose[1] - goal[1])),
+            float(abs(wrap_angle(pose[2] - goal[2]))))
+
+
+def at_goal(pose, goal, pos_eps: float = POS_EPS, theta_eps: float = THETA_EPS) -> bool:
+    position, heading = goal_errors(pose, goal)
+    return position < pos_eps and heading < theta_eps
+
+
+def parked(robot: Robot, controller: PoseController) -> bool:
+    """The controller has stopped at its goal (rho < RHO_STOP) and the robot stands still."""
+    if controller.goal is None:
+        return False
+    return controller.last_cmd == (0.0, 0.0) and abs(robot.sim.velocity()[0]) < 1e-3
+
+
+def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, video=None, bag=None, seed: int = 0,
+                camera_hz: float | None = 10.0, lidar_hz: float | None = 5.0, renderer: str | None = None,
+                stop_when_parked: bool = True, sim_param: bool = True) -> tuple[dict, Robot]:
+    """Run the pose controller to `goal` in the signs world (default); returns (summary dict, robot).
+
+    The summary is what `hw2 sim --json` prints: reached_goal (within POS_EPS, THETA_EPS),
+    final_pose, sim_seconds, wall_seconds, real_time_factor, renderer.
+    """
+    from hw2lib.sim.worlds import signs_world
+
+    world = world or signs_world()
+    robot = Robot(world, seed=seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=renderer,
+                  params={"sim": sim_param}, keep_frames=video is not None, bag=bag, start=start)
+    controller = robot.add(PoseController())
+    robot.publish("/cmd_pose", M.pose2d(*goal))
+    try:
+        sim_seconds = robot.run(seconds, until=(lambda: parked(robot, controller)) if stop_when_parked else None)
+        renderer_name = robot.sim.camera.backend if camera_hz or video else "none"
+        if video is not None:
+            from hw2lib.sim.video import write_mp4
+
+            write_mp4(video, robot.recorder.frames, fps=camera_hz or 10.0)
+    finally:
+        robot.close()
+    final = robot.pose()
+    position_error, heading_error = goal_errors(final, goal)
+    summary = {
+        "reached_goal": at_goal(final, goal),
+        "final_pose": [round(float(v), 4) for v in final],
+        "goal": [float(v) for v in goal],
+        "position_error": round(position_error, 4),
+        "heading_error": round(heading_error, 4),
+        "sim_seconds": round(sim_seconds, 3),
+        "wall_seconds": round(robot.wall_seconds, 3),
+        "real_time_factor": round(sim_seconds / max(robot.wall_seconds, 1e-9), 2),
+        "renderer": renderer_name,
+    }
+    if video is not None:
+        summary["video"] = str(video)
+    if bag is not None:
+        summary["bag"] = str(bag)
+    return summary, robot
