@@ -1,0 +1,67 @@
+"""`hw2 sim`: the signs world with the pose controller driving the TurtleBot to a goal."""
+
+from hw2lib.cli import CommandError
+
+HELP = "run the TurtleBot in the MuJoCo signs world with the pose controller to --goal"
+
+
+def parse_pose(text: str) -> tuple[float, float, float]:
+    """'X,Y,TH' -> (x, y, th); anything else is a CommandError saying so."""
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise CommandError(f"--goal {text!r}: expected X,Y,TH (three numbers, e.g. 1.5,-4,0)")
+    return values
+
+
+def add_arguments(parser):
+    parser.add_argument("--goal", default="1.5,-4,0", help="goal pose X,Y,TH in metres and radians")
+    parser.add_argument("--start", default="0,0,0", help="start pose X,Y,TH of the robot")
+    parser.add_argument("--seconds", type=float, default=40.0, help="longest sim time to run (s)")
+    parser.add_argument("--video", metavar="OUT.mp4", help="write the camera stream as an H.264 MP4")
+    parser.add_argument("--bag", metavar="OUT", help="record every topic as a ROS 2 bag in the new folder OUT")
+    parser.add_argument("--camera-hz", type=float, default=10.0, help="camera rate (0: no camera)")
+    parser.add_argument("--lidar-hz", type=float, default=5.0, help="lidar rate (0: no lidar)")
+    parser.add_argument("--renderer", choices=["egl", "osmesa", "raycast"],
+                        help="camera backend (default: automatic, or HW2_RENDERER)")
+    parser.add_argument("--odom", action="store_true", help="control from wheel odometry (sim:=false)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and odometry drift")
+
+
+def run(args) -> dict:
+    from pathlib import Path
+
+    goal, start = parse_pose(args.goal), parse_pose(args.start)
+    if args.seconds <= 0:
+        raise CommandError(f"--seconds {args.seconds}: expected a positive number of seconds")
+    if args.bag and Path(args.bag).exists():
+        raise CommandError(f"--bag {args.bag}: already exists; a bag is written to a new folder")
+    if args.video and not args.video.lower().endswith(".mp4"):
+        raise CommandError(f"--video {args.video}: expected a file name ending in .mp4")
+    if args.video and not args.camera_hz:
+        raise CommandError("--video needs the camera: give --camera-hz > 0")
+    from hw2lib.robot.run import run_to_goal
+
+    try:
+        summary, _ = run_to_goal(goal, args.seconds, start=start, video=args.video, bag=args.bag, seed=args.seed,
+                                 camera_hz=args.camera_hz or None, lidar_hz=args.lidar_hz or None,
+                                 renderer=args.renderer, sim_param=not args.odom)
+    except ValueError as err:  # e.g. a renderer that cannot be had in this process
+        raise CommandError(str(err)) from None
+    return summary
+
+
+def describe(result: dict) -> str:
+    x, y, th = result["final_pose"]
+    verdict = "reached the goal" if result["reached_goal"] else "did NOT reach the goal"
+    lines = [f"TurtleBot {verdict} {tuple(result['goal'])}: final pose ({x:.3f}, {y:.3f}, {th:.3f}), "
+             f"error {result['position_error']:.3f} m / {result['heading_error']:.3f} rad",
+             f"{result['sim_seconds']:.1f} s simulated in {result['wall_seconds']:.1f} s "
+             f"({result['real_time_factor']:.1f}x real time, renderer {result['renderer']})"]
+    for key in ("video", "bag"):
+        if key in result:
+            lines.append(f"{key}: {result[key]}")
+    return "\n".join(lines)

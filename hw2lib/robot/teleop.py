@@ -1,0 +1,114 @@
+"""Keyboard teleoperation as in turtlebot3_teleop_key: each key press changes the commanded twist.
+
+    w / x : linear velocity +- 0.01 m/s        a / d : angular velocity +- 0.1 rad/s
+    s or space : stop                            (limits 0.22 m/s and 2.84 rad/s, the burger's)
+
+The `Teleop` node publishes /cmd_vel at 10 Hz. Keys come from presses (terminal, notebook buttons)
+or a script: a string read one character per tick, '.' meaning no key that tick. `hold(keys, s)`
+presses `keys` and then waits until `s` seconds have passed, e.g. hold("aaaaaaaaaa", 3.14) turns
+about half a turn at 1 rad/s.
+"""
+
+from collections import deque
+
+import numpy as np
+
+from hw2lib.robot import messages as M
+from hw2lib.robot.graph import Node
+
+LIN_STEP, ANG_STEP = 0.01, 0.1
+MAX_LIN, MAX_ANG = 0.22, 2.84
+RATE = 10.0
+KEYS = {"w": (LIN_STEP, 0.0), "x": (-LIN_STEP, 0.0), "a": (0.0, ANG_STEP), "d": (0.0, -ANG_STEP)}
+STOP_KEYS = {"s", " "}
+IDLE = "."
+HELP = "w/x: faster/slower forward, a/d: turn left/right, s or space: stop, q: quit"
+
+
+def apply_key(v: float, omega: float, key: str) -> tuple[float, float]:
+    """The twist after pressing `key` (unknown keys change nothing)."""
+    if key in STOP_KEYS:
+        return 0.0, 0.0
+    dv, dom = KEYS.get(key, (0.0, 0.0))
+    return (float(np.clip(round(v + dv, 4), -MAX_LIN, MAX_LIN)),
+            float(np.clip(round(omega + dom, 4), -MAX_ANG, MAX_ANG)))
+
+
+def check_script(keys: str) -> str:
+    """The script itself, or ValueError naming the first character that is not a teleop key."""
+    allowed = set(KEYS) | STOP_KEYS | {IDLE}
+    for i, key in enumerate(keys):
+        if key not in allowed:
+            raise ValueError(f"key {key!r} at position {i}: expected one of w a s d x, space or '.' (no key)")
+    return keys
+
+
+def hold(keys: str, seconds: float, rate: float = RATE) -> str:
+    """Press `keys` (one per tick), then no key until `seconds` have passed since the first press."""
+    ticks = int(round(seconds * rate))
+    return keys + IDLE * max(0, ticks - len(keys))
+
+
+class Teleop(Node):
+    """Publishes the teleop twist on /cmd_vel at 10 Hz; `press(key)` or a `script` of keys drives it."""
+
+    name = "teleop"
+    rate = RATE
+
+    def __init__(self, script: str = "", name=None, rate=None):
+        super().__init__(name, rate)
+        self.v, self.omega = 0.0, 0.0
+        self.queue = deque(check_script(script))
+
+    def setup(self):
+        self.advertise("/cmd_vel", "geometry_msgs/msg/Twist")
+
+    def press(self, key: str) -> tuple[float, float]:
+        self.v, self.omega = apply_key(self.v, self.omega, key)
+        return self.v, self.omega
+
+    def add_script(self, keys: str) -> None:
+        self.queue.extend(check_script(keys))
+
+    @property
+    def script_done(self) -> bool:
+        return not self.queue
+
+    def tick(self, t):
+        if self.queue:
+            self.press(self.queue.popleft())
+        self.publish("/cmd_vel", M.twist(self.v, self.omega))
+
+
+def notebook_teleop(robot, teleop: Teleop, step_seconds: float = 0.5, draw=None):
+    """Buttons (and their keys) for the notebook: each press applies a key and runs `step_seconds`.
+
+    `draw(robot)` is called after each step to refresh a figure; returns the widget box.
+    """
+    import ipywidgets as widgets
+
+    out = widgets.Output()
+    status = widgets.Label()
+
+    def on_key(key):
+        def handler(_=None):
+            teleop.press(key)
+            robot.run(step_seconds)
+            x, y, th = robot.pose()
+            status.value = f"v={teleop.v:+.2f} m/s  om={teleop.omega:+.2f} rad/s  pose=({x:+.2f}, {y:+.2f}, {th:+.2f})"
+            if draw is not None:
+                with out:
+                    out.clear_output(wait=True)
+                    draw(robot)
+        return handler
+
+    def button(key, label):
+        b = widgets.Button(description=f"{label} ({key})", layout=widgets.Layout(width="120px"))
+        b.on_click(on_key(key))
+        return b
+
+    grid = widgets.GridBox([widgets.Label(), button("w", "faster"), widgets.Label(),
+                            button("a", "left"), button("s", "stop"), button("d", "right"),
+                            widgets.Label(), button("x", "slower"), widgets.Label()],
+                           layout=widgets.Layout(grid_template_columns="repeat(3, 125px)"))
+    return widgets.VBox([grid, status, out])
