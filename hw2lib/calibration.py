@@ -131,7 +131,8 @@ def getCameraIntrinsics(H_list, image_size=None) -> np.ndarray:
     """
     H = np.asarray(H_list, float).reshape(-1, 3, 3)
     if len(H) < 3:
-        raise CalibrationError(f"{len(H)} views: Zhang's closed form needs at least 3 boards in general position")
+        raise CalibrationError(f"{len(H)} views: Zhang's closed form needs at least 3 boards "
+                               "in general position")
     N = np.eye(3)
     if image_size is not None:
         w, h = image_size
@@ -147,12 +148,14 @@ def getCameraIntrinsics(H_list, image_size=None) -> np.ndarray:
     B11, B12, B22, B13, B23, B33 = b
     den = B11 * B22 - B12 ** 2
     if B11 <= 0 or den <= 0 or sv[-2] < 1e3 * np.finfo(float).eps * sv[0]:
-        raise CalibrationError("the views do not determine the intrinsics (B = A^-T A^-1 is not positive "
-                               "definite): the boards are in a degenerate configuration; tilt them differently")
+        raise CalibrationError("the views do not determine the intrinsics (B = A^-T A^-1 is not "
+                               "positive definite): the boards are in a degenerate configuration; "
+                               "tilt them differently")
     v0 = (B12 * B13 - B11 * B23) / den
     lam = B33 - (B13 ** 2 + v0 * (B12 * B13 - B11 * B23)) / B11
     if lam / B11 <= 0:
-        raise CalibrationError("the views do not determine the intrinsics (lambda / B11 <= 0): degenerate boards")
+        raise CalibrationError("the views do not determine the intrinsics (lambda / B11 <= 0): "
+                               "degenerate boards")
     alpha = np.sqrt(lam / B11)
     beta = np.sqrt(lam * B11 / den)
     gamma = -B12 * alpha ** 2 * beta / lam
@@ -298,7 +301,8 @@ class _Layout:
             intr.append(A[0, 1])
         if not self.fix_k:
             intr.extend(dist_k)
-        poses = [np.concatenate([rotation_vector(R), np.ravel(t)]) for R, t in zip(R_list, t_list, strict=True)]
+        poses = [np.concatenate([rotation_vector(R), np.ravel(t)])
+                 for R, t in zip(R_list, t_list, strict=True)]
         return np.concatenate([intr, *poses])
 
     def unpack(self, p, dist_k_fixed):
@@ -361,10 +365,11 @@ def _jacobian(A, dist_k, w, layout: _Layout, P, parts) -> np.ndarray:
     J_w = np.einsum("bnij,bnjk->bnik", J_uv_Pc, dPc_dw)
     J_t = J_uv_Pc
     # intrinsics
-    cols = [np.stack([xd, np.zeros_like(xd)], -1), np.stack([np.zeros_like(yd), yd], -1),
-            np.stack([np.ones_like(xd), np.zeros_like(xd)], -1), np.stack([np.zeros_like(xd), np.ones_like(xd)], -1)]
+    zero, one = np.zeros_like(xd), np.ones_like(xd)
+    cols = [np.stack([xd, zero], -1), np.stack([zero, yd], -1),
+            np.stack([one, zero], -1), np.stack([zero, one], -1)]
     if not layout.zero_skew:
-        cols.append(np.stack([yd, np.zeros_like(yd)], -1))
+        cols.append(np.stack([yd, zero], -1))
     if not layout.fix_k:
         dxy_dk1 = np.stack([x * r2, y * r2], -1)
         dxy_dk2 = dxy_dk1 * r2[..., None]
@@ -423,7 +428,8 @@ def refineCalibration(u_meas, v_meas, X, Y, A, dist_k, R_list, t_list, fix_k=Fal
                         ftol=1e-12, xtol=1e-12, gtol=1e-12)
     A_, k_, w_, t_ = layout.unpack(sol.x, dist_k)
     Rs = list(rodrigues(w_))
-    return Refinement(A_, np.array(k_, float), Rs, list(t_), int(sol.nfev), float(sol.cost), bool(sol.success))
+    return Refinement(A_, np.array(k_, float), Rs, list(t_), int(sol.nfev), float(sol.cost),
+                      bool(sol.success))
 
 
 def reprojection_errors(u_meas, v_meas, X, Y, A, dist_k, R_list, t_list) -> np.ndarray:
@@ -471,7 +477,10 @@ def _closed_form(u_meas, v_meas, X, Y, H_list, image_size, dist_k):
     A = getCameraIntrinsics(H_list, image_size)
     poses = [getExtrinsics(H, A) for H in H_list]
     R_list, t_list = [p[0] for p in poses], [p[1] for p in poses]
-    k = estimateRadialDistortion(u_meas, v_meas, X, Y, A, R_list, t_list) if dist_k is None else np.asarray(dist_k)
+    if dist_k is None:
+        k = estimateRadialDistortion(u_meas, v_meas, X, Y, A, R_list, t_list)
+    else:
+        k = np.asarray(dist_k, float)
     return A, k, R_list, t_list
 
 
@@ -486,14 +495,14 @@ def check_views(u_meas, X, Y, H_list=None, min_views: int = 3, min_depth_variati
         tilt = [board_depth_variation(H, X, Y) for H in H_list]
         if max(tilt) < min_depth_variation:
             raise CalibrationError(
-                f"degenerate views: all {len(H_list)} boards are parallel to the image plane (depth varies by at "
-                f"most {100 * max(tilt):.2f}% across a board); Zhang's method needs boards tilted in different "
-                "directions")
+                f"degenerate views: all {len(H_list)} boards are parallel to the image plane (depth "
+                f"varies by at most {100 * max(tilt):.2f}% across a board); Zhang's method needs boards "
+                "tilted in different directions")
 
 
-def calibrate(corners, n_cols: int, n_rows: int, square: float, image_size, dist_k=None, zero_skew: bool = True,
-              reject_outliers: bool = True, outlier_factor: float = 5.0, outlier_floor_px: float = 1.0,
-              max_outlier_fraction: float = 0.25) -> Calibration:
+def calibrate(corners, n_cols: int, n_rows: int, square: float, image_size, dist_k=None,
+              zero_skew: bool = True, reject_outliers: bool = True, outlier_factor: float = 5.0,
+              outlier_floor_px: float = 1.0, max_outlier_fraction: float = 0.25) -> Calibration:
     """Calibrate from detected corners: a list of (n_rows * n_cols, 2) arrays, one per view.
 
     Closed form (App. A-C, k by Sec. 3.3 unless `dist_k` is given), then maximum likelihood (Sec. 3.4).
@@ -542,7 +551,8 @@ def calibrate(corners, n_cols: int, n_rows: int, square: float, image_size, dist
         e = reprojection_errors(u_all[i:i + 1], v_all[i:i + 1], X, Y, ref.A, ref.dist_k, r.R_list, r.t_list)
         per_image[i] = rms(e)
     return Calibration(A=ref.A, dist_k=ref.dist_k, R_list=ref.R_list, t_list=ref.t_list, used=used,
-                       A_closed=A0, dist_k_closed=np.asarray(k0, float), R_closed=R0, t_closed=t0, H_list=H_list,
+                       A_closed=A0, dist_k_closed=np.asarray(k0, float), R_closed=R0, t_closed=t0,
+                       H_list=H_list,
                        rms_px=rms(errors), rms_px_closed_form=rms_closed, per_image_rms=per_image.tolist(),
                        outliers=outliers, nfev=ref.nfev, estimated_k=dist_k is None)
 
@@ -617,7 +627,8 @@ def undistortImages(images, A, dist_k, A_new=None):
     for image in images:
         h, w = np.asarray(image).shape[:2]
         A_out = ideal_camera(A, (w, h)) if A_new is None else A_new
-        out.append((image, undistortImage(image, A, [0.0, 0.0], A_out), undistortImage(image, A, dist_k, A_out)))
+        out.append((image, undistortImage(image, A, [0.0, 0.0], A_out),
+                    undistortImage(image, A, dist_k, A_out)))
     return out
 
 

@@ -182,29 +182,31 @@ def render_view(R, t, rays, rng: np.random.Generator, image_size=IMAGE_SIZE, n_c
     return np.clip(np.rint(image), 0, 255).astype(np.uint8)
 
 
-def write_dataset(seed: int = 0, out_dir: str | Path | None = None, n_views: int = N_VIEWS) -> dict:
-    """Render the synthetic chessboard set and its ground truth (`ground_truth.json`).
+def write_dataset(seed: int = 0, out_dir: str | Path | None = None, n_views: int = N_VIEWS,
+                  n_cols: int = N_COLS, n_rows: int = N_ROWS, square: float = SQUARE) -> dict:
+    """Render the synthetic chessboard set and its ground truth (`ground_truth.json`) into out_dir
+    (default data/chessboards). Any board size works; the committed set is 7 x 9, 20.5 mm.
 
-    Same seed, same bytes. Returns {"files": images written, "dir": where, ...}.
+    Same seed, same bytes. Returns {"files": images written, "dir": where, "megabytes": size}.
     """
     out = Path(out_dir) if out_dir is not None else CHESSBOARDS_DIR
     out.mkdir(parents=True, exist_ok=True)
     for old in out.glob("board_*.png"):
         old.unlink()
     rng = np.random.default_rng(seed)
-    poses = sample_board_poses(rng, n_views)
+    poses = sample_board_poses(rng, n_views, n_cols=n_cols, n_rows=n_rows, square=square)
     rays = _subsample_rays(K_TRUE, DIST_K_TRUE, IMAGE_SIZE, SUPERSAMPLE)
-    corners_world = board_corners_world()
+    corners_world = board_corners_world(n_cols, n_rows, square)
     views = []
     for i, (R, t) in enumerate(poses):
         name = f"board_{i + 1:02d}.png"
         blur = float(rng.uniform(0.6, 1.1))
-        image = render_view(R, t, rays, rng, blur_sigma=blur)
+        image = render_view(R, t, rays, rng, n_cols=n_cols, n_rows=n_rows, square=square, blur_sigma=blur)
         cv2.imwrite(str(out / name), image, [cv2.IMWRITE_PNG_COMPRESSION, 9])
         uv = project_points(corners_world, R, t, K_TRUE, DIST_K_TRUE)
         views.append({"file": name, "R": R.tolist(), "t": t.tolist(), "blur_sigma": blur,
                       "corners_px": uv.tolist()})
-    truth = {"seed": seed, "image_size": list(IMAGE_SIZE), "corners": [N_COLS, N_ROWS], "square": SQUARE,
+    truth = {"seed": seed, "image_size": list(IMAGE_SIZE), "corners": [n_cols, n_rows], "square": square,
              "K": K_TRUE.tolist(), "dist_k": DIST_K_TRUE.tolist(), "noise_sigma_grey": NOISE_SIGMA,
              "marker": "white disc in the black square between corners 0, 1, n_cols, n_cols+1",
              "views": views}
@@ -239,7 +241,8 @@ def list_images(directory: str | Path) -> list[Path]:
     files = sorted(p for p in directory.iterdir() if p.is_file() and not p.name.startswith("."))
     images = [p for p in files if p.suffix.lower() in IMAGE_SUFFIXES]
     if not images:
-        raise ChessboardError(f"{directory}: no images found (looked for {', '.join(sorted(IMAGE_SUFFIXES))})")
+        raise ChessboardError(f"{directory}: no images found "
+                              f"(looked for {', '.join(sorted(IMAGE_SUFFIXES))})")
     return images
 
 
@@ -264,13 +267,24 @@ def _bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
             + (1 - a) * b * img[v0 + 1, u0] + a * b * img[v0 + 1, u0 + 1])
 
 
-def _square_mean(image, quad: np.ndarray, radius: float = 0.08) -> float:
-    """Mean grey value in the middle of a square given its 4 corners (bilinear within the quad)."""
-    s = np.linspace(0.5 - radius, 0.5 + radius, 5)
-    a, b = (g.ravel()[:, None] for g in np.meshgrid(s, s))
-    p00, p01, p10, p11 = quad[0, 0], quad[0, 1], quad[1, 0], quad[1, 1]
-    pts = (1 - a) * (1 - b) * p00 + a * (1 - b) * p01 + (1 - a) * b * p10 + a * b * p11
-    return float(_bilinear(image, pts).mean())
+def _square_point(quad: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Points at square coordinates (a, b) in [0, 1]^2 of a quad given by its 2 x 2 corner grid."""
+    a, b = a[:, None], b[:, None]
+    return (1 - a) * (1 - b) * quad[0, 0] + a * (1 - b) * quad[0, 1] + (1 - a) * b * quad[1, 0] + a * b * quad[1, 1]
+
+
+def marker_score(image: np.ndarray, quad: np.ndarray) -> float:
+    """Grey level in the middle of a square minus that on a ring around it (radius 0.33 square).
+
+    About the black-white contrast for the square with the white disc, about 0 for a plain square.
+    """
+    s = np.linspace(-0.07, 0.07, 3)
+    ca, cb = (g.ravel() + 0.5 for g in np.meshgrid(s, s))
+    phi = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    ra, rb = 0.5 + 0.33 * np.cos(phi), 0.5 + 0.33 * np.sin(phi)
+    centre = _bilinear(image, _square_point(quad, ca, cb)).mean()
+    ring = _bilinear(image, _square_point(quad, ra, rb)).mean()
+    return float(centre - ring)
 
 
 def order_corners(corners: np.ndarray, n_cols: int, n_rows: int, image: np.ndarray | None = None):
@@ -279,8 +293,10 @@ def order_corners(corners: np.ndarray, n_cols: int, n_rows: int, image: np.ndarr
     1. Right-handed: in the image (u right, v down) the row direction X turned clockwise must give the
        column direction Y, i.e. det[dX dY] > 0, as for a printed face seen from the front. Otherwise
        the rows are reversed along X.
-    2. The 180-degree ambiguity of an even x even-square board: if the square at the far end is
-       clearly brighter than the one at corner 0 (it holds the white marker disc), turn the grid round.
+    2. The 180-degree ambiguity: if the square at the far end (between the last two corners of the
+       last two rows) holds the marker disc rather than the square at corner 0, turn the grid round.
+       `marker_score` compares a square's centre with a ring around it, so this works whatever the
+       colours of the two end squares (boards with an odd or even number of squares).
 
     Returns (corners (n_rows * n_cols, 2), how) with how "marker" or "unmarked".
     """
@@ -290,12 +306,11 @@ def order_corners(corners: np.ndarray, n_cols: int, n_rows: int, image: np.ndarr
     if dX[0] * dY[1] - dX[1] * dY[0] < 0:
         grid = grid[:, ::-1]
     how = "unmarked"
-    if image is not None and n_cols >= 3 and n_rows >= 2:
-        first = _square_mean(image, grid[0:2, 0:2])
-        last = _square_mean(image, grid[-2:, -2:][::-1, ::-1])
-        white = _square_mean(image, grid[0:2, 1:3])  # square (1, 0): white
-        contrast = white - min(first, last)
-        if contrast > 10 and abs(first - last) > 0.3 * contrast:
+    if image is not None:
+        first = marker_score(image, grid[0:2, 0:2])
+        last = marker_score(image, grid[-2:, -2:][::-1, ::-1])
+        best = max(first, last)
+        if best > 12 and abs(first - last) > 0.5 * best:
             how = "marker"
             if last > first:
                 grid = grid[::-1, ::-1]
@@ -311,7 +326,8 @@ def find_corners(image: np.ndarray, n_cols: int = N_COLS, n_rows: int = N_ROWS):
     flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
     found, corners = cv2.findChessboardCorners(image, (n_cols, n_rows), flags=flags)
     if not found:
-        found, corners = cv2.findChessboardCornersSB(image, (n_cols, n_rows), flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
+        found, corners = cv2.findChessboardCornersSB(image, (n_cols, n_rows),
+                                                     flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
         if not found:
             return None, "chessboard not found"
     corners = corners.reshape(-1, 2).astype(np.float32)

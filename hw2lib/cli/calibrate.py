@@ -1,0 +1,119 @@
+"""`hw2 calibrate`: Zhang calibration of a folder of chessboard images (Problem 1).
+
+    hw2 calibrate [--images DIR] [--corners 7x9] [--square 0.0205] [--k 0.15,0.01 | --estimate-k]
+                  [--yaml OUT] [--json]
+"""
+
+import time
+
+from hw2lib.cli import CommandError
+
+HELP = "calibrate a camera from chessboard images (Zhang 2000): intrinsics, distortion, ROS YAML"
+
+
+def _corners(text: str):
+    try:
+        cols, rows = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise CommandError(f"--corners {text!r}: expected COLSxROWS of inner corners, e.g. 7x9") from None
+    if cols < 2 or rows < 2:
+        raise CommandError(f"--corners {text!r}: a board needs at least 2x2 inner corners")
+    return cols, rows
+
+
+def _dist_k(text: str):
+    try:
+        k = [float(x) for x in text.split(",")]
+    except ValueError:
+        k = []
+    if len(k) != 2:
+        raise CommandError(f"--k {text!r}: expected two numbers k1,k2, e.g. 0.15,0.01")
+    return k
+
+
+def add_arguments(parser):
+    from hw2lib.paths import CHESSBOARDS_DIR
+
+    parser.add_argument("--images", default=str(CHESSBOARDS_DIR), help="folder of chessboard images")
+    parser.add_argument("--corners", default="7x9",
+                        help="inner corners COLSxROWS as OpenCV counts them (corners per row x rows)")
+    parser.add_argument("--square", type=float, default=0.0205, help="square side in metres")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--k", default=None, metavar="K1,K2",
+                       help="hold the radial distortion at k1,k2 (the handout's is 0.15,0.01) instead of "
+                            "estimating it")
+    group.add_argument("--estimate-k", action="store_true",
+                       help="estimate k1, k2 (Zhang Sec. 3.3, then maximum likelihood); the default when "
+                            "--k is not given")
+    parser.add_argument("--yaml", default=None, metavar="OUT",
+                        help="write the calibration as ROS camera_calibration YAML to this file")
+    parser.add_argument("--camera-name", default="camera", help="camera_name written into the YAML")
+
+
+def run(args) -> dict:
+    from pathlib import Path
+
+    from hw2lib.calibration import CalibrationError, calibrate, writeCalibrationYaml
+    from hw2lib.chessboard import ChessboardError, detect_folder
+
+    start = time.perf_counter()
+    n_cols, n_rows = _corners(args.corners)
+    if not args.square > 0:
+        raise CommandError(f"--square {args.square}: the square side must be a positive length in metres")
+    dist_k = _dist_k(args.k) if args.k is not None else None
+    try:
+        det = detect_folder(args.images, n_cols, n_rows)
+    except ChessboardError as err:
+        raise CommandError(str(err)) from None
+    if len(det.corners) < 3:
+        found = ", ".join(f"{s['file']} ({s['reason']})" for s in det.skipped[:5])
+        raise CommandError(f"{args.images}: only {len(det.corners)} of {det.n_images} images have a usable "
+                           f"{n_cols}x{n_rows} board; at least 3 are needed. Skipped: {found}")
+    try:
+        cal = calibrate(det.corners, n_cols, n_rows, args.square, det.image_size, dist_k=dist_k)
+    except CalibrationError as err:
+        raise CommandError(f"{args.images}: {err}") from None
+    skipped = list(det.skipped)
+    for o in cal.outliers:
+        skipped.append({"file": det.files[o["index"]].name, "reason": o["reason"]})
+    result = {
+        "n_images": det.n_images,
+        "n_used": len(cal.used),
+        "skipped": skipped,
+        "image_size": list(det.image_size),
+        "K": [[float(x) for x in row] for row in cal.A],
+        "k": [float(x) for x in cal.dist_k],
+        "k_estimated": dist_k is None,
+        "rms_px": cal.rms_px,
+        "rms_px_closed_form": cal.rms_px_closed_form,
+        "files": [f.name for f in det.files],  # views with a board; per_image_rms is in this order
+        "per_image_rms": [float(r) for r in cal.per_image_rms],
+        "gamma_closed_form": float(cal.A_closed[0, 1]),
+    }
+    if args.yaml:
+        path = Path(args.yaml)
+        try:
+            writeCalibrationYaml(cal.A, cal.dist_k, det.image_size, path, args.camera_name)
+        except OSError as err:
+            raise CommandError(f"{path}: cannot write the YAML ({err.strerror})") from None
+        result["yaml"] = str(path)
+    result["seconds"] = round(time.perf_counter() - start, 3)
+    return result
+
+
+def describe(result) -> str:
+    K = result["K"]
+    lines = [f"hw2 calibrate: {result['n_used']} of {result['n_images']} views used, "
+             f"image {result['image_size'][0]}x{result['image_size'][1]}",
+             f"  fx {K[0][0]:.2f}  fy {K[1][1]:.2f}  cx {K[0][2]:.2f}  cy {K[1][2]:.2f}",
+             f"  k1 {result['k'][0]:+.4f}  k2 {result['k'][1]:+.4f}"
+             f"  ({'estimated' if result['k_estimated'] else 'held fixed'})",
+             f"  RMS reprojection error {result['rms_px']:.3f} px (closed form {result['rms_px_closed_form']:.3f} px)"]
+    for s in result["skipped"]:
+        lines.append(f"  skipped {s['file']}: {s['reason']}")
+    worst = sorted(zip(result["per_image_rms"], result["files"], strict=True), reverse=True)[:3]
+    lines.append("  worst views: " + ", ".join(f"{name} {r:.2f} px" for r, name in worst))
+    if "yaml" in result:
+        lines.append(f"  wrote {result['yaml']}")
+    lines.append(f"  ({result['seconds']:.1f} s)")
+    return "\n".join(lines)
