@@ -58,6 +58,7 @@ class LineQuality:
     n_bridging: int             # segments not within tol of one single object
     max_error: np.ndarray       # per segment: largest distance of its points to the nearest boundary
     hit_length: float           # metres of boundary the scan hits (counted elements only)
+    bridging: np.ndarray        # per segment: True when it is not within tol of one single object
 
     def as_dict(self) -> dict:
         return {"n_segments": self.n_segments, "on_boundary": round(self.on_boundary, 4),
@@ -117,7 +118,7 @@ def assess_lines(segend: np.ndarray, x_r: float, y_r: float, theta: np.ndarray, 
     hit_length = float(weight.sum())
     return LineQuality(n, float(np.mean(max_error <= tol)) if n else 0.0,
                        float(weight[covered].sum() / hit_length) if hit_length else 0.0,
-                       int((~single_object).sum()), max_error, hit_length)
+                       int((~single_object).sum()), max_error, hit_length, ~single_object)
 
 
 def residual_sigma(lines) -> float:

@@ -35,17 +35,23 @@ def params_text(params) -> str:
 def draw_scan_lines(ax, lines, params, quality=None, title=None):
     """One scan: the room, the valid returns, the robot and the extracted segments.
 
-    With `quality` (a `hw2lib.line_quality.LineQuality`), segments off the boundary are drawn red.
+    With `quality` (a `hw2lib.line_quality.LineQuality`), segments off the boundary are drawn red and
+    segments that bridge two objects orange.
     """
     draw_room(ax)
     x = lines.x_r + lines.rho * np.cos(lines.theta)
     y = lines.y_r + lines.rho * np.sin(lines.theta)
     ax.plot(x, y, ".", ms=2.5, color="tab:blue", label="returns", zorder=2)
     ax.plot(lines.x_r, lines.y_r, "k^", ms=8, label="robot", zorder=4)
-    bad = quality.max_error > 0.05 if quality is not None else np.zeros(lines.n_lines, dtype=bool)
-    for seg, is_bad in zip(lines.segend, bad, strict=True):
-        ax.plot(seg[[0, 2]], seg[[1, 3]], "-", color="tab:red" if is_bad else "tab:green", lw=2.2, zorder=3)
+    colors = np.full(lines.n_lines, "tab:green", dtype=object)
+    if quality is not None:
+        colors[quality.bridging] = "tab:orange"
+        colors[quality.max_error > 0.05] = "tab:red"
+    for seg, color in zip(lines.segend, colors, strict=True):
+        ax.plot(seg[[0, 2]], seg[[1, 3]], "-", color=color, lw=2.2, zorder=3)
     ax.plot([], [], "-", color="tab:green", lw=2.2, label=f"{lines.n_lines} segments")
+    if quality is not None and quality.n_bridging:
+        ax.plot([], [], "-", color="tab:orange", lw=2.2, label="bridging two objects")
     heading = title or f"{lines.source.split('/')[-1]}"
     if quality is not None:
         heading += (f"\non boundary {quality.on_boundary:.0%}, coverage {quality.coverage:.1%}, "
@@ -67,3 +73,12 @@ def plot_scan_lines(extracted, params, qualities=None, out=None, titles=None):
         fig.savefig(out, dpi=110, bbox_inches="tight")
         plt.close(fig)
     return fig
+
+
+def show_source(obj):
+    """The library's own source of `obj`, syntax-highlighted in Jupyter (the notebook never copies code)."""
+    import inspect
+
+    from IPython.display import Code
+
+    return Code(inspect.getsource(obj), language="python")

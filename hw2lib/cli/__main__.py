@@ -1,0 +1,5 @@
+import sys
+
+from hw2lib.cli import main
+
+sys.exit(main())
