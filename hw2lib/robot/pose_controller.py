@@ -6,6 +6,11 @@ goal and delta the angle of that line in the goal frame,
     V  = K1 rho cos(alpha),
     om = K2 alpha + K1 (sin(alpha) cos(alpha) / alpha) (alpha + K3 delta),
 saturated to |V| <= V_MAX, |om| <= OM_MAX, and zero once rho < RHO_STOP.
+
+The law's heading converges only as rho -> 0: stopped at rho < 0.03 it leaves the heading up to
+~0.7 rad off the goal's (measured from several starts, in the simulator and in pure kinematics).
+So on arrival the node turns in place, om = K2 (th_g - th), until |th_g - th| < THETA_ALIGN, and then
+stays parked until a new goal comes.
 """
 
 import numpy as np
@@ -16,6 +21,7 @@ from hw2lib.robot.graph import Node
 K1, K2, K3 = 0.4, 0.8, 0.8
 V_MAX, OM_MAX = 0.2, 1.0
 RHO_STOP = 0.03  # m
+THETA_ALIGN = 0.05  # rad, final turn-in-place tolerance
 RATE = 10.0  # Hz
 
 
@@ -40,6 +46,14 @@ def parking_law(pose, goal, k1: float = K1, k2: float = K2, k3: float = K3, v_ma
     return float(np.clip(V, -v_max, v_max)), float(np.clip(om, -om_max, om_max))
 
 
+def align_heading(pose, goal, k2: float = K2, om_max: float = OM_MAX, tol: float = THETA_ALIGN) -> float:
+    """Turn-in-place rate om = K2 wrap(th_g - th) (saturated), 0 within `tol` of the goal heading."""
+    error = float(wrap_angle(goal[2] - pose[2]))
+    if abs(error) < tol:
+        return 0.0
+    return float(np.clip(k2 * error, -om_max, om_max))
+
+
 class PoseController(Node):
     """Subscribes /cmd_pose (Pose2D), publishes /cmd_vel (Twist) at 10 Hz.
 
@@ -56,6 +70,7 @@ class PoseController(Node):
         self.goal = None
         self.pose = None
         self.last_cmd = (0.0, 0.0)
+        self.parked = False
 
     def setup(self):
         self.use_ground_truth = bool(self.graph.get_param("sim", True))
@@ -66,6 +81,7 @@ class PoseController(Node):
 
     def on_goal(self, msg):
         self.goal = (msg.x, msg.y, msg.theta)
+        self.parked = False
 
     def on_pose(self, msg):
         if msg.__msgtype__ == "nav_msgs/msg/Odometry":
@@ -75,5 +91,12 @@ class PoseController(Node):
     def tick(self, t):
         if self.goal is None or self.pose is None:
             return
-        self.last_cmd = parking_law(self.pose, self.goal, *self.gains)
+        if self.parked:
+            self.last_cmd = (0.0, 0.0)
+        elif np.hypot(self.goal[0] - self.pose[0], self.goal[1] - self.pose[1]) < RHO_STOP:
+            om = align_heading(self.pose, self.goal, self.gains[1])
+            self.parked = om == 0.0
+            self.last_cmd = (0.0, om)
+        else:
+            self.last_cmd = parking_law(self.pose, self.goal, *self.gains)
         self.publish("/cmd_vel", M.twist(*self.last_cmd))

@@ -149,10 +149,8 @@ def at_goal(pose, goal, pos_eps: float = POS_EPS, theta_eps: float = THETA_EPS) 
 
 
 def parked(robot: Robot, controller: PoseController) -> bool:
-    """The controller has stopped at its goal (rho < RHO_STOP) and the robot stands still."""
-    if controller.goal is None:
-        return False
-    return controller.last_cmd == (0.0, 0.0) and abs(robot.sim.velocity()[0]) < 1e-3
+    """The controller has parked at its goal (position, then heading) and the robot stands still."""
+    return controller.parked and abs(robot.sim.velocity()[1]) < 1e-2
 
 
 def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, video=None, bag=None, seed: int = 0,

@@ -1,0 +1,169 @@
+"""Robot software: messages, the graph and its scheduler, the pose controller, teleop, bags."""
+
+import numpy as np
+import pytest
+
+from hw2lib.robot import messages as M
+from hw2lib.robot.bag import bag_topics, read_bag
+from hw2lib.robot.graph import Graph, Node, Scheduler
+from hw2lib.robot.pose_controller import OM_MAX, RHO_STOP, V_MAX, PoseController, parking_law
+from hw2lib.robot.run import POS_EPS, THETA_EPS, Robot, goal_errors, run_to_goal
+from hw2lib.robot.teleop import Teleop, apply_key, check_script, hold
+
+
+def test_messages_round_trip_through_cdr():
+    rng = np.random.default_rng(0)
+    msgs = [M.pose2d(1, -2, 0.5), M.twist(0.1, -0.3), M.odometry(2.5, (1, 2, 0.3), 0.1, 0.2),
+            M.laser_scan(0.2, rng.uniform(0.1, 10, 360), np.pi / 180, 0.1, 10, 0.2),
+            M.image(0.1, rng.integers(0, 255, (4, 5, 3), dtype=np.uint8)),
+            M.camera_info(0.0, np.array([[178.8, 0, 149.5], [0, 178.8, 149.5], [0, 0, 1]]), 300, 300),
+            M.detected_object(1, "stop_sign", 0.99, 1.2, 0.1, -0.1, [10, 20, 30, 40])]
+    for msg in msgs:
+        back = M.deserialize(M.serialize(msg), M.msgtype(msg))
+        assert M.serialize(back) == M.serialize(msg)
+    info = msgs[5]
+    assert len(info.k) == 9 and len(info.p) == 12 and info.p[2] == 149.5 and info.p[3] == 0
+    assert M.msgtype(msgs[-1]) == "hw2_msgs/msg/DetectedObject"
+    assert np.array_equal(M.image_array(msgs[4]), np.asarray(msgs[4].data).reshape(4, 5, 3))
+    assert M.quaternion_yaw(msgs[2].pose.pose.orientation) == pytest.approx(0.3)
+
+
+def test_rostopic_pub_style_dicts():
+    msg = M.from_dict("geometry_msgs/Pose2D", {"x": 1.5, "y": -4, "theta": 0})
+    assert (msg.x, msg.y, msg.theta) == (1.5, -4.0, 0.0)
+    tw = M.from_dict("geometry_msgs/Twist", {"linear": {"x": 0.1}})
+    assert tw.linear.x == 0.1 and tw.angular.z == 0.0
+    with pytest.raises(ValueError, match="no field"):
+        M.from_dict("geometry_msgs/Pose2D", {"z": 1})
+    with pytest.raises(ValueError, match="unknown message type"):
+        M.from_dict("geometry_msgs/Pose3D", {})
+
+
+class FakeClock:
+    timestep = 0.002
+
+    def __init__(self):
+        self.steps = 0
+
+    def step_n(self, n):
+        self.steps += n
+
+
+class Counter(Node):
+    def __init__(self, name, rate):
+        super().__init__(name, rate)
+        self.times = []
+
+    def tick(self, t):
+        self.times.append(t)
+
+
+def test_scheduler_runs_each_node_at_its_rate_on_sim_time():
+    clock = FakeClock()
+    sched = Scheduler(clock)
+    nodes = [sched.add(Counter(f"n{r}", r)) for r in (30, 10, 5, 7)]
+    sched.run(2.0)
+    for node in nodes:
+        period = round(1 / (node.rate * clock.timestep)) * clock.timestep
+        assert len(node.times) == int(2.0 / period + 1e-9) + 1
+        assert np.allclose(np.diff(node.times), period)
+    assert clock.steps * clock.timestep == pytest.approx(2.0 + clock.timestep, abs=0.1)
+
+
+def test_graph_topics_and_types():
+    g = Graph()
+    got = []
+    g.subscribe("/cmd_pose", got.append, "geometry_msgs/msg/Pose2D", node="ctrl")
+    g.advertise("/cmd_pose", "geometry_msgs/msg/Pose2D", node="me")
+    g.publish("/cmd_pose", M.pose2d(1, 2, 3))
+    assert got and g.topic_types() == {"/cmd_pose": "geometry_msgs/msg/Pose2D"}
+    assert g.info("/cmd_pose") == {"type": "geometry_msgs/msg/Pose2D", "publishers": ["me"],
+                                   "subscribers": ["ctrl"], "count": 1}
+    with pytest.raises(TypeError, match="carries"):
+        g.publish("/cmd_pose", M.twist(0, 0))
+    with pytest.raises(ValueError, match="absolute"):
+        g.subscribe("cmd_vel", print)
+
+
+def test_parking_law_saturates_and_stops():
+    rng = np.random.default_rng(1)
+    for _ in range(500):
+        pose = rng.uniform([-5, -5, -np.pi], [5, 5, np.pi])
+        goal = rng.uniform([-5, -5, -np.pi], [5, 5, np.pi])
+        V, om = parking_law(pose, goal)
+        assert abs(V) <= V_MAX + 1e-12 and abs(om) <= OM_MAX + 1e-12
+    assert parking_law((1, 1, 0), (1 + RHO_STOP / 2, 1, 2.0)) == (0.0, 0.0)
+    # Straight ahead of a goal with the same heading: drive forward, no turn.
+    V, om = parking_law((0, 0, 0), (0.2, 0, 0))
+    assert V == pytest.approx(0.4 * 0.2) and om == pytest.approx(0.0)
+
+
+STARTS = [(0.0, 0.0, 0.0), (2.5, 1.0, np.pi), (-1.0, -5.0, np.pi / 2), (3.0, -5.0, -2.5), (0.5, 1.0, -np.pi / 2)]
+
+
+@pytest.mark.parametrize("start", STARTS)
+def test_pose_controller_parks_from_a_spread_of_starts(start):
+    goal = (1.5, -4.0, 0.0) if start != (0.5, 1.0, -np.pi / 2) else (-0.5, -1.0, np.pi / 2)
+    summary, robot = run_to_goal(goal, seconds=80, start=start, camera_hz=None, lidar_hz=None)
+    assert summary["reached_goal"], summary
+    assert summary["position_error"] < POS_EPS and summary["heading_error"] < THETA_EPS
+    cmd = robot.recorder.trajectory.arrays()["cmd"]
+    assert np.abs(cmd[:, 0]).max() <= V_MAX + 1e-9 and np.abs(cmd[:, 1]).max() <= OM_MAX + 1e-9
+
+
+def test_pose_controller_from_odometry():
+    summary, _ = run_to_goal((1.5, -4.0, 0.0), seconds=60, camera_hz=None, lidar_hz=None, sim_param=False)
+    # Controlled from the drifting odometry, the true pose ends near, not at, the goal.
+    assert summary["position_error"] < 0.3
+
+
+def test_teleop_keys_like_turtlebot3_teleop():
+    v, om = 0.0, 0.0
+    for key in "wwwaa":
+        v, om = apply_key(v, om, key)
+    assert (v, om) == (0.03, 0.2)
+    assert apply_key(v, om, "s") == (0.0, 0.0)
+    for _ in range(40):
+        v, om = apply_key(v, om, "w")
+    assert v == 0.22
+    assert hold("aa", 1.0) == "aa" + "." * 8
+    with pytest.raises(ValueError, match="position 1"):
+        check_script("wq")
+
+
+def test_teleop_script_turns_the_robot_in_place():
+    robot = Robot(camera_hz=None, lidar_hz=None)
+    robot.add(Teleop(hold("a" * 10, np.pi + 0.45) + "s"))  # ramp to 1 rad/s (0.45 rad), then pi more
+    robot.run(6.0)
+    x, y, th = robot.pose()
+    assert np.hypot(x, y) < 0.02 and abs(abs(th) - np.pi) < 0.2
+
+
+def test_bag_round_trip(tmp_path):
+    published = []
+    robot = Robot(camera_hz=10, lidar_hz=5, bag=tmp_path / "run")
+    robot.graph.listeners.append(lambda topic, msg, t: published.append((topic, t, M.serialize(msg))))
+    robot.add(PoseController())
+    robot.publish("/cmd_pose", M.pose2d(1.5, -4, 0))
+    robot.run(1.0)
+    robot.close()
+    topics = bag_topics(tmp_path / "run")
+    expected = {"/cmd_pose", "/cmd_vel", "/odom", "/ground_truth/pose", "/scan", "/camera/image_raw",
+                "/camera/camera_info"}
+    assert set(topics) == expected
+    assert topics["/camera/image_raw"] == ("sensor_msgs/msg/Image", 11)
+    back = read_bag(tmp_path / "run")
+    for topic in expected:
+        sent = [(t, raw) for name, t, raw in published if name == topic]
+        got = [(t, M.serialize(msg)) for t, msg in back[topic]]
+        assert len(got) == len(sent) == topics[topic][1]
+        assert all(abs(a[0] - b[0]) < 1e-9 and a[1] == b[1] for a, b in zip(sent, got, strict=True)), topic
+
+
+def test_run_summary_fields():
+    summary, _ = run_to_goal((0.5, 0.0, 0.0), seconds=15, camera_hz=10, lidar_hz=5)
+    assert set(summary) >= {"reached_goal", "final_pose", "sim_seconds", "wall_seconds", "real_time_factor",
+                            "renderer"}
+    assert summary["reached_goal"] and summary["renderer"] in ("egl", "osmesa", "raycast")
+    goal_pos_err, _ = goal_errors(summary["final_pose"], (0.5, 0.0, 0.0))
+    assert goal_pos_err < POS_EPS

@@ -1,0 +1,180 @@
+"""The MuJoCo TurtleBot world: wheel tracking, camera intrinsics, lidar geometry, noise, odometry."""
+
+import numpy as np
+import pytest
+
+from hw2lib.sim.gl import BACKENDS
+from hw2lib.sim.render import Camera, choose_backend
+from hw2lib.sim.sensors import Lidar, wrap_angle
+from hw2lib.sim.simulator import TurtleBotSim
+from hw2lib.sim.turtlebot import CAMERA_OFFSET, MAX_ANGULAR, MAX_LINEAR, MAX_WHEEL_SPEED, twist_to_wheel_speeds
+from hw2lib.sim.worlds import World, room_world, signs_world
+
+TWISTS = [(0.1, 0.0), (0.22, 0.0), (0.15, 0.5), (0.0, 2.0), (0.05, -1.5), (-0.1, 0.3), (0.0, -2.75)]
+
+
+@pytest.fixture(scope="module")
+def sim():
+    s = TurtleBotSim(signs_world())
+    yield s
+    s.close()
+
+
+def steady_twist(sim, v, om, settle=1.5, average=1.0):
+    sim.reset((0, 0, 0))
+    sim.set_cmd_vel(v, om)
+    sim.step(settle)
+    samples = []
+    for _ in range(20):
+        sim.step(average / 20)
+        samples.append(sim.velocity())
+    return np.mean(samples, axis=0)
+
+
+@pytest.mark.parametrize("v,om", TWISTS)
+def test_twist_tracked_within_5_percent(sim, v, om):
+    measured = steady_twist(sim, v, om)
+    for want, got, scale in [(v, measured[0], MAX_LINEAR), (om, measured[1], MAX_ANGULAR)]:
+        # 5% of the command, with a floor of 1% of the range for commands of zero
+        assert abs(got - want) <= max(0.05 * abs(want), 0.01 * scale), (v, om, measured)
+
+
+def test_commands_beyond_limits_are_saturated(sim):
+    v, om = sim.set_cmd_vel(1.0, 0.0)
+    assert v == pytest.approx(MAX_LINEAR)
+    v, om = sim.set_cmd_vel(0.0, -10.0)
+    assert abs(om) <= MAX_ANGULAR
+    v, om = sim.set_cmd_vel(0.2, 1.0)  # each fine alone, together too fast for the outer wheel
+    wheels = np.abs(twist_to_wheel_speeds(v, om))
+    assert wheels.max() == pytest.approx(MAX_WHEEL_SPEED) and om / v == pytest.approx(1.0 / 0.2)
+    measured = steady_twist(sim, 1.0, 0.0)
+    assert measured[0] <= MAX_LINEAR * 1.01
+
+
+def world_with_markers(points, radius=0.03) -> World:
+    """The signs world with small red balls at `points` (everything else has R <= G + B)."""
+    world = signs_world()
+    balls = "".join(f'<geom type="sphere" size="{radius}" pos="{x} {y} {z}" rgba="1 0 0 1" '
+                    f'contype="0" conaffinity="0"/>' for x, y, z in points)
+    world.xml = world.xml.replace("</worldbody>", balls + "</worldbody>")
+    world.xml = world.xml.replace('material="stop_mat"', 'rgba="0.5 0.5 0.5 1"')
+    return world
+
+
+def project_with_K(K, cam_pos, cam_mat, point):
+    """Pinhole projection with CameraInfo's K of a world point; the optical frame is MuJoCo's (x, -y, -z)."""
+    p_cam = cam_mat.T @ (np.asarray(point) - cam_pos)
+    X, Y, Z = p_cam[0], -p_cam[1], -p_cam[2]
+    uvw = K @ np.array([X, Y, Z])
+    return uvw[:2] / uvw[2]
+
+
+BACKEND_PARAMS = [b for b in BACKENDS if b == "raycast" or b == choose_backend()]
+
+
+@pytest.mark.parametrize("backend", BACKEND_PARAMS)
+def test_camera_info_K_projects_within_one_pixel(backend):
+    from hw2lib.robot.messages import camera_info
+
+    # Points ahead of the robot at (0, 0, 0), spread over the image up to ~100 px from the centre.
+    points = [(1.5, 0.0, 0.198), (1.2, 0.45, 0.35), (1.0, -0.5, 0.05), (2.0, 0.9, 0.6), (1.4, -0.6, 0.5)]
+    sim = TurtleBotSim(world_with_markers(points), renderer=backend)
+    sim.reset((0, 0, 0))
+    cam = sim.camera
+    info = camera_info(0.0, cam.K, cam.width, cam.height)
+    K = np.asarray(info.k).reshape(3, 3)
+    assert len(info.k) == 9 and len(info.p) == 12
+    assert np.allclose(np.asarray(info.p).reshape(3, 4)[:, :3], K)
+    cam_id = cam.camera_id
+    cam_pos, cam_mat = sim.data.cam_xpos[cam_id], sim.data.cam_xmat[cam_id].reshape(3, 3)
+    assert np.allclose(cam_pos, CAMERA_OFFSET, atol=2e-3)  # the original frame offset from the base
+    rgb = sim.image().astype(int)
+    red = (rgb[..., 0] > rgb[..., 1] + rgb[..., 2])
+    from scipy import ndimage
+
+    labels, n = ndimage.label(red)
+    centroids = np.array(ndimage.center_of_mass(red, labels, range(1, n + 1)))[:, ::-1]  # (u, v)
+    assert n == len(points), f"{n} red blobs for {len(points)} markers"
+    errors = []
+    for point in points:
+        uv = project_with_K(K, cam_pos, cam_mat, point)
+        errors.append(np.min(np.linalg.norm(centroids - uv, axis=1)))
+    sim.close()
+    assert max(errors) < 1.0, f"{backend}: K projection errors {np.round(errors, 3)} px"
+
+
+ROOM_POSES = [(5.0, 5.0, 0.0), (4.0, 9.0, 1.0), (7.0, 2.0, -2.5), (1.2, 3.0, 0.7), (6.5, 6.5, 3.0)]
+
+
+@pytest.mark.parametrize("pose", ROOM_POSES)
+def test_room_scan_agrees_with_lidar_ray_caster(pose):
+    lidar_mod = pytest.importorskip("hw2lib.lidar")
+    sim = TurtleBotSim(room_world(start=pose), lidar_noise=0.0)
+    sim.reset(pose)
+    ranges = sim.lidar.true_ranges(sim.data)
+    origin = sim.lidar.origin(sim.data)
+    theta = wrap_angle(pose[2] + sim.lidar.angles)
+    expected = lidar_mod.cast_scan(origin[:2], theta)
+    finite = np.isfinite(expected)
+    assert np.array_equal(finite, np.isfinite(ranges))
+    error = np.abs(ranges[finite] - expected[finite])
+    assert error.max() < 0.01, f"max |sim - hw2lib.lidar| = {error.max():.4f} m at {pose}"
+
+
+def test_lidar_noise_is_seeded_and_gaussian():
+    world = room_world()
+    scans = []
+    for seed in (3, 3, 4):
+        sim = TurtleBotSim(world, seed=seed)
+        sim.reset((5, 5, 0))
+        scans.append(np.array([sim.scan() for _ in range(20)]))
+    assert np.array_equal(scans[0], scans[1])
+    assert not np.array_equal(scans[0], scans[2])
+    truth = TurtleBotSim(world, lidar_noise=0.0)
+    truth.reset((5, 5, 0))
+    residual = scans[0] - truth.lidar.true_ranges(truth.data)[None, :]
+    assert 0.008 < residual.std() < 0.012 and abs(residual.mean()) < 0.002
+
+
+def test_invalid_returns_follow_rep_117():
+    sim = TurtleBotSim(signs_world())
+    # The lidar 5 cm from the yard's west wall (x = -1.5) facing it; a 2 m range so far beams find nothing.
+    lidar = Lidar(sim.model, range_max=2.0, noise_std=0.0)
+    sim.reset((-1.5 + 0.05 - 0.032, 0.0, np.pi))  # facing -x, the lidar sits 0.032 m behind the base
+    ranges = lidar.scan(sim.data)
+    assert ranges[0] == -np.inf  # straight ahead: the wall, closer than range_min
+    assert ranges[180] == np.inf  # behind: the far wall is 5 m away, beyond range_max
+    assert np.isfinite(ranges).any()
+
+
+def test_odometry_drifts_a_little_and_deterministically():
+    ends = []
+    for seed in (0, 0, 1):
+        sim = TurtleBotSim(signs_world(), seed=seed)
+        sim.reset((0, 0, 0))
+        for v, om in [(0.2, 0.0), (0.1, 0.8), (0.2, -0.4)] * 3:
+            sim.set_cmd_vel(v, om)
+            for _ in range(30):
+                sim.step(1 / 30)
+                sim.update_odometry(1 / 30)
+        ends.append((sim.odometry.pose.copy(), sim.pose()))
+    (odom, truth), (odom2, _), (odom3, _) = ends
+    assert np.array_equal(odom, odom2) and not np.array_equal(odom, odom3)
+    drift = np.hypot(*(odom[:2] - truth[:2]))
+    assert 0.002 < drift < 0.2, f"odometry drift {drift:.4f} m after ~4 m"
+
+
+def test_raycast_camera_sees_the_stop_sign():
+    sim = TurtleBotSim(signs_world(), renderer="raycast")
+    sim.reset((0.15, -1.0, -np.pi / 2))
+    rgb = sim.image().astype(int)
+    red = rgb[..., 0] > rgb[..., 1] + rgb[..., 2]
+    v, u = np.nonzero(red)
+    assert red.sum() > 500 and abs(u.mean() - 149.5) < 10  # the sign, centred ahead
+    white_inside = (rgb[v.min():v.max(), u.min():u.max()].min(axis=2) > 200).mean()
+    assert white_inside > 0.1  # the STOP lettering and border are drawn from the texture
+
+
+def test_bad_renderer_is_a_clear_error():
+    with pytest.raises(ValueError, match="expected one of"):
+        Camera(signs_world().model(), backend="vulkan")
