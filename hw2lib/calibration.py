@@ -484,10 +484,10 @@ def _closed_form(u_meas, v_meas, X, Y, H_list, image_size, dist_k):
     return A, k, R_list, t_list
 
 
-def check_views(u_meas, X, Y, H_list=None, min_views: int = 3, min_depth_variation: float = 0.01,
-                names=None):
+def check_views(u_meas, X, Y, H_list=None, min_views: int = 3, min_depth_variation: float = 0.08):
     """CalibrationError when the views cannot determine a camera: fewer than `min_views`, or all
-    boards (nearly) parallel to the image plane (`board_depth_variation` below 1% everywhere)."""
+    boards (nearly) parallel to the image plane (`board_depth_variation` below 8% everywhere:
+    radial distortion alone makes a parallel board off-centre look a few per cent tilted)."""
     if len(u_meas) < min_views:
         raise CalibrationError(f"only {len(u_meas)} usable view(s); calibration needs at least {min_views} "
                                "boards seen at different tilts")

@@ -1,0 +1,120 @@
+"""Synthetic chessboards and corner extraction, against the generator's ground truth."""
+
+import filecmp
+
+import cv2
+import numpy as np
+import pytest
+
+from hw2lib import chessboard as cb
+from hw2lib.paths import CHESSBOARDS_DIR
+
+
+@pytest.fixture(scope="module")
+def truth():
+    return cb.load_ground_truth(CHESSBOARDS_DIR)
+
+
+@pytest.fixture(scope="module")
+def detections():
+    return cb.detect_folder(CHESSBOARDS_DIR)
+
+
+def test_committed_set_regenerates_byte_for_byte(tmp_path):
+    result = cb.write_dataset(seed=0, out_dir=tmp_path)
+    committed = sorted(p.name for p in CHESSBOARDS_DIR.iterdir())
+    assert sorted(p.name for p in tmp_path.iterdir()) == committed
+    different = [name for name in committed if not filecmp.cmp(tmp_path / name, CHESSBOARDS_DIR / name, shallow=False)]
+    assert not different, f"regenerating with seed 0 changed {different}"
+    assert result["files"] == len(committed) - 1 and result["dir"] == str(tmp_path)
+
+
+def test_committed_set_is_as_specified(truth):
+    files = sorted(CHESSBOARDS_DIR.glob("board_*.png"))
+    assert 20 <= len(files) <= 25
+    assert sum(f.stat().st_size for f in files) < 4 * 2**20
+    image = cb.read_grey(files[0])
+    assert image.shape == (480, 640)
+    K = truth["K"]
+    assert K[0, 0] != K[1, 1] and abs(K[0, 2] - 319.5) > 3 and abs(K[1, 2] - 239.5) > 3
+    assert truth["corners"] == [7, 9] and truth["square"] == 0.0205
+
+
+def test_other_seed_gives_other_images(tmp_path):
+    cb.write_dataset(seed=1, out_dir=tmp_path, n_views=1)
+    assert not filecmp.cmp(tmp_path / "board_01.png", CHESSBOARDS_DIR / "board_01.png", shallow=False)
+
+
+def test_every_board_found_and_ordered_as_the_world_grid(truth, detections):
+    assert not detections.skipped and len(detections.files) == len(truth["views"])
+    assert set(detections.orientation) == {"marker"}
+    by_name = {v["file"]: v for v in truth["views"]}
+    errors = np.array([c - by_name[f.name]["corners_px"] for f, c in zip(detections.files, detections.corners,
+                                                                         strict=True)])
+    # a wrong order would put corners a square (10+ px) away; sub-pixel accuracy on a blurred, noisy render
+    assert np.abs(errors).max() < 0.6
+    assert np.sqrt(np.mean(np.sum(errors ** 2, axis=2))) < 0.15
+
+
+def test_set_contains_upside_down_boards(truth):
+    # in-plane angle of the world X axis in the image: beyond 90 degrees the board is upside down
+    angles = [np.degrees(np.arctan2(*(v["corners_px"][6] - v["corners_px"][0])[::-1])) for v in truth["views"]]
+    assert sum(abs(a) > 90 for a in angles) >= 4
+
+
+def test_order_holds_when_the_image_is_turned_round(truth):
+    view = truth["views"][0]
+    image = cb.read_grey(CHESSBOARDS_DIR / view["file"])
+    turned = np.ascontiguousarray(image[::-1, ::-1])  # 180 degrees: (u, v) -> (w-1-u, h-1-v)
+    corners, how = cb.find_corners(turned)
+    expected = np.array([639, 479]) - view["corners_px"]
+    assert how == "marker"
+    assert np.abs(corners - expected).max() < 0.6
+
+
+def test_opencv_order_is_reversed_to_right_handed(truth):
+    view = truth["views"][1]
+    image = cb.read_grey(CHESSBOARDS_DIR / view["file"])
+    grid = view["corners_px"].reshape(9, 7, 2)
+    for scrambled in (grid[:, ::-1], grid[::-1, :], grid[::-1, ::-1]):
+        corners, how = cb.order_corners(scrambled.reshape(-1, 2), 7, 9, image)
+        np.testing.assert_allclose(corners, view["corners_px"])
+
+
+@pytest.mark.parametrize("n_cols,n_rows,square", [(6, 5, 0.025), (8, 6, 0.02)])
+def test_any_board_size_renders_and_detects(tmp_path, n_cols, n_rows, square):
+    cb.write_dataset(seed=3, out_dir=tmp_path, n_views=3, n_cols=n_cols, n_rows=n_rows, square=square)
+    truth = cb.load_ground_truth(tmp_path)
+    det = cb.detect_folder(tmp_path, n_cols, n_rows)
+    assert len(det.corners) == 3 and set(det.orientation) == {"marker"}
+    for f, c in zip(det.files, det.corners, strict=True):
+        view = next(v for v in truth["views"] if v["file"] == f.name)
+        assert np.abs(c - view["corners_px"]).max() < 0.6
+
+
+def test_astra_boards_all_found_right_handed(shared_data):
+    det = cb.detect_folder(shared_data("astra_23"))
+    assert len(det.files) == 23 and not det.skipped
+    assert set(det.orientation) == {"unmarked"}
+    for c in det.corners:
+        g = c.reshape(9, 7, 2)
+        dX, dY = g[0, -1] - g[0, 0], g[-1, 0] - g[0, 0]
+        assert dX[0] * dY[1] - dX[1] * dY[0] > 0
+
+
+def test_bad_inputs_name_the_file(tmp_path):
+    with pytest.raises(cb.ChessboardError, match="no images"):
+        cb.detect_folder(tmp_path)
+    with pytest.raises(cb.ChessboardError, match="not a folder"):
+        cb.detect_folder(tmp_path / "missing")
+    (tmp_path / "broken.png").write_bytes(b"not a png")
+    with pytest.raises(cb.ChessboardError, match="broken.png: not a readable image"):
+        cb.detect_folder(tmp_path)
+    (tmp_path / "broken.png").unlink()
+    cv2.imwrite(str(tmp_path / "a.png"), np.full((480, 640), 128, np.uint8))
+    cv2.imwrite(str(tmp_path / "b.png"), np.full((240, 320), 128, np.uint8))
+    with pytest.raises(cb.ChessboardError, match=r"b.png: image is 320x240 but a.png is 640x480"):
+        cb.detect_folder(tmp_path)
+    (tmp_path / "b.png").unlink()
+    det = cb.detect_folder(tmp_path)
+    assert det.skipped == [{"file": "a.png", "reason": "chessboard not found (7x9 inner corners)"}]
