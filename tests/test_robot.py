@@ -64,9 +64,10 @@ def test_scheduler_runs_each_node_at_its_rate_on_sim_time():
     nodes = [sched.add(Counter(f"n{r}", r)) for r in (30, 10, 5, 7)]
     sched.run(2.0)
     for node in nodes:
-        period = round(1 / (node.rate * clock.timestep)) * clock.timestep
-        assert len(node.times) == int(2.0 / period + 1e-9) + 1
-        assert np.allclose(np.diff(node.times), period)
+        assert len(node.times) == int(2.0 * node.rate) + 1, node.name  # t = 0 and every 1/rate up to 2 s
+        gaps = np.diff(node.times)
+        assert abs(gaps.mean() - 1 / node.rate) < clock.timestep / 2
+        assert np.abs(gaps - 1 / node.rate).max() <= clock.timestep  # at most one physics step of jitter
     assert clock.steps * clock.timestep == pytest.approx(2.0 + clock.timestep, abs=0.1)
 
 

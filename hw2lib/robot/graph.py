@@ -110,7 +110,9 @@ class Node:
 
 
 class Scheduler:
-    """Runs nodes on the simulator's clock: each periodic node every round(1 / (rate dt)) steps.
+    """Runs nodes on the simulator's clock: the k-th tick of a node at `rate` Hz falls on physics step
+    start + round(k / (rate dt)), so each node keeps its exact mean rate (30 Hz on a 2 ms step is
+    16 or 17 steps apart), with at most one step of jitter.
 
     `clock` is anything with `timestep` (s) and `step_n(n)` (advance n physics steps), e.g.
     `hw2lib.sim.TurtleBotSim`. At each instant, due nodes tick in the order they were added.
@@ -120,18 +122,18 @@ class Scheduler:
         self.clock = clock
         self.graph = graph or Graph()
         self.nodes: list[Node] = []
-        self.period_steps: list[int] = []
+        self.period_steps: list[float] = []
+        self.first_step: list[int] = []
+        self.ticks: list[int] = []
         self.next_step: list[int] = []
         self.step = 0
 
     def add(self, node: Node) -> Node:
         node.connect(self.graph)
         self.nodes.append(node)
-        if node.rate:
-            period = max(1, int(round(1.0 / (node.rate * self.clock.timestep))))
-        else:
-            period = 0
-        self.period_steps.append(period)
+        self.period_steps.append(max(1.0, 1.0 / (node.rate * self.clock.timestep)) if node.rate else 0.0)
+        self.first_step.append(self.step)
+        self.ticks.append(0)
         self.next_step.append(self.step)
         return node
 
@@ -147,7 +149,8 @@ class Scheduler:
             for i in periodic:
                 if self.next_step[i] == self.step:
                     self.nodes[i].tick(self.graph.time)
-                    self.next_step[i] += self.period_steps[i]
+                    self.ticks[i] += 1
+                    self.next_step[i] = self.first_step[i] + int(round(self.ticks[i] * self.period_steps[i]))
             if until is not None and until():
                 break
             target = min([self.next_step[i] for i in periodic] + [end + 1])

@@ -112,3 +112,30 @@ def notebook_teleop(robot, teleop: Teleop, step_seconds: float = 0.5, draw=None)
                             widgets.Label(), button("x", "slower"), widgets.Label()],
                            layout=widgets.Layout(grid_template_columns="repeat(3, 125px)"))
     return widgets.VBox([grid, status, out])
+
+
+def ramp_keys(key: str, target: float, step: float) -> str:
+    """The presses of `key` that ramp a rate from 0 to `target` in steps of `step`."""
+    return key * int(round(abs(target) / step))
+
+
+def ramp_distance(target: float, step: float, rate: float = RATE) -> float:
+    """Distance (or angle) covered while ramping 0 -> target one step per tick: step/rate * sum k."""
+    n = int(round(abs(target) / step))
+    return step / rate * n * (n + 1) / 2
+
+
+def keys_for_turn(angle: float, omega: float = 1.0, rate: float = RATE) -> str:
+    """Keys that turn in place by `angle` (rad, + = left) at up to `omega`, then stop ('s')."""
+    key = "a" if angle >= 0 else "d"
+    ramp = ramp_keys(key, omega, ANG_STEP)
+    remaining = max(0.0, abs(angle) - ramp_distance(omega, ANG_STEP, rate))
+    return hold(ramp, len(ramp) / rate + remaining / omega, rate) + "s"
+
+
+def keys_for_drive(distance: float, v: float = 0.2, rate: float = RATE) -> str:
+    """Keys that drive straight by `distance` (m, + = forward) at up to `v`, then stop ('s')."""
+    key = "w" if distance >= 0 else "x"
+    ramp = ramp_keys(key, v, LIN_STEP)
+    remaining = max(0.0, abs(distance) - ramp_distance(v, LIN_STEP, rate))
+    return hold(ramp, len(ramp) / rate + remaining / v, rate) + "s"
