@@ -466,7 +466,7 @@ class Calibration:
     H_list: list  # world -> pixel homographies of the used views
     rms_px: float
     rms_px_closed_form: float
-    per_image_rms: list  # refined RMS per view passed in (outliers included, at the final parameters)
+    per_image_rms: list  # refined RMS per view passed in (an outlier: its RMS when it was flagged)
     outliers: list = field(default_factory=list)  # {"index", "rms_px", "reason"}
     nfev: int = 0
     estimated_k: bool = True
@@ -539,17 +539,11 @@ def calibrate(corners, n_cols: int, n_rows: int, square: float, image_size, dist
                          "reason": f"outlier: reprojection RMS {per_view[worst]:.2f} px > {limit:.2f} px "
                                    f"(median {median:.2f} px); misdetected board?"})
         used = [i for i in used if i != used[worst]]
-    # per-image RMS for every view passed in, outliers at their best pose under the final camera
+    # per-image RMS for every view passed in; an outlier keeps the RMS it had when it was flagged
     per_image = np.zeros(len(corners))
     per_image[used] = per_view
     for o in outliers:
-        i = o["index"]
-        H = estimateHomography(u_all[i], v_all[i], X, Y)
-        R, t = getExtrinsics(H, ref.A)
-        r = refineCalibration(u_all[i:i + 1], v_all[i:i + 1], X, Y, ref.A, ref.dist_k, [R], [t], fix_k=True,
-                              zero_skew=True)
-        e = reprojection_errors(u_all[i:i + 1], v_all[i:i + 1], X, Y, ref.A, ref.dist_k, r.R_list, r.t_list)
-        per_image[i] = rms(e)
+        per_image[o["index"]] = o["rms_px"]
     return Calibration(A=ref.A, dist_k=ref.dist_k, R_list=ref.R_list, t_list=ref.t_list, used=used,
                        A_closed=A0, dist_k_closed=np.asarray(k0, float), R_closed=R0, t_closed=t0,
                        H_list=H_list,

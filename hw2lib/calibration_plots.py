@@ -43,25 +43,30 @@ def plotCornerExtraction(images, corners, n_cols: int, n_rows: int, titles=None,
 
 
 def plotBoardPixImages(u_meas, v_meas, X, Y, R_list, t_list, A, dist_k, images=None, titles=None,
-                       ncols: int = 3):
+                       ncols: int = 3, arrow_scale: float = 40.0):
     """Figure 2: measured corners vs the model's projection without k (pinhole, eq. 1) and with k
-    (eq. 11-12), one panel per board."""
+    (eq. 11-12), one panel per board. The misfits are a pixel or less, invisible at image scale, so
+    they are also drawn as arrows from measured to projected, `arrow_scale` times longer."""
     n = len(u_meas)
     nrows = int(np.ceil(n / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 3.3 * nrows), squeeze=False)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.6 * nrows), squeeze=False)
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     for i in range(n):
         ax = axes.ravel()[i]
         if images is not None:
-            ax.imshow(images[i], cmap="gray", vmin=0, vmax=255, alpha=0.5)
+            ax.imshow(images[i], cmap="gray", vmin=0, vmax=255, alpha=0.4)
         u0, v0 = transformWorld2PixImageUndist(X, Y, 0.0, R_list[i], t_list[i], A)
         ud, vd = transformWorld2PixImageDist(X, Y, 0.0, R_list[i], t_list[i], A, dist_k)
-        ax.plot(u_meas[i], v_meas[i], "o", mfc="none", mec="k", ms=5, label="measured")
-        ax.plot(u0, v0, "x", color="tab:blue", ms=4, label="projected, no k")
-        ax.plot(ud, vd, "+", color="tab:red", ms=6, label="projected, with k")
-        err = np.sqrt(np.mean((ud - u_meas[i]) ** 2 + (vd - v_meas[i]) ** 2))
-        err0 = np.sqrt(np.mean((u0 - u_meas[i]) ** 2 + (v0 - v_meas[i]) ** 2))
+        um, vm = np.asarray(u_meas[i]), np.asarray(v_meas[i])
+        ax.plot(um, vm, "o", mfc="none", mec="k", ms=4, label="measured")
+        ax.plot(u0, v0, "x", color="tab:blue", ms=3, label="projected, no k")
+        ax.plot(ud, vd, "+", color="tab:red", ms=5, label="projected, with k")
+        for (pu, pv, colour) in ((u0, v0, "tab:blue"), (ud, vd, "tab:red")):
+            ax.quiver(um, vm, arrow_scale * (pu - um), arrow_scale * (pv - vm), color=colour, angles="xy",
+                      scale_units="xy", scale=1, width=0.004)
+        err = np.sqrt(np.mean((ud - um) ** 2 + (vd - vm) ** 2))
+        err0 = np.sqrt(np.mean((u0 - um) ** 2 + (v0 - vm) ** 2))
         name = titles[i] if titles else f"view {i}"
         ax.set_title(f"{name}: RMS {err0:.2f} px no k, {err:.2f} px with k", fontsize=8)
         if images is not None:
@@ -72,7 +77,7 @@ def plotBoardPixImages(u_meas, v_meas, X, Y, R_list, t_list, A, dist_k, images=N
             ax.invert_yaxis()
         ax.set_aspect("equal")
     axes.ravel()[0].legend(loc="lower left", fontsize=7, framealpha=0.8)
-    fig.suptitle("Figure 2: measured vs projected corners")
+    fig.suptitle(f"Figure 2: measured vs projected corners (arrows: misfit x {arrow_scale:g})")
     fig.tight_layout()
     return fig
 
@@ -94,9 +99,13 @@ def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, 
     def to_plot(P):  # camera (x, y, z) -> plot axes (x, z, -y) so that "up" is up
         return P[:, 0], P[:, 2], -P[:, 1]
 
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
     for i, (R, t) in enumerate(zip(R_list, t_list, strict=True)):
         P = outline @ np.asarray(R).T + np.ravel(t)
-        ax.plot(*to_plot(P), color=colours[i], lw=1.5)
+        ax.add_collection3d(Poly3DCollection([np.column_stack(to_plot(P[:4]))], facecolor=colours[i],
+                                             edgecolor=colours[i], alpha=0.25))
+        ax.plot(*to_plot(P), color=colours[i], lw=1.2)
         ax.plot(*to_plot(P[:1]), "o", color=colours[i], ms=3)
         if labels is not None:
             ax.text(*[c[0] for c in to_plot(P[2:3])], str(labels[i]), fontsize=7)
@@ -105,7 +114,7 @@ def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, 
             Pt = outline @ np.asarray(Rt).T + np.ravel(tt)
             ax.plot(*to_plot(Pt), "--", color="k", lw=0.7)
     # the camera: a small frustum
-    s = 0.04
+    s = 0.05
     tips = np.array([[-s, -0.75 * s, s], [s, -0.75 * s, s], [s, 0.75 * s, s], [-s, 0.75 * s, s]])
     for tip in tips:
         ax.plot(*to_plot(np.array([[0, 0, 0], tip])), color="tab:red", lw=1)
@@ -115,17 +124,15 @@ def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, 
     ax.set_zlabel("-y [m] (up)")
     ax.set_title("Figure 3: board locations relative to the camera" +
                  (" (dashed: ground truth)" if true_poses is not None else ""))
-    try:
-        ax.set_box_aspect((1, 1, 0.8))
-    except AttributeError:  # pragma: no cover - older matplotlib
-        pass
+    ax.set_box_aspect((1, 1.3, 0.8))
+    ax.view_init(elev=18, azim=-62)
     return ax.figure
 
 
 def plotUndistortionTriples(triples, titles=None):
     """Figure 4: per image, original / undistorted with A only / undistorted with A and k."""
     n = len(triples)
-    fig, axes = plt.subplots(n, 3, figsize=(12, 3.2 * n), squeeze=False)
+    fig, axes = plt.subplots(n, 3, figsize=(12, 3.5 * n), squeeze=False)
     heads = ["original", "undistorted, A only (k = 0)", "undistorted, A and k"]
     for i, triple in enumerate(triples):
         for j, image in enumerate(triple):
@@ -142,3 +149,48 @@ def plotUndistortionTriples(triples, titles=None):
     fig.suptitle("Figure 4: undistortion")
     fig.tight_layout()
     return fig
+
+
+def plotPerImageRms(per_image_rms, names, outliers=(), ax=None):
+    """Bar chart of the refined reprojection RMS per view; flagged outliers in red."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(10, 2.6))
+    bad = {o["index"] for o in outliers}
+    colours = ["tab:red" if i in bad else "tab:blue" for i in range(len(per_image_rms))]
+    ax.bar(range(len(per_image_rms)), per_image_rms, color=colours)
+    ax.set_xticks(range(len(names)))
+    ax.set_xticklabels(names, rotation=60, fontsize=7)
+    ax.set_ylabel("RMS [px]")
+    ax.set_title("reprojection RMS per view (red: flagged outlier, left out)")
+    ax.figure.tight_layout()
+    return ax.figure
+
+
+class ComparisonTable:
+    """Rows of named figures side by side (ours, OpenCV, truth ...); HTML in Jupyter, text elsewhere."""
+
+    def __init__(self, columns, rows, digits: int = 4):
+        self.columns = list(columns)
+        self.rows = rows  # {row name: [value per column]}
+        self.digits = digits
+
+    def _cell(self, value) -> str:
+        if value is None:
+            return "-"
+        if isinstance(value, float):
+            return f"{value:.{self.digits}g}"
+        return str(value)
+
+    def __repr__(self) -> str:
+        width = max(len(r) for r in self.rows)
+        w = max(14, *(len(c) + 2 for c in self.columns))
+        lines = [" " * width + "".join(f"{c:>{w}}" for c in self.columns)]
+        for name, values in self.rows.items():
+            lines.append(f"{name:<{width}}" + "".join(f"{self._cell(v):>{w}}" for v in values))
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        head = "".join(f"<th>{c}</th>" for c in ["", *self.columns])
+        body = "".join("<tr><td>" + name + "</td>" + "".join(f"<td>{self._cell(v)}</td>" for v in values)
+                       + "</tr>" for name, values in self.rows.items())
+        return f"<table><tr>{head}</tr>{body}</table>"
