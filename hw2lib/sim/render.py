@@ -186,23 +186,26 @@ class RayCastCamera:
 
     def render(self, data):
         m = self.model
-        R = data.cam_xmat[self.camera_id].reshape(3, 3)
+        # Copies: numpy's matmul on views of MuJoCo's buffers takes a slow path (~100x slower).
+        R_T = np.ascontiguousarray(data.cam_xmat[self.camera_id].reshape(3, 3).T)
         origin = data.cam_xpos[self.camera_id].copy()
-        rays = self.rays_cam @ R.T
+        rays = self.rays_cam @ R_T
         mujoco.mj_multiRay(m, data, origin, rays.ravel(), self.geomgroup, 1, -1, self.geom_id, self.dist,
                            self.normal.reshape(-1), len(rays), 100.0)
         hit = self.geom_id >= 0
         colour = np.empty((len(rays), 3))
-        elevation = np.clip(rays[:, 2], 0, 1)[:, None]
-        colour[:] = self.SKY_HORIZON + (self.SKY_TOP - self.SKY_HORIZON) * elevation
+        miss = ~hit
+        elevation = np.clip(rays[miss, 2], 0, 1)[:, None]
+        colour[miss] = self.SKY_HORIZON + (self.SKY_TOP - self.SKY_HORIZON) * elevation
         gid = self.geom_id[hit]
+        hit_rays = rays[hit]
         base = self.colours[gid]
-        points = origin + rays[hit] * self.dist[hit, None]
+        points = origin + hit_rays * self.dist[hit, None]
         for g, (image, uv_of) in self.textured.items():
             sel = gid == g
             if not sel.any():
                 continue
-            local = (points[sel] - data.geom_xpos[g]) @ data.geom_xmat[g].reshape(3, 3)
+            local = (points[sel] - data.geom_xpos[g]) @ np.ascontiguousarray(data.geom_xmat[g].reshape(3, 3))
             mesh = m.geom_dataid[g]
             if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and mesh >= 0:
                 # MuJoCo re-frames mesh vertices to their principal axes; undo it (asset = R p + pos).
@@ -211,14 +214,14 @@ class RayCastCamera:
                 local = local @ R_mesh.reshape(3, 3).T + m.mesh_pos[mesh]
             uv = uv_of(local)
             h, w = image.shape[:2]
-            col = np.mod(np.floor(uv[:, 0] * w), w).astype(int)
-            row = np.mod(np.floor(uv[:, 1] * h), h).astype(int)
+            col = (np.floor(uv[:, 0] * w).astype(np.int64)) % w
+            row = (np.floor(uv[:, 1] * h).astype(np.int64)) % h
             base[sel] = image[row, col]
         normal = self.normal[hit]
-        light = np.full(len(gid), m.vis.headlight.ambient[0] + m.vis.headlight.diffuse[0] * 0.0)
-        light += m.vis.headlight.diffuse[0] * np.abs(np.sum(normal * rays[hit], axis=1))
+        light = m.vis.headlight.ambient[0] + m.vis.headlight.diffuse[0] * np.abs(np.einsum("ij,ij->i", normal,
+                                                                                            hit_rays))
         for i in range(m.nlight):
-            direction = data.light_xdir[i]
-            light += m.light_ambient[i, 0] + m.light_diffuse[i, 0] * np.clip(-(normal @ direction), 0, None)
-        colour[hit] = base * np.clip(light, 0, 1.2)[:, None]
+            direction = data.light_xdir[i].copy()
+            light += m.light_ambient[i, 0] + m.light_diffuse[i, 0] * np.maximum(-(normal @ direction), 0)
+        colour[hit] = base * np.minimum(light, 1.2)[:, None]
         return (np.clip(colour, 0, 1) * 255).astype(np.uint8).reshape(*self.shape, 3)

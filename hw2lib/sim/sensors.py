@@ -45,8 +45,8 @@ class Lidar:
 
     def true_ranges(self, data: mujoco.MjData) -> np.ndarray:
         """Noise-free distances along each beam (inf where no geom is hit)."""
-        R = data.site_xmat[self.site_id].reshape(3, 3)
-        directions = self.directions_local @ R.T
+        R_T = np.ascontiguousarray(data.site_xmat[self.site_id].reshape(3, 3).T)  # a copy: fast matmul
+        directions = self.directions_local @ R_T
         mujoco.mj_multiRay(self.model, data, self.origin(data), directions.ravel(), LIDAR_GROUPS, 1, -1,
                            self._geom, self._dist, None, self.n_beams, self.range_max * 2)
         return np.where(self._geom >= 0, self._dist, np.inf)

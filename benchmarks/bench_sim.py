@@ -1,0 +1,105 @@
+"""Speed of the MuJoCo TurtleBot world: figures printed, not timed tests.
+
+    python benchmarks/bench_sim.py            # every backend found on this machine
+    python benchmarks/bench_sim.py --json
+
+Targets (2-core CPU): physics alone >= 100x real time; the closed loop (pose controller, camera
+300x300 at 10 Hz, lidar at 5 Hz) >= 5x real time. Each renderer backend runs in its own process,
+because MuJoCo fixes its OpenGL platform (MUJOCO_GL) at import.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+TARGET_PHYSICS, TARGET_LOOP = 100.0, 5.0
+
+
+def measure(backend: str) -> dict:
+    """All figures for one backend, in this process (HW2_RENDERER already set by the caller)."""
+    import numpy as np
+
+    from hw2lib.robot.run import run_to_goal
+    from hw2lib.sim.simulator import TurtleBotSim
+
+    sim = TurtleBotSim()
+    sim.reset()
+    sim.set_cmd_vel(0.15, 0.4)
+    seconds = 20.0
+    start = time.perf_counter()
+    sim.step(seconds)
+    physics = seconds / (time.perf_counter() - start)
+
+    start = time.perf_counter()
+    for _ in range(200):
+        sim.scan()
+    scan_ms = (time.perf_counter() - start) / 200 * 1e3
+
+    sim.image()  # context creation, first upload
+    frames = 60
+    start = time.perf_counter()
+    for i in range(frames):
+        sim.reset((0.0, 0.0, 0.1 * i))
+        sim.image()
+    fps = frames / (time.perf_counter() - start)
+    used = sim.camera.backend
+    sim.close()
+
+    loop, _ = run_to_goal((1.5, -4.0, 0.0), seconds=40, camera_hz=10, lidar_hz=5, stop_when_parked=False)
+    no_camera, _ = run_to_goal((1.5, -4.0, 0.0), seconds=40, camera_hz=None, lidar_hz=5, stop_when_parked=False)
+    return {"backend": used, "physics_x_real_time": round(physics, 1), "lidar_scan_ms": round(scan_ms, 3),
+            "render_fps_300": round(fps, 1), "closed_loop_x_real_time": loop["real_time_factor"],
+            "closed_loop_no_camera_x_real_time": no_camera["real_time_factor"],
+            "reached_goal": bool(loop["reached_goal"] and no_camera["reached_goal"]),
+            "numpy": np.__version__}
+
+
+def available_backends() -> list[str]:
+    import ctypes.util
+
+    found = [b for b, lib in (("egl", "EGL"), ("osmesa", "OSMesa")) if ctypes.util.find_library(lib)]
+    return found + ["raycast"]
+
+
+def run_child(backend: str) -> dict:
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"} | {"HW2_RENDERER": backend}
+    proc = subprocess.run([sys.executable, __file__, "--child", backend], capture_output=True, text=True,
+                          env=env, timeout=600)
+    if proc.returncode != 0:
+        return {"backend": backend, "error": (proc.stderr.strip().splitlines() or ["failed"])[-1]}
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--child", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        print(json.dumps(measure(args.child)))
+        return 0
+    rows = [run_child(b) for b in available_backends()]
+    if args.json:
+        print(json.dumps({"backends": rows, "targets": {"physics": TARGET_PHYSICS, "closed_loop": TARGET_LOOP}}))
+        return 0
+    print(f"MuJoCo TurtleBot world on {os.cpu_count()} cores "
+          f"(targets: physics >= {TARGET_PHYSICS:.0f}x, closed loop >= {TARGET_LOOP:.0f}x real time)")
+    print(f"{'backend':8s} {'physics':>9s} {'render fps':>11s} {'loop cam10+lidar5':>18s} "
+          f"{'loop lidar only':>16s} {'scan ms':>8s}")
+    for r in rows:
+        if "error" in r:
+            print(f"{r['backend']:8s} unavailable: {r['error']}")
+            continue
+        ok = lambda v, t: "ok" if v >= t else "LOW"  # noqa: E731
+        print(f"{r['backend']:8s} {r['physics_x_real_time']:>7.0f}x {r['render_fps_300']:>11.0f} "
+              f"{r['closed_loop_x_real_time']:>16.1f}x {r['closed_loop_no_camera_x_real_time']:>15.1f}x "
+              f"{r['lidar_scan_ms']:>8.3f}   physics {ok(r['physics_x_real_time'], TARGET_PHYSICS)}, "
+              f"loop {ok(r['closed_loop_x_real_time'], TARGET_LOOP)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
