@@ -264,17 +264,18 @@ def rodrigues(w: np.ndarray) -> np.ndarray:
 
 def rotation_vector(R: np.ndarray) -> np.ndarray:
     """Inverse of `rodrigues` for one rotation matrix (angle in [0, pi])."""
-    cos_theta = np.clip((np.trace(R) - 1) / 2, -1.0, 1.0)
-    theta = np.arccos(cos_theta)
+    vee = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # 2 sin(theta) axis
+    theta = np.arctan2(np.linalg.norm(vee) / 2, (np.trace(R) - 1) / 2)
     if theta < 1e-9:
-        return np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2
-    if np.pi - theta < 1e-4:  # near pi: axis from the symmetric part
-        S = (R + np.eye(3)) / 2
+        return vee / 2
+    if np.pi - theta < 1e-3:  # near pi sin(theta) vanishes: axis from the symmetric part, sign from vee
+        S = ((R + R.T) / 2 - np.cos(theta) * np.eye(3)) / (1 - np.cos(theta))  # = a a^T
         axis = S[:, np.argmax(np.diag(S))]
         axis = axis / np.linalg.norm(axis)
+        if axis @ vee < 0:
+            axis = -axis
         return theta * axis
-    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / (2 * np.sin(theta))
-    return theta * axis
+    return theta * vee / (2 * np.sin(theta))
 
 
 def _skew(w: np.ndarray) -> np.ndarray:

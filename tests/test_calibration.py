@@ -94,6 +94,16 @@ def test_rotation_projection_and_rodrigues(truth):
         np.testing.assert_allclose(cal.rodrigues(w)[0], v["R"], atol=1e-12)
 
 
+def test_rotation_vector_inverts_rodrigues_up_to_pi():
+    rng = np.random.default_rng(0)
+    for theta in [0.0, 1e-7, 0.5, 3.0, np.pi - 2e-3, np.pi - 1e-5, np.pi]:
+        for _ in range(20):
+            axis = rng.normal(size=3)
+            R = cal.rodrigues(theta * axis / np.linalg.norm(axis))[0]
+            np.testing.assert_allclose(R, cv2.Rodrigues(theta * axis / np.linalg.norm(axis))[0], atol=1e-12)
+            np.testing.assert_allclose(cal.rodrigues(cal.rotation_vector(R))[0], R, atol=1e-11)
+
+
 @pytest.mark.parametrize("zero_skew,fix_k", [(True, False), (False, False), (True, True)])
 def test_analytic_jacobian_matches_finite_differences(truth, grid, zero_skew, fix_k):
     X, Y = grid
