@@ -21,11 +21,13 @@ def _interactive_ok() -> bool:
     return sys.stdin.isatty() and sys.stdout.isatty()
 
 
-def _read_key(timeout: float) -> str | None:
+def _read_keys(timeout: float) -> str:
+    """Every key waiting on stdin (unbuffered, so select and read agree), or '' after `timeout`."""
+    import os
     import select
 
     ready, _, _ = select.select([sys.stdin], [], [], timeout)
-    return sys.stdin.read(1) if ready else None
+    return os.read(sys.stdin.fileno(), 64).decode(errors="ignore") if ready else ""
 
 
 def run(args) -> dict:
@@ -91,12 +93,10 @@ def _run_terminal(robot, teleop, seconds):
         tty.setcbreak(fd)
 
         def on_step():
-            key = _read_key(0.0)
-            while key is not None:
+            for key in _read_keys(0.0):
                 if key == "q":
                     return False
                 teleop.press(key)
-                key = _read_key(0.0)
             x, y, th = robot.pose()
             sys.stderr.write(f"\r  v={teleop.v:+.2f} m/s  om={teleop.omega:+.2f} rad/s  "
                              f"pose=({x:+.2f}, {y:+.2f}, {th:+.2f})   ")
