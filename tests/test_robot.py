@@ -140,9 +140,10 @@ def test_teleop_script_turns_the_robot_in_place():
     assert np.hypot(x, y) < 0.02 and abs(abs(th) - np.pi) < 0.2
 
 
-def test_bag_round_trip(tmp_path):
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_bag_round_trip(tmp_path, storage):
     published = []
-    robot = Robot(camera_hz=10, lidar_hz=5, bag=tmp_path / "run")
+    robot = Robot(camera_hz=10, lidar_hz=5, bag=tmp_path / "run", bag_storage=storage)
     robot.graph.listeners.append(lambda topic, msg, t: published.append((topic, t, M.serialize(msg))))
     robot.add(PoseController())
     robot.publish("/cmd_pose", M.pose2d(1.5, -4, 0))

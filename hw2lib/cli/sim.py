@@ -23,6 +23,8 @@ def add_arguments(parser):
     parser.add_argument("--seconds", type=float, default=40.0, help="longest sim time to run (s)")
     parser.add_argument("--video", metavar="OUT.mp4", help="write the camera stream as an H.264 MP4")
     parser.add_argument("--bag", metavar="OUT", help="record every topic as a ROS 2 bag in the new folder OUT")
+    parser.add_argument("--bag-storage", choices=["sqlite3", "mcap"], default="sqlite3",
+                        help="rosbag2 storage of --bag: sqlite3 (.db3, ROS 2 default) or mcap (Foxglove)")
     parser.add_argument("--camera-hz", type=float, default=10.0, help="camera rate (0: no camera)")
     parser.add_argument("--lidar-hz", type=float, default=5.0, help="lidar rate (0: no lidar)")
     parser.add_argument("--renderer", choices=["egl", "osmesa", "raycast"],
@@ -48,7 +50,8 @@ def run(args) -> dict:
     try:
         summary, _ = run_to_goal(goal, args.seconds, start=start, video=args.video, bag=args.bag, seed=args.seed,
                                  camera_hz=args.camera_hz or None, lidar_hz=args.lidar_hz or None,
-                                 renderer=args.renderer, sim_param=not args.odom)
+                                 renderer=args.renderer, sim_param=not args.odom,
+                                 bag_storage=args.bag_storage)
     except ValueError as err:  # e.g. a renderer that cannot be had in this process
         raise CommandError(str(err)) from None
     return summary

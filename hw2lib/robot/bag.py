@@ -1,12 +1,13 @@
 """Record a run as a ROS 2 bag (rosbags writer) and read it back; ROS tools and Foxglove replay it.
 
 Timestamps are sim time in nanoseconds; every message is CDR-serialised with the typestore that
-defines it (DetectedObject included, its definition is stored in the bag).
+defines it (DetectedObject included, its definition is stored in the bag). Storage is rosbag2's
+sqlite3 (`.db3`, the ROS 2 default) or MCAP (`storage="mcap"`, what Foxglove opens most directly).
 """
 
 from pathlib import Path
 
-from rosbags.rosbag2 import Reader, Writer
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
 from hw2lib.robot import messages as M
 
@@ -14,12 +15,16 @@ from hw2lib.robot import messages as M
 class BagRecorder:
     """Writes every message published on `graph` (or only `topics`) to a new bag directory `path`."""
 
-    def __init__(self, path, graph, topics=None):
+    STORAGE = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}
+
+    def __init__(self, path, graph, topics=None, storage: str = "sqlite3"):
         self.path = Path(path)
         if self.path.exists():
             raise FileExistsError(f"{self.path}: a bag (or file) already exists there; choose a new path")
+        if storage not in self.STORAGE:
+            raise ValueError(f"bag storage {storage!r}: expected one of {', '.join(self.STORAGE)}")
         self.topics = set(topics) if topics else None
-        self.writer = Writer(self.path, version=9)
+        self.writer = Writer(self.path, version=9, storage_plugin=self.STORAGE[storage])
         self.writer.open()
         self.connections = {}
         self.count = 0

@@ -83,7 +83,7 @@ class Robot:
 
     def __init__(self, world=None, seed: int = 0, camera_hz: float | None = 10.0, lidar_hz: float | None = 5.0,
                  renderer: str | None = None, params: dict | None = None, keep_frames: bool = False,
-                 bag=None, start=None):
+                 bag=None, start=None, bag_storage: str = "sqlite3"):
         from hw2lib.sim.simulator import TurtleBotSim
 
         self.sim = TurtleBotSim(world, seed=seed, renderer=renderer)
@@ -95,7 +95,7 @@ class Robot:
         if bag is not None:
             from hw2lib.robot.bag import BagRecorder
 
-            self.bag = BagRecorder(bag, self.graph)
+            self.bag = BagRecorder(bag, self.graph, storage=bag_storage)
         self.add(TurtleBotBase(self.sim))
         if lidar_hz:
             self.add(LidarNode(self.sim, rate=lidar_hz))
@@ -155,7 +155,8 @@ def parked(robot: Robot, controller: PoseController) -> bool:
 
 def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, video=None, bag=None, seed: int = 0,
                 camera_hz: float | None = 10.0, lidar_hz: float | None = 5.0, renderer: str | None = None,
-                stop_when_parked: bool = True, sim_param: bool = True) -> tuple[dict, Robot]:
+                stop_when_parked: bool = True, sim_param: bool = True,
+                bag_storage: str = "sqlite3") -> tuple[dict, Robot]:
     """Run the pose controller to `goal` in the signs world (default); returns (summary dict, robot).
 
     The summary is what `hw2 sim --json` prints: reached_goal (within POS_EPS, THETA_EPS),
@@ -165,7 +166,8 @@ def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, video=None,
 
     world = world or signs_world()
     robot = Robot(world, seed=seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=renderer,
-                  params={"sim": sim_param}, keep_frames=video is not None, bag=bag, start=start)
+                  params={"sim": sim_param}, keep_frames=video is not None, bag=bag, start=start,
+                  bag_storage=bag_storage)
     controller = robot.add(PoseController())
     robot.publish("/cmd_pose", M.pose2d(*goal))
     try:
