@@ -17,6 +17,15 @@ def parse_pose(text: str) -> tuple[float, float, float]:
     return values
 
 
+def select_renderer(name: str | None) -> None:
+    """Ask for an OpenGL platform before MuJoCo is imported (it reads MUJOCO_GL once, at import)."""
+    import os
+    import sys
+
+    if name in ("egl", "osmesa") and "mujoco" not in sys.modules:
+        os.environ["MUJOCO_GL"] = name
+
+
 def add_arguments(parser):
     parser.add_argument("--goal", default="1.5,-4,0", help="goal pose X,Y,TH in metres and radians")
     parser.add_argument("--start", default="0,0,0", help="start pose X,Y,TH of the robot")
@@ -45,6 +54,7 @@ def run(args) -> dict:
         raise CommandError(f"--video {args.video}: expected a file name ending in .mp4")
     if args.video and not args.camera_hz:
         raise CommandError("--video needs the camera: give --camera-hz > 0")
+    select_renderer(args.renderer)
     from hw2lib.robot.run import run_to_goal
 
     try:
