@@ -76,8 +76,9 @@ BACKEND_PARAMS = [b for b in BACKENDS if b == "raycast" or b == choose_backend()
 def test_camera_info_K_projects_within_one_pixel(backend):
     from hw2lib.robot.messages import camera_info
 
-    # Points ahead of the robot at (0, 0, 0), spread over the image up to ~100 px from the centre.
-    points = [(1.5, 0.0, 0.198), (1.2, 0.45, 0.35), (1.0, -0.5, 0.05), (2.0, 0.9, 0.6), (1.4, -0.6, 0.5)]
+    # Points ahead of the robot at (0, 0, 0), from the image centre out to ~20 px from its corners.
+    points = [(1.5, 0.0, 0.198), (1.2, 0.45, 0.35), (1.0, -0.5, 0.05), (2.0, 0.9, 0.6), (1.4, -0.6, 0.5),
+              (1.0, -0.7, 0.85), (1.0, 0.72, 0.85), (1.0, 0.72, 0.05)]
     sim = TurtleBotSim(world_with_markers(points), renderer=backend)
     sim.reset((0, 0, 0))
     cam = sim.camera

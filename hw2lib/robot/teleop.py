@@ -81,7 +81,8 @@ class Teleop(Node):
 
 
 def notebook_teleop(robot, teleop: Teleop, step_seconds: float = 0.5, draw=None):
-    """Buttons (and their keys) for the notebook: each press applies a key and runs `step_seconds`.
+    """Buttons (and a box to type keys into) for the notebook: each press applies a key and runs
+    `step_seconds`; typed keys run as a script, one per tick.
 
     `draw(robot)` is called after each step to refresh a figure; returns the widget box.
     """
@@ -111,7 +112,25 @@ def notebook_teleop(robot, teleop: Teleop, step_seconds: float = 0.5, draw=None)
                             button("a", "left"), button("s", "stop"), button("d", "right"),
                             widgets.Label(), button("x", "slower"), widgets.Label()],
                            layout=widgets.Layout(grid_template_columns="repeat(3, 125px)"))
-    return widgets.VBox([grid, status, out])
+    typed = widgets.Text(placeholder="or type keys (e.g. wwwww.....s) and press Enter",
+                         layout=widgets.Layout(width="375px"), continuous_update=False)
+
+    def on_typed(change):
+        keys = change["new"]
+        if not keys:
+            return
+        try:
+            teleop.add_script(keys)
+        except ValueError as err:
+            status.value = str(err)
+            return
+        typed.value = ""
+        robot.run(len(keys) / teleop.rate)
+        x, y, th = robot.pose()
+        status.value = f"v={teleop.v:+.2f} m/s  om={teleop.omega:+.2f} rad/s  pose=({x:+.2f}, {y:+.2f}, {th:+.2f})"
+
+    typed.observe(on_typed, names="value")
+    return widgets.VBox([grid, typed, status, out])
 
 
 def ramp_keys(key: str, target: float, step: float) -> str:

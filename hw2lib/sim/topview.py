@@ -14,8 +14,10 @@ ROUND = {int(mujoco.mjtGeom.mjGEOM_CYLINDER), int(mujoco.mjtGeom.mjGEOM_SPHERE),
 
 
 def _box_corners(pos, mat, size):
-    local = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * size[:2]
-    return pos[:2] + local @ mat[:2, :2].T
+    """The footprint of a box in any orientation: the hull of its 8 corners seen from above."""
+    signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+    corners = pos + (signs * size) @ np.ascontiguousarray(mat).T
+    return _convex_hull(corners[:, :2])
 
 
 def footprints(model: mujoco.MjModel, data: mujoco.MjData) -> list[dict]:

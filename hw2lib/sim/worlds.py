@@ -94,8 +94,12 @@ def wall_on_segment_xml(name: str, segment, interior_xy, material: str, height: 
     if np.dot(np.asarray(interior_xy) - p, normal) > 0:
         normal = -normal  # point outwards
     centre = (p + q) / 2 + normal * thickness / 2
-    yaw = np.arctan2(along[1], along[0])
-    return box_geom_xml(name, centre, (length + 2 * thickness, thickness), height, yaw, material=material)
+    x_axis = along / length
+    # Local x along the wall, local y up, local z through it: MuJoCo maps a 2-D texture onto a box's
+    # local x-y faces, so the wall's face shows the texture upright instead of smeared.
+    return (f'<geom name="{name}" type="box" pos="{centre[0]:.6f} {centre[1]:.6f} {height / 2:.6f}" '
+            f'size="{length / 2 + thickness:.6f} {height / 2:.6f} {thickness / 2:.6f}" '
+            f'xyaxes="{x_axis[0]:.6f} {x_axis[1]:.6f} 0 0 0 1" material="{material}" group="0"/>')
 
 
 def stop_sign_mesh_xml(radius: float = SIGN_RADIUS, thickness: float = SIGN_THICKNESS) -> str:
