@@ -179,3 +179,23 @@ def test_raycast_camera_sees_the_stop_sign():
 def test_bad_renderer_is_a_clear_error():
     with pytest.raises(ValueError, match="expected one of"):
         Camera(signs_world().model(), backend="vulkan")
+
+
+@pytest.mark.parametrize("request_name,expect", [("", None), ("raycast", "raycast"), ("bogus", "error")])
+def test_backend_choice_happens_before_mujoco_import(request_name, expect):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"} | {"HW2_RENDERER": request_name}
+    code = ("import sys, os; import hw2lib.sim; from hw2lib.sim.render import choose_backend; "
+            "print(os.environ.get('MUJOCO_GL', '-'), choose_backend())")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    if expect == "error":
+        assert proc.returncode != 0 and "HW2_RENDERER='bogus'" in proc.stderr
+        return
+    platform, backend = proc.stdout.split()
+    if expect == "raycast":
+        assert (platform, backend) == ("-", "raycast")
+    else:
+        assert platform in ("egl", "osmesa", "-") and backend in BACKENDS
