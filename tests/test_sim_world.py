@@ -109,7 +109,8 @@ ROOM_POSES = [(5.0, 5.0, 0.0), (4.0, 9.0, 1.0), (7.0, 2.0, -2.5), (1.2, 3.0, 0.7
 
 @pytest.mark.parametrize("pose", ROOM_POSES)
 def test_room_scan_agrees_with_lidar_ray_caster(pose):
-    lidar_mod = pytest.importorskip("hw2lib.lidar")
+    from hw2lib import lidar as lidar_mod
+
     sim = TurtleBotSim(room_world(start=pose), lidar_noise=0.0)
     sim.reset(pose)
     ranges = sim.lidar.true_ranges(sim.data)
@@ -174,6 +175,22 @@ def test_raycast_camera_sees_the_stop_sign():
     assert red.sum() > 500 and abs(u.mean() - 149.5) < 10  # the sign, centred ahead
     white_inside = (rgb[v.min():v.max(), u.min():u.max()].min(axis=2) > 200).mean()
     assert white_inside > 0.1  # the STOP lettering and border are drawn from the texture
+
+
+@pytest.mark.parametrize("pose", [(0.15, -1.0, -np.pi / 2), (0.0, 0.0, -1.3), (0.6, -1.2, -2.2)])
+def test_stop_sign_label_box_matches_its_red_pixels(pose):
+    from hw2lib.sim.worlds import STOP_SIGN_POSE, stop_sign_outline
+
+    sim = TurtleBotSim(signs_world())
+    sim.reset(pose)
+    box = sim.camera.bounding_box(sim.data, stop_sign_outline(STOP_SIGN_POSE))
+    rgb = sim.image().astype(int)
+    v, u = np.nonzero(rgb[..., 0] > rgb[..., 1] + rgb[..., 2])
+    assert box is not None and len(u) > 50
+    # The face's red region lies inside its outline, up to the white border ring (~12% of the radius).
+    ymin, xmin, ymax, xmax = box
+    assert xmin - 1 <= u.min() and u.max() <= xmax + 1 and ymin - 1 <= v.min() and v.max() <= ymax + 1
+    assert (u.max() - u.min()) > 0.7 * (xmax - xmin) and (v.max() - v.min()) > 0.7 * (ymax - ymin)
 
 
 def test_bad_renderer_is_a_clear_error():

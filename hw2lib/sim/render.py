@@ -97,6 +97,33 @@ class Camera:
         """An RGB uint8 image (height x width x 3) from the camera at the state in `data`."""
         return self._impl.render(data)
 
+    def world_to_optical(self, data: mujoco.MjData, points) -> np.ndarray:
+        """(N, 3) world points in the optical frame (x right, y down, z forward) of the camera."""
+        R = np.ascontiguousarray(data.cam_xmat[self.camera_id].reshape(3, 3))
+        p_cam = (np.atleast_2d(points) - data.cam_xpos[self.camera_id]) @ R
+        return p_cam @ optical_from_mujoco_camera().T
+
+    def world_to_pixel(self, data: mujoco.MjData, points) -> tuple[np.ndarray, np.ndarray]:
+        """Pixel coordinates (N, 2) of world points, u = fx X/Z + cx, v = fy Y/Z + cy, and their depth Z."""
+        optical = self.world_to_optical(data, points)
+        z = optical[:, 2]
+        uvw = optical @ self.K.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return uvw[:, :2] / uvw[:, 2:3], z
+
+    def bounding_box(self, data: mujoco.MjData, points) -> tuple | None:
+        """[ymin, xmin, ymax, xmax] (DetectedObject's corner order) of points in front of the camera,
+        clipped to the image; None when no point is in front or the box misses the image."""
+        uv, z = self.world_to_pixel(data, points)
+        uv = uv[z > 0]
+        if not len(uv):
+            return None
+        xmin, ymin = np.maximum(uv.min(axis=0), -0.5)
+        xmax, ymax = np.minimum(uv.max(axis=0), [self.width - 0.5, self.height - 0.5])
+        if xmin >= xmax or ymin >= ymax:
+            return None
+        return float(ymin), float(xmin), float(ymax), float(xmax)
+
     def close(self):
         getattr(self._impl, "close", lambda: None)()
 
