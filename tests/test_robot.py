@@ -62,13 +62,14 @@ def test_scheduler_runs_each_node_at_its_rate_on_sim_time():
     clock = FakeClock()
     sched = Scheduler(clock)
     nodes = [sched.add(Counter(f"n{r}", r)) for r in (30, 10, 5, 7)]
-    sched.run(2.0)
+    sched.run(1.2)
+    sched.run(0.8)  # two runs make one: the interval is half-open
     for node in nodes:
-        assert len(node.times) == int(2.0 * node.rate) + 1, node.name  # t = 0 and every 1/rate up to 2 s
+        assert len(node.times) == int(2.0 * node.rate), node.name  # t = 0 and every 1/rate before 2 s
         gaps = np.diff(node.times)
         assert abs(gaps.mean() - 1 / node.rate) < clock.timestep / 2
         assert np.abs(gaps - 1 / node.rate).max() <= clock.timestep  # at most one physics step of jitter
-    assert clock.steps * clock.timestep == pytest.approx(2.0 + clock.timestep, abs=0.1)
+    assert clock.steps == 1000  # exactly 2 s of 2 ms steps
 
 
 def test_graph_topics_and_types():
@@ -153,7 +154,7 @@ def test_bag_round_trip(tmp_path, storage):
     expected = {"/cmd_pose", "/cmd_vel", "/odom", "/ground_truth/pose", "/scan", "/camera/image_raw",
                 "/camera/camera_info"}
     assert set(topics) == expected
-    assert topics["/camera/image_raw"] == ("sensor_msgs/msg/Image", 11)
+    assert topics["/camera/image_raw"] == ("sensor_msgs/msg/Image", 10)
     back = read_bag(tmp_path / "run")
     for topic in expected:
         sent = [(t, raw) for name, t, raw in published if name == topic]

@@ -141,10 +141,14 @@ class Scheduler:
         return next(n for n in self.nodes if n.name == name)
 
     def run(self, seconds: float, until: Callable[[], bool] | None = None) -> float:
-        """Run for `seconds` of sim time, or until `until()` is true after an instant; returns sim time."""
+        """Run `seconds` of sim time, or until `until()` is true after an instant; returns the sim time.
+
+        The interval is half-open: nodes due at its start tick, those due at its end tick at the start of
+        the next `run`, so run(1) twice is exactly run(2).
+        """
         end = self.step + int(round(seconds / self.clock.timestep))
         periodic = [i for i, p in enumerate(self.period_steps) if p]
-        while self.step <= end:
+        while self.step < end:
             self.graph.time = self.step * self.clock.timestep
             for i in periodic:
                 if self.next_step[i] == self.step:
@@ -153,7 +157,7 @@ class Scheduler:
                     self.next_step[i] = self.first_step[i] + int(round(self.ticks[i] * self.period_steps[i]))
             if until is not None and until():
                 break
-            target = min([self.next_step[i] for i in periodic] + [end + 1])
+            target = min([self.next_step[i] for i in periodic] + [end])
             self.clock.step_n(target - self.step)
             self.step = target
         return self.step * self.clock.timestep
