@@ -189,7 +189,8 @@ def _parse_float(text: str, path, line_no: int) -> float:
     try:
         return float(text)
     except ValueError:
-        raise ScanFormatError(f"{path}, line {line_no}: {text.strip()!r} is not a number") from None
+        hint = " (the format has no header row)" if line_no == 1 else ""
+        raise ScanFormatError(f"{path}, line {line_no}: {text.strip()!r} is not a number{hint}") from None
 
 
 def read_scan_csv(path) -> Scan:
@@ -199,9 +200,13 @@ def read_scan_csv(path) -> Scan:
     """
     path = Path(path)
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as err:
-        raise ScanFormatError(f"{path}: cannot read the scan ({err})") from None
+        text = path.read_text(encoding="utf-8-sig")
+    except IsADirectoryError:
+        raise ScanFormatError(f"{path}: is a directory, not a scan file") from None
+    except UnicodeDecodeError:
+        raise ScanFormatError(f"{path}: not a text file; expected the course CSV format") from None
+    except OSError as err:
+        raise ScanFormatError(f"{path}: cannot read the scan ({err.strerror})") from None
     rows = [(i + 1, line) for i, line in enumerate(text.splitlines()) if line.strip()]
     if not rows:
         raise ScanFormatError(f"{path}: the file is empty; expected a first row 'x_r,y_r' and rows "

@@ -121,15 +121,18 @@ def assess_lines(segend: np.ndarray, x_r: float, y_r: float, theta: np.ndarray, 
                        int((~single_object).sum()), max_error, hit_length, ~single_object)
 
 
-def residual_sigma(lines) -> float:
-    """Range-noise estimate from a scan's own line fits: the robust std of the points' distances to
-    their fitted lines (1.4826 x median absolute deviation). It needs no ground truth."""
-    if lines.n_lines == 0:
-        return float("nan")
-    res = []
+def residual_sigma(lines, min_points: int = 8) -> float:
+    """Range-noise estimate from a scan's own line fits, without ground truth.
+
+    The residuals of a line fitted to n points shrink by sqrt((n - 2) / n) (two fitted parameters),
+    so each is scaled back; the estimate is the robust std (1.4826 x MAD) over lines with at least
+    `min_points` points.
+    """
     x = lines.x_r + lines.rho * np.cos(lines.theta)
     y = lines.y_r + lines.rho * np.sin(lines.theta)
-    for (i, j), a, r in zip(lines.pointIdx, lines.alpha, lines.r, strict=True):
-        res.append(x[i:j] * np.cos(a) + y[i:j] * np.sin(a) - r)
+    res = [(x[i:j] * np.cos(a) + y[i:j] * np.sin(a) - r) * np.sqrt((j - i) / (j - i - 2))
+           for (i, j), a, r in zip(lines.pointIdx, lines.alpha, lines.r, strict=True) if j - i >= min_points]
+    if not res:
+        return float("nan")
     res = np.concatenate(res)
     return float(1.4826 * np.median(np.abs(res - np.median(res))))

@@ -199,6 +199,30 @@ def _as_arrays(segments):
     return seg[:, 2], seg[:, 3], seg[:, :2].astype(int)
 
 
+def beam_steps(theta) -> tuple[np.ndarray, float]:
+    """Angle steps |theta_{i+1} - theta_i| wrapped to [0, pi] (clockwise scans too) and the beam
+    spacing: their median over the non-zero steps (0 when every angle is the same)."""
+    dphi = np.abs(wrap_angle(np.diff(theta)))
+    nonzero = dphi[dphi > 1e-12]
+    return dphi, float(np.median(nonzero)) if nonzero.size else 0.0
+
+
+def start_at_breakpoint(theta, rho):
+    """Roll a full-circle scan to start at its largest range jump, so no wall is cut at the 2 pi seam.
+
+    Scans that do not close the circle (a gap of more than 1.5 beam spacings between the last and
+    the first beam) are returned as they are.
+    """
+    if len(rho) < 3:
+        return theta, rho
+    _, step = beam_steps(theta)
+    if step == 0 or abs(wrap_angle(theta[0] - theta[-1])) > 1.5 * step:
+        return theta, rho
+    jumps = np.abs(rho - np.roll(rho, 1))  # jumps[k]: between beam k - 1 and beam k, cyclically
+    k = int(np.argmax(jumps))
+    return np.roll(theta, -k), np.roll(rho, -k)
+
+
 def FindBreakpoints(theta, rho, params=None) -> np.ndarray:
     """Indices i where a new run of points starts, before any line is fitted.
 
@@ -211,9 +235,8 @@ def FindBreakpoints(theta, rho, params=None) -> np.ndarray:
     theta, rho = np.asarray(theta, dtype=float), np.asarray(rho, dtype=float)
     if len(rho) < 2:
         return np.zeros(0, dtype=int)
-    dphi = np.mod(np.diff(theta), 2 * np.pi)
-    step = np.median(dphi)
-    breaks = (np.abs(np.diff(rho)) > params["MAX_P2P_DIST"]) | (dphi > 1.5 * step)
+    dphi, step = beam_steps(theta)
+    breaks = (np.abs(np.diff(rho)) > params["MAX_P2P_DIST"]) | ((step > 0) & (dphi > 1.5 * step))
     lam = params["ADAPTIVE_LAMBDA"]
     if lam is not None:
         p = np.stack([rho * np.cos(theta), rho * np.sin(theta)], axis=1)
@@ -296,12 +319,14 @@ def extract_scan_lines(scan, params=None, range_min: float = 0.0, range_max: flo
     """ExtractLines on a `hw2lib.lidar.Scan`, dropping invalid returns first as ROS LaserScan does.
 
     NaN, inf, zero and negative ranges (and those outside (range_min, range_max]) are dropped and
-    counted in `n_invalid`. A scan with too few valid points yields no lines, not an error.
+    counted in `n_invalid`. A scan with too few valid points yields no lines, not an error. A
+    full-circle scan is first rolled to start at its largest range jump (`start_at_breakpoint`), so
+    `theta`, `rho` of the result are the valid returns in the order used, which `pointIdx` indexes.
     """
     params = line_params(params)
     start = time.perf_counter()
     valid = scan.valid(range_min, range_max)
-    theta, rho = scan.theta[valid], scan.rho[valid]
+    theta, rho = start_at_breakpoint(scan.theta[valid], scan.rho[valid])
     if len(rho) >= params["MIN_POINTS_PER_SEGMENT"]:
         alpha, r, segend, pointIdx = ExtractLines(theta, rho, params)
     else:

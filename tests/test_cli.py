@@ -39,12 +39,18 @@ def test_lines_json_defaults_to_the_committed_scans(capsys):
             assert all(-0.05 <= v <= ROOM_SIZE + 0.05 for v in (x1, y1, x2, y2))
 
 
-def test_lines_flags_change_the_result(capsys):
-    main(["lines", "--json", str(course_scan_paths()[0])])
-    default = json.loads(capsys.readouterr().out)["scans"][0]["n_lines"]
-    main(["lines", "--json", "--threshold", "0.2", "--min-length", "1.0", str(course_scan_paths()[0])])
-    coarse = json.loads(capsys.readouterr().out)["scans"][0]["n_lines"]
-    assert coarse < default
+def _n_lines(capsys, *flags, scan=0):
+    assert main(["lines", "--json", *flags, str(course_scan_paths()[scan])]) == 0
+    return json.loads(capsys.readouterr().out)["scans"][0]["n_lines"]
+
+
+def test_each_flag_reaches_the_algorithm(capsys):
+    default = _n_lines(capsys)
+    assert _n_lines(capsys, "--threshold", "0.2") < default
+    assert _n_lines(capsys, "--min-length", "1.0") < default
+    assert _n_lines(capsys, "--min-points", "30") < default
+    assert _n_lines(capsys, "--max-p2p", "0.05") != default
+    assert _n_lines(capsys, "--adaptive-lambda", "45") != default
 
 
 def test_lines_plot(tmp_path, capsys):
@@ -80,6 +86,26 @@ def test_lines_reports_invalid_returns(tmp_path, capsys):
 def test_bad_parameter_is_an_error():
     result = hw2("lines", "--min-points", "1")
     assert result.returncode == 2 and "MIN_POINTS_PER_SEGMENT" in result.stderr
+    result = hw2("lines", "--adaptive-lambda", "95")
+    assert result.returncode == 2 and "in degrees in (0, 90), got 95" in result.stderr
+
+
+@pytest.mark.parametrize("rows,n_invalid", [(["1,1", "0,2.0"], 0), (["1,1", "0,nan", "0.1,nan", "0.2,inf"], 3)])
+def test_scans_too_small_for_a_line_give_zero_lines(tmp_path, capsys, rows, n_invalid):
+    path = tmp_path / "small.csv"
+    path.write_text("\n".join(rows))
+    assert main(["lines", "--json", str(path)]) == 0
+    scan = json.loads(capsys.readouterr().out)["scans"][0]
+    assert scan["n_lines"] == 0 and scan["n_invalid"] == n_invalid
+
+
+def test_directory_and_binary_inputs(tmp_path):
+    result = hw2("lines", str(tmp_path))
+    assert result.returncode == 2 and "is a directory" in result.stderr
+    binary = tmp_path / "scan.csv"
+    binary.write_bytes(bytes(range(256)))
+    result = hw2("lines", str(binary))
+    assert result.returncode == 2 and "not a text file" in result.stderr
 
 
 def test_data_scans_regenerates_the_committed_bytes():

@@ -18,9 +18,9 @@ from hw2lib.lines import (
     wrap_angle,
 )
 
-# The sparse 90-beam scan needs the range-adaptive breakpoint test to keep one corner point from
-# bridging a box and the wall behind it (see the P2 notebook, part (ii)).
-SCAN_PARAMS = {360: {}, 180: {}, 90: {"ADAPTIVE_LAMBDA": np.deg2rad(30)}}
+# With the handout's parameters one corner return of the sparse 90-beam scan bridges a box and the
+# wall behind it; part (ii) of the handout tunes the knobs per scan (see the P2 notebook).
+SCAN_PARAMS = {360: {}, 180: {}, 90: {"MAX_P2P_DIST": 0.3}}
 
 
 def _polar(points):
@@ -102,6 +102,48 @@ def test_quality_against_the_known_room(shared_data, source, x_r, y_r, n):
     assert q.on_boundary == 1.0, f"segments off the boundary: max error {q.max_error.max():.3f} m"
     assert q.coverage >= 0.90
     assert q.n_bridging == 0
+
+
+def test_handout_parameters_bridge_once_on_the_sparse_scan_and_adaptive_breakpoints_fix_it():
+    scan = read_scan_csv(course_scan_paths()[2])
+    default = extract_scan_lines(scan)
+    assert assess_lines(default.segend, 7, 2, default.theta).n_bridging == 1
+    adaptive = extract_scan_lines(scan, {"ADAPTIVE_LAMBDA": np.deg2rad(30)})
+    q = assess_lines(adaptive.segend, 7, 2, adaptive.theta)
+    assert q.n_bridging == 0 and q.on_boundary == 1.0 and q.coverage >= 0.95
+
+
+def test_clockwise_scans_work_with_and_without_adaptive_breakpoints():
+    for path in course_scan_paths():
+        scan = read_scan_csv(path)
+        cw = Scan(scan.x_r, scan.y_r, scan.theta[::-1], scan.rho[::-1])
+        for params in ({}, {"ADAPTIVE_LAMBDA": np.deg2rad(10)}):
+            ccw_lines, cw_lines = extract_scan_lines(scan, params), extract_scan_lines(cw, params)
+            q_ccw = assess_lines(ccw_lines.segend, scan.x_r, scan.y_r, ccw_lines.theta)
+            q_cw = assess_lines(cw_lines.segend, cw.x_r, cw.y_r, cw_lines.theta)
+            assert q_cw.on_boundary == 1.0 and abs(q_cw.coverage - q_ccw.coverage) < 0.05, (path.name, params)
+            assert abs(cw_lines.n_lines - ccw_lines.n_lines) <= 1
+            if not params:
+                assert q_cw.coverage >= 0.9
+
+
+def test_the_2pi_seam_does_not_cut_a_wall():
+    scan = read_scan_csv(course_scan_paths()[0])
+    results = []
+    for shift in (0, 7, 90, 200):
+        rolled = Scan(scan.x_r, scan.y_r, np.roll(scan.theta, shift), np.roll(scan.rho, shift))
+        lines = extract_scan_lines(rolled)
+        results.append((lines.n_lines, assess_lines(lines.segend, 4, 9, lines.theta).coverage))
+    assert len({n for n, _ in results}) == 1, results
+    assert max(c for _, c in results) - min(c for _, c in results) < 1e-9
+
+
+def test_duplicated_angles_do_not_silence_the_scan():
+    scan = read_scan_csv(course_scan_paths()[1])
+    theta, rho = np.repeat(scan.theta, 2), np.repeat(scan.rho, 2)  # every beam reported twice
+    lines = extract_scan_lines(Scan(5, 5, theta, rho))
+    q = assess_lines(lines.segend, 5, 5, lines.theta)
+    assert lines.n_lines >= 10 and q.coverage >= 0.9
 
 
 def test_default_parameters_are_the_handouts():

@@ -19,7 +19,8 @@ def add_arguments(parser):
                         help="MAX_P2P_DIST: a range jump larger than this pre-splits the scan (m)")
     parser.add_argument("--adaptive-lambda", type=float, default=None, metavar="DEG",
                         help="switch on the range-adaptive breakpoint test of Borges & Aldon (2004) with "
-                             "this incidence angle in degrees (e.g. 30 for sparse scans); off by default")
+                             "this grazing angle in degrees: about 10 for 1-degree beams, 30 for 4-degree "
+                             "beams (larger values cut walls seen at grazing angles); off by default")
     parser.add_argument("--plot", type=Path, default=None, metavar="OUT.png",
                         help="also draw the scans and their segments into this PNG")
 
@@ -30,6 +31,8 @@ def run(args) -> dict:
     from hw2lib.lines import LineParamsError, extract_scan_lines, line_params
 
     paths = args.scans or course_scan_paths()
+    if args.adaptive_lambda is not None and not 0 < args.adaptive_lambda < 90:
+        raise CommandError(f"--adaptive-lambda is an angle in degrees in (0, 90), got {args.adaptive_lambda}")
     try:
         params = line_params({
             "LINE_POINT_DIST_THRESHOLD": args.threshold, "MIN_POINTS_PER_SEGMENT": args.min_points,
@@ -39,12 +42,14 @@ def run(args) -> dict:
         raise CommandError(str(err)) from None
     results, extracted = [], []
     for path in paths:
-        if not Path(path).is_file():
+        if not Path(path).exists():
             raise CommandError(f"{path}: no such scan file")
         try:
             scan = read_scan_csv(path)
         except ScanFormatError as err:
             raise CommandError(str(err)) from None
+        if not extracted:  # warm-up, so "seconds" is the steady-state cost, not numpy's first calls
+            extract_scan_lines(scan, params)
         lines = extract_scan_lines(scan, params)
         extracted.append(lines)
         results.append({
