@@ -19,11 +19,24 @@ def test_notebook_committed_without_outputs(path):
     assert not dirty, f"{path.name}: cells {dirty} have outputs or execution counts; strip them"
 
 
-def test_every_notebook_ends_parts_with_checks():
-    for path in NOTEBOOKS:
-        sources = ["".join(c["source"]) for c in json.loads(path.read_text())["cells"]
-                   if c["cell_type"] == "code"]
-        assert any("assert" in s for s in sources), f"{path.name} has no check cell"
+def _sections(path):
+    """(title, code sources) of each '## ' section of a notebook."""
+    sections = []
+    for cell in json.loads(path.read_text())["cells"]:
+        source = "".join(cell["source"])
+        if cell["cell_type"] == "markdown":
+            sections += [(line[3:].strip(), []) for line in source.splitlines() if line.startswith("## ")]
+        elif sections:
+            sections[-1][1].append(source)
+    return sections
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_every_part_of_a_notebook_ends_with_a_check(path):
+    sections = [(title, code) for title, code in _sections(path) if code and title != "Key figures"]
+    assert sections, f"{path.name} has no '## ' sections with code"
+    unchecked = [title for title, code in sections if not any("assert" in src for src in code)]
+    assert not unchecked, f"{path.name}: sections without a check cell: {unchecked}"
 
 
 def test_ruff_clean():
