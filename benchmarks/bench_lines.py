@@ -79,7 +79,11 @@ def main():
         print(f"{n:>7} {ours_s * 1e6:>11.0f} {ref_s * 1e6:>17.0f} {ref_s / ours_s:>8.1f}x {len(ours[0]):>6}"
               f" {str(same):>11} {slope:>6}")
         previous = (n, ours_s)
-    print("\ntarget: under 1000 us for a 360-beam scan; slope per size step should stay near 1 (n log n)")
+        if n == 360:
+            target_360 = ours_s
+    verdict = "met" if target_360 < 1e-3 else "MISSED (a loaded machine inflates this; rerun when idle)"
+    print(f"\ntarget under 1000 us for a 360-beam scan: {target_360 * 1e6:.0f} us, {verdict}")
+    print("growth: the slope per size step should stay near 1 (n log n), never well above it")
 
 
 if __name__ == "__main__":

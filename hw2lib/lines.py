@@ -106,10 +106,11 @@ def _split_index(dist: np.ndarray, params: Mapping) -> int:
     tol = params["LINE_POINT_DIST_THRESHOLD"]
     m = params["MIN_POINTS_PER_SEGMENT"]
     n = len(dist)
-    inner = dist[m:n - m + 1]  # a split at k makes the pieces [0, k) and [k, n)
-    if inner.size and inner.max() > tol:
-        return int(np.argmax(inner)) + m
-    k = int(np.argmax(dist))
+    if n - 2 * m + 1 > 0:  # a split at k makes the pieces [0, k) and [k, n)
+        k = int(dist[m:n - m + 1].argmax()) + m
+        if dist[k] > tol:
+            return k
+    k = int(dist.argmax())
     if dist[k] <= tol or n < 2:
         return -1
     return min(max(k, 1), n - 1)
@@ -133,12 +134,12 @@ class _PointSums:
     def __init__(self, theta, rho):
         self.x = rho * np.cos(theta)
         self.y = rho * np.sin(theta)
-        terms = np.stack([self.x, self.y, self.x**2 - self.y**2, 2 * self.x * self.y])
-        self.prefix = np.concatenate([np.zeros((4, 1)), np.cumsum(terms, axis=1)], axis=1)
+        terms = np.stack([self.x, self.y, self.x**2 - self.y**2, 2 * self.x * self.y], axis=1)
+        self.prefix = np.concatenate([np.zeros((1, 4)), np.cumsum(terms, axis=0)]).tolist()
 
     def fit(self, i, j):
-        s = (self.prefix[:, j] - self.prefix[:, i]).tolist()
-        return line_from_sums(j - i, *s)
+        a, b = self.prefix[i], self.prefix[j]
+        return line_from_sums(j - i, b[0] - a[0], b[1] - a[1], b[2] - a[2], b[3] - a[3])
 
     def split(self, i, j, alpha, r, params) -> int:
         dist = np.abs(self.x[i:j] * np.cos(alpha) + self.y[i:j] * np.sin(alpha) - r)
