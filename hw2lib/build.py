@@ -40,14 +40,15 @@ def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800) -> dict:
 
 
 def summary_table(runs: list[dict], figures: dict) -> str:
-    lines = []
+    width = max([len(k) for f in figures.values() for k in f] + [28])
+    lines = [f"{'notebook / key figure':<{width + 4}} {'value':>10}", "-" * (width + 16)]
     for run in runs:
         status = "ok" if run["ok"] else f"FAILED ({run['error']})"
-        lines.append(f"{run['notebook']:<32} {run['seconds']:>7.1f} s  {status}")
+        lines.append(f"{run['notebook']:<{width + 4}} {run['seconds']:>8.1f} s  {status}")
         problem = run["notebook"].split("_")[0]
         for key, value in figures.get(problem, {}).items():
-            shown = f"{value:.4g}" if isinstance(value, float) else value
-            lines.append(f"    {key:<40} {shown}")
+            shown = f"{value:.4g}" if isinstance(value, float) else str(value)
+            lines.append(f"    {key:<{width}} {shown:>10}")
     return "\n".join(lines)
 
 
