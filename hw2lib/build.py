@@ -31,7 +31,10 @@ def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800) -> dict:
     try:
         client.execute()
     except Exception as err:  # the executed notebook, with its traceback, is still written
-        error = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
+        if hasattr(err, "ename"):  # nbclient's CellExecutionError: name the error the cell raised
+            error = f"{err.ename}: {err.evalue}"
+        else:
+            error = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
     seconds = time.perf_counter() - start
     nbformat.write(nb, out_dir / path.name)
     html, _ = HTMLExporter(embed_images=True).from_notebook_node(nb)
@@ -56,6 +59,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=REPO_ROOT / "build")
     parser.add_argument("--only", nargs="*", help="problem prefixes to run, e.g. P1 P2")
+    parser.add_argument("--notebooks", type=Path, default=NOTEBOOK_DIR, help="folder of P*.ipynb notebooks")
     args = parser.parse_args(argv)
 
     out_dir = args.out.resolve()
@@ -64,7 +68,10 @@ def main(argv=None) -> int:
     os.environ["HW2_SUMMARY_DIR"] = str(summary_dir)
     os.environ.setdefault("MPLBACKEND", "Agg")
 
-    notebooks = sorted(NOTEBOOK_DIR.glob("P*.ipynb"))
+    notebooks = sorted(args.notebooks.glob("P*.ipynb"))
+    if not notebooks:
+        print(f"no notebooks P*.ipynb in {args.notebooks}", file=sys.stderr)
+        return 2
     if args.only:
         notebooks = [nb for nb in notebooks if nb.name.split("_")[0] in args.only]
     runs = []

@@ -1,0 +1,44 @@
+"""`python -m hw2lib.build` (what `make run` calls) and key-figure recording."""
+
+import json
+
+import nbformat
+
+from hw2lib import build
+from hw2lib.report import key_figures
+
+
+def _notebook(path, source):
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(source)]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(nb, path)
+
+
+def test_build_executes_writes_html_and_collects_figures(tmp_path, capsys):
+    src = tmp_path / "nbs"
+    src.mkdir()
+    _notebook(src / "P9_demo.ipynb", "from hw2lib.report import key_figures\nkey_figures('P9', {'answer': 42})")
+    _notebook(src / "P8_broken.ipynb", "raise ValueError('wrong answer')")
+    out = tmp_path / "build"
+    status = build.main(["--out", str(out), "--notebooks", str(src)])
+    assert status == 1  # one notebook failed, and the run says so
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["figures"] == {"P9": {"answer": 42}}
+    runs = {r["notebook"]: r for r in summary["notebooks"]}
+    assert runs["P9_demo.ipynb"]["ok"] and not runs["P8_broken.ipynb"]["ok"]
+    assert "ValueError" in runs["P8_broken.ipynb"]["error"]
+    assert (out / "P9_demo.html").read_text().count("<html") == 1
+    executed = nbformat.read(out / "P9_demo.ipynb", as_version=4)
+    assert executed.cells[0].outputs, "executed notebook keeps its outputs"
+    printed = capsys.readouterr().out
+    assert "answer" in printed and "FAILED" in printed
+
+
+def test_key_figures_without_a_build_only_displays(tmp_path, monkeypatch):
+    monkeypatch.delenv("HW2_SUMMARY_DIR", raising=False)
+    table = key_figures("P7", {"rms": 0.5})
+    assert "rms" in repr(table) and "<table>" in table._repr_html_()
+    monkeypatch.setenv("HW2_SUMMARY_DIR", str(tmp_path))
+    key_figures("P7", {"rms": 0.5})
+    assert json.loads((tmp_path / "P7.json").read_text()) == {"rms": 0.5}
