@@ -21,7 +21,8 @@ Steps, one function each (the handout's names are kept):
     transformWorld2{Norm,Pix}Image{Undist,Dist}   the forward model (eq. 1, 11, 12)
     estimateRadialDistortion       k = [k1, k2] by linear least squares (Sec. 3.3, eq. 13)
     refineCalibration              maximum likelihood over A, k, every R, t (Sec. 3.3-3.4, eq. 14)
-    undistortImage                 resample an image to remove distortion
+    undistortImage(s)              resample an image to remove distortion (Figure 4: into the same A)
+    undistortPoints, line_fit      where corners land after undistortion; how straight their rows are
     writeCalibrationYaml           ROS camera_calibration YAML
 
 `calibrate` runs them in order, with per-view reprojection RMS and outlier views flagged and left
@@ -573,7 +574,9 @@ def calibrate_opencv(corners, n_cols: int, n_rows: int, square: float, image_siz
 # ----------------------------------------------------------------------------------------------
 
 def ideal_camera(A: np.ndarray, image_size) -> np.ndarray:
-    """A square-pixel, zero-skew camera with the principal point at the image centre, f = mean(fx, fy)."""
+    """A square-pixel, zero-skew camera with the principal point at the image centre, f = mean(fx, fy).
+
+    Not Figure 4's target camera (that is A itself); an example of another A_new for `undistortImage`."""
     w, h = image_size
     f = (A[0, 0] + A[1, 1]) / 2
     return np.array([[f, 0, (w - 1) / 2], [0, f, (h - 1) / 2], [0, 0, 1.0]])
@@ -583,7 +586,8 @@ def undistortion_map(A, dist_k, image_size, A_new=None):
     """Source pixel (map_u, map_v), each (h, w), for every pixel of the undistorted image.
 
     Output pixel [u v 1] -> normalised [x y 1] = A_new^-1 [u v 1] -> distorted (eq. 11) -> A (eq. 12).
-    A_new defaults to A (as cv2.undistort).
+    A_new defaults to A (as cv2.undistort). Values within 1e-9 of a whole pixel are snapped to it, so
+    that k = 0 with A_new = A maps every pixel exactly onto itself.
     """
     w, h = image_size
     A_new = np.asarray(A if A_new is None else A_new, float)
@@ -591,23 +595,29 @@ def undistortion_map(A, dist_k, image_size, A_new=None):
     y = (v - A_new[1, 2]) / A_new[1, 1]
     x = (u - A_new[0, 2] - A_new[0, 1] * y) / A_new[0, 0]
     x_br, y_br = distort_normalised(x, y, dist_k)
-    return A[0, 0] * x_br + A[0, 1] * y_br + A[0, 2], A[1, 1] * y_br + A[1, 2]
+    maps = []
+    for m in (A[0, 0] * x_br + A[0, 1] * y_br + A[0, 2], A[1, 1] * y_br + A[1, 2]):
+        whole = np.rint(m)
+        maps.append(np.where(np.abs(m - whole) < 1e-9, whole, m))
+    return maps[0], maps[1]
 
 
 def undistortImage(image: np.ndarray, A, dist_k, A_new=None) -> np.ndarray:
-    """The image as an ideal pinhole camera A_new would see it: bilinear resampling of
-    `undistortion_map`, pixels that map outside the source set to 0 (as cv2.undistort)."""
+    """The image as an ideal pinhole camera A_new (default A) would see it: bilinear resampling of
+    `undistortion_map`; pixels whose source lies outside the image (0 <= u <= w-1, 0 <= v <= h-1) are
+    set to 0 (as cv2.undistort). With k = 0 and A_new = A the output is the input, exactly."""
     img = np.asarray(image, float)
     h, w = img.shape[:2]
     map_u, map_v = undistortion_map(A, dist_k, (w, h), A_new)
-    u0, v0 = np.floor(map_u).astype(int), np.floor(map_v).astype(int)
+    inside = (map_u >= 0) & (map_v >= 0) & (map_u <= w - 1) & (map_v <= h - 1)
+    # the cell's top-left pixel; on the last row / column use the cell before it, with fraction 1
+    u0 = np.clip(np.floor(map_u), 0, w - 2).astype(int)
+    v0 = np.clip(np.floor(map_v), 0, h - 2).astype(int)
     a, b = map_u - u0, map_v - v0
-    inside = (u0 >= 0) & (v0 >= 0) & (u0 < w - 1) & (v0 < h - 1)
-    u0c, v0c = np.clip(u0, 0, w - 2), np.clip(v0, 0, h - 2)
     if img.ndim == 3:
         a, b, inside = a[..., None], b[..., None], inside[..., None]
-    out = ((1 - a) * (1 - b) * img[v0c, u0c] + a * (1 - b) * img[v0c, u0c + 1]
-           + (1 - a) * b * img[v0c + 1, u0c] + a * b * img[v0c + 1, u0c + 1])
+    out = ((1 - a) * (1 - b) * img[v0, u0] + a * (1 - b) * img[v0, u0 + 1]
+           + (1 - a) * b * img[v0 + 1, u0] + a * b * img[v0 + 1, u0 + 1])
     out = np.where(inside, out, 0.0)
     if np.issubdtype(np.asarray(image).dtype, np.integer):
         return np.clip(np.rint(out), 0, 255).astype(np.asarray(image).dtype)
@@ -615,16 +625,41 @@ def undistortImage(image: np.ndarray, A, dist_k, A_new=None) -> np.ndarray:
 
 
 def undistortImages(images, A, dist_k, A_new=None):
-    """For each image the triple of the handout's Figure 4: (original, undistorted with A only,
-    undistorted with A and k). 'A only' resamples to A_new with k = 0 (only the linear part changes);
-    A_new defaults to `ideal_camera(A)` so that both corrections are visible."""
-    out = []
-    for image in images:
-        h, w = np.asarray(image).shape[:2]
-        A_out = ideal_camera(A, (w, h)) if A_new is None else A_new
-        out.append((image, undistortImage(image, A, [0.0, 0.0], A_out),
-                    undistortImage(image, A, dist_k, A_out)))
-    return out
+    """For each image the triple of the handout's Figure 4: (original, undistorted with A only (k = 0),
+    undistorted with A and k), both resampled into the camera A_new, which defaults to A itself (as the
+    course's cv2.getOptimalNewCameraMatrix / cv2.undistort use). With A_new = A the A-only panel is the
+    original exactly: A alone is a linear change of pixel coordinates that the same A undoes, so only
+    the distortion k changes the image."""
+    return [(image, undistortImage(image, A, [0.0, 0.0], A_new), undistortImage(image, A, dist_k, A_new))
+            for image in images]
+
+
+def undistortPoints(points, A, dist_k, A_new=None, iterations: int = 50) -> np.ndarray:
+    """Where pixels (N, 2) of the distorted image land in the undistorted one (camera A_new, default
+    A): the inverse of `undistortion_map`, as cv2.undistortPoints with P = A_new. Eq. (11) is inverted
+    by fixed-point iteration x = x_br / (1 + k1 r^2 + k2 r^4)."""
+    p = np.asarray(points, float).reshape(-1, 2)
+    A_new = np.asarray(A if A_new is None else A_new, float)
+    y_br = (p[:, 1] - A[1, 2]) / A[1, 1]
+    x_br = (p[:, 0] - A[0, 2] - A[0, 1] * y_br) / A[0, 0]
+    x, y = x_br.copy(), y_br.copy()
+    for _ in range(iterations):
+        r2 = x * x + y * y
+        D = 1 + dist_k[0] * r2 + dist_k[1] * r2 * r2
+        x, y = x_br / D, y_br / D
+    return np.column_stack([A_new[0, 0] * x + A_new[0, 1] * y + A_new[0, 2], A_new[1, 1] * y + A_new[1, 2]])
+
+
+def line_fit(points):
+    """Total-least-squares straight line through points (N, 2): (centroid, unit direction, signed
+    perpendicular distances (N,) of the points from the line). A row of corners of a board seen by a
+    pinhole camera lies on a line; lens distortion bends it."""
+    p = np.asarray(points, float).reshape(-1, 2)
+    c = p.mean(axis=0)
+    _, _, Vt = np.linalg.svd(p - c)
+    d = Vt[0]
+    normal = np.array([-d[1], d[0]])
+    return c, d, (p - c) @ normal
 
 
 def calibration_yaml_dict(A, dist_k, image_size, camera_name: str = "camera") -> dict:

@@ -129,24 +129,62 @@ def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, 
     return ax.figure
 
 
-def plotUndistortionTriples(triples, titles=None):
-    """Figure 4: per image, original / undistorted with A only / undistorted with A and k."""
+def outer_corner_lines(corners, n_cols: int, n_rows: int):
+    """The corner rows and columns on the border of the grid (first / last row, first / last column),
+    each an (n, 2) array of pixels: the lines Figure 4 fits."""
+    g = np.asarray(corners, float).reshape(n_rows, n_cols, 2)
+    return [g[0], g[-1], g[:, 0], g[:, -1]]
+
+
+def plotUndistortionTriples(triples, titles=None, corners=None, A=None, dist_k=None, n_cols: int = 7,
+                            n_rows: int = 9, A_new=None, exaggerate: float = 20.0):
+    """Figure 4: per image, original / undistorted with A only (k = 0) / undistorted with A and k.
+
+    With `corners` (per image, the corners detected in the original, (n_rows * n_cols, 2)) and the
+    calibration A, dist_k: in each panel the outer corner rows and columns are moved to where that
+    panel puts them (`undistortPoints`, k = 0 for the middle panel), a straight line is fitted through
+    each (orange), and the corners are drawn off their line `exaggerate` times further than they are
+    (cyan). In the original the rows bow (lens distortion); undistorted with A and k they lie on their
+    lines up to the corner noise. Each title gives the largest distance of a corner from its line.
+    """
+    from hw2lib.calibration import line_fit, undistortPoints
+
     n = len(triples)
-    fig, axes = plt.subplots(n, 3, figsize=(12, 3.5 * n), squeeze=False)
+    fig, axes = plt.subplots(n, 3, figsize=(12, 3.9 * n), squeeze=False)
     heads = ["original", "undistorted, A only (k = 0)", "undistorted, A and k"]
     for i, triple in enumerate(triples):
+        panel_corners = [None] * 3
+        if corners is not None:
+            c = np.asarray(corners[i], float)
+            panel_corners = [c, undistortPoints(c, A, [0.0, 0.0], A_new), undistortPoints(c, A, dist_k, A_new)]
         for j, image in enumerate(triple):
             ax = axes[i, j]
             ax.imshow(image, cmap="gray", vmin=0, vmax=255)
             h, w = np.asarray(image).shape[:2]
-            for frac in (0.1, 0.5, 0.9):  # straight guide lines: straight edges should follow them
-                ax.axhline(frac * (h - 1), color="tab:orange", lw=0.5)
-                ax.axvline(frac * (w - 1), color="tab:orange", lw=0.5)
+            head = heads[j]
+            if panel_corners[j] is not None:
+                worst = 0.0
+                for line in outer_corner_lines(panel_corners[j], n_cols, n_rows):
+                    centre, d, off = line_fit(line)
+                    s = (line - centre) @ d
+                    ends = centre + np.outer([s.min() - 10, s.max() + 10], d)
+                    ax.plot(ends[:, 0], ends[:, 1], "-", color="tab:orange", lw=0.9)
+                    normal = np.array([-d[1], d[0]])
+                    bent = centre + np.outer(s, d) + exaggerate * np.outer(off, normal)
+                    ax.plot(bent[:, 0], bent[:, 1], ".-", color="tab:cyan", lw=0.7, ms=2.5)
+                    worst = max(worst, float(np.abs(off).max()))
+                head += f"\ncorners off the fitted lines: max {worst:.2f} px"
+            ax.set_xlim(-0.5, w - 0.5)
+            ax.set_ylim(h - 0.5, -0.5)
             name = f"{titles[i]}: " if titles else ""
-            ax.set_title(name + heads[j], fontsize=9)
+            ax.set_title(name + head, fontsize=9)
             ax.set_xticks([])
             ax.set_yticks([])
-    fig.suptitle("Figure 4: undistortion")
+    title = "Figure 4: undistortion"
+    if corners is not None:
+        title += (f" (orange: straight lines fitted to the outer corner rows and columns; cyan: the corners, "
+                  f"their distance from the line x {exaggerate:g})")
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
 

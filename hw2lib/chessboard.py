@@ -6,9 +6,12 @@ distortion (eq. 11-12 of Zhang 2000, the same model as OpenCV's k1, k2),
 
     x_d = x (1 + k1 r^2 + k2 r^4),   u = fx x_d + cx,   v = fy y_d + cy,
 
-with defocus blur, uneven lighting and sensor noise. Each image is rendered by inverse mapping: every
-pixel is supersampled, its sub-samples are undistorted to normalised rays and intersected with the
-board plane (the inverse of H = [r1 r2 t]), and the board's albedo is looked up there.
+with what makes a real camera's corners noisy: uneven lighting and vignetting, defocus blur, a little
+motion blur, shot and read noise, and JPEG-like 8 x 8 DCT quantisation. Each image is rendered by
+inverse mapping: every pixel is supersampled, its sub-samples are undistorted to normalised rays and
+intersected with the board plane (the inverse of H = [r1 r2 t]), and the board's albedo is looked up
+there. The detected corners end up about 0.2 px RMS from the true ones (the real Astra set: about
+0.9 px reprojection RMS).
 
 The board carries one small white disc in the black square between corners 0, 1, n_cols and
 n_cols + 1. A 7 x 9 board (8 x 10 squares) looks the same turned by 180 degrees, so OpenCV alone
@@ -39,8 +42,20 @@ K_TRUE = np.array([[512.0, 0.0, 328.5],
                    [0.0, 0.0, 1.0]])
 DIST_K_TRUE = np.array([0.12, -0.03])
 N_VIEWS = 20
-NOISE_SIGMA = 1.5  # grey levels, Gaussian sensor noise
 SUPERSAMPLE = 3  # sub-samples per pixel side
+# Imaging defects, tuned so that the detected corners are ~0.2 px RMS from the truth.
+LIGHT_SCALE = 0.6  # exposure: white paper at about 100-160 grey levels, black at 10-20
+VIGNETTING = (0.2, 0.4)  # fraction of light lost in the image corners, per view uniform in this range
+MOTION_BLUR_PX = (1.0, 2.5)  # length of a straight motion-blur streak, any direction
+READ_NOISE = 6.0  # grey levels, Gaussian
+SHOT_NOISE_GAIN = 0.25  # shot noise variance per grey level of signal
+JPEG_QUALITY = 60  # JPEG-like quantisation of 8 x 8 DCT blocks (IJG luminance table)
+
+# The JPEG standard's luminance quantisation table (quality 50).
+_JPEG_Q50 = np.array([[16, 11, 10, 16, 24, 40, 51, 61], [12, 12, 14, 19, 26, 58, 60, 55],
+                      [14, 13, 16, 24, 40, 57, 69, 56], [14, 17, 22, 29, 51, 87, 80, 62],
+                      [18, 22, 37, 56, 68, 109, 103, 77], [24, 35, 55, 64, 81, 104, 113, 92],
+                      [49, 64, 78, 87, 103, 121, 120, 101], [72, 92, 95, 98, 112, 100, 103, 99]], float)
 
 ALBEDO_BLACK, ALBEDO_WHITE = 0.10, 0.82
 MARKER_RADIUS = 0.16  # in squares
@@ -160,9 +175,48 @@ def _smooth_field(rng, image_size, cells=(4, 3), lo=0.0, hi=1.0):
     return cv2.resize(coarse, (w, h), interpolation=cv2.INTER_CUBIC).astype(float)
 
 
+def jpeg_like(image: np.ndarray, quality: int = JPEG_QUALITY) -> np.ndarray:
+    """JPEG's lossy step on a grey float image: 8 x 8 block DCT, coefficients rounded to multiples of
+    the luminance table scaled for `quality` (IJG scaling), inverse DCT. Pure numpy/scipy, so the same
+    on every machine (no libjpeg version in the loop)."""
+    from scipy.fft import dctn, idctn
+
+    scale = 5000 / quality if quality < 50 else 200 - 2 * quality
+    q = np.clip(np.floor((_JPEG_Q50 * scale + 50) / 100), 1, 255)
+    h, w = image.shape
+    H, W = -(-h // 8) * 8, -(-w // 8) * 8
+    padded = np.pad(image - 128.0, ((0, H - h), (0, W - w)), mode="edge")
+    blocks = padded.reshape(H // 8, 8, W // 8, 8).transpose(0, 2, 1, 3)
+    c = np.rint(dctn(blocks, axes=(2, 3), norm="ortho") / q) * q
+    out = idctn(c, axes=(2, 3), norm="ortho").transpose(0, 2, 1, 3).reshape(H, W) + 128.0
+    return out[:h, :w]
+
+
+def motion_blur_kernel(length: float, angle: float) -> np.ndarray:
+    """Normalised kernel of a straight streak `length` px long at `angle` (bilinear splats)."""
+    n = 2 * int(np.ceil(length / 2)) + 3
+    kernel = np.zeros((n, n))
+    c = n // 2
+    for s in np.linspace(-length / 2, length / 2, 41):
+        x, y = c + s * np.cos(angle), c + s * np.sin(angle)
+        x0, y0 = int(np.floor(x)), int(np.floor(y))
+        a, b = x - x0, y - y0
+        kernel[y0, x0] += (1 - a) * (1 - b)
+        kernel[y0, x0 + 1] += a * (1 - b)
+        kernel[y0 + 1, x0] += (1 - a) * b
+        kernel[y0 + 1, x0 + 1] += a * b
+    return kernel / kernel.sum()
+
+
 def render_view(R, t, rays, rng: np.random.Generator, image_size=IMAGE_SIZE, n_cols=N_COLS,
-                n_rows=N_ROWS, square=SQUARE, noise_sigma=NOISE_SIGMA, blur_sigma=0.8):
-    """One grey uint8 image of the board at pose (R, t), given the sub-sample rays of the camera."""
+                n_rows=N_ROWS, square=SQUARE, blur_sigma=0.8, read_noise=READ_NOISE,
+                shot_noise_gain=SHOT_NOISE_GAIN, jpeg_quality: int | None = JPEG_QUALITY):
+    """One grey uint8 image of the board at pose (R, t), given the sub-sample rays of the camera.
+
+    Albedo x light (a bright spot, a smooth field, vignetting), defocus (Gaussian, `blur_sigma`),
+    motion blur (random streak of MOTION_BLUR_PX), noise of variance read_noise^2 + gain x signal,
+    then JPEG-like quantisation (`jpeg_quality`, None to skip).
+    """
     x, y = rays
     Hn = np.column_stack([R[:, 0], R[:, 1], t])  # normalised image <- world plane (Zhang eq. 2)
     Hinv = np.linalg.inv(Hn)
@@ -177,8 +231,15 @@ def render_view(R, t, rays, rng: np.random.Generator, image_size=IMAGE_SIZE, n_c
     vv, uu = np.mgrid[0:h, 0:w]
     spot = np.exp(-((uu - cx) ** 2 + (vv - cy) ** 2) / (2 * (0.6 * w) ** 2))
     light = 175 + 90 * spot + 30 * (_smooth_field(rng, image_size) - 0.5)
+    r2 = ((uu - (w - 1) / 2) ** 2 + (vv - (h - 1) / 2) ** 2) / (((w - 1) / 2) ** 2 + ((h - 1) / 2) ** 2)
+    light = LIGHT_SCALE * light * (1 - rng.uniform(*VIGNETTING) * r2)
     image = cv2.GaussianBlur(albedo * light, (0, 0), blur_sigma)
-    image = image + rng.normal(0.0, noise_sigma, size=image.shape)
+    streak = motion_blur_kernel(rng.uniform(*MOTION_BLUR_PX), rng.uniform(0, np.pi))
+    image = cv2.filter2D(image, -1, streak, borderType=cv2.BORDER_REFLECT)
+    sigma = np.sqrt(read_noise ** 2 + shot_noise_gain * np.clip(image, 0, None))
+    image = image + sigma * rng.normal(size=image.shape)
+    if jpeg_quality:
+        image = jpeg_like(np.clip(image, 0, 255), jpeg_quality)
     return np.clip(np.rint(image), 0, 255).astype(np.uint8)
 
 
@@ -207,7 +268,10 @@ def write_dataset(seed: int = 0, out_dir: str | Path | None = None, n_views: int
         views.append({"file": name, "R": R.tolist(), "t": t.tolist(), "blur_sigma": blur,
                       "corners_px": uv.tolist()})
     truth = {"seed": seed, "image_size": list(IMAGE_SIZE), "corners": [n_cols, n_rows], "square": square,
-             "K": K_TRUE.tolist(), "dist_k": DIST_K_TRUE.tolist(), "noise_sigma_grey": NOISE_SIGMA,
+             "K": K_TRUE.tolist(), "dist_k": DIST_K_TRUE.tolist(),
+             "imaging": {"light_scale": LIGHT_SCALE, "vignetting": list(VIGNETTING),
+                         "motion_blur_px": list(MOTION_BLUR_PX), "read_noise_grey": READ_NOISE,
+                         "shot_noise_gain": SHOT_NOISE_GAIN, "jpeg_quality": JPEG_QUALITY},
              "marker": "white disc in the black square between corners 0, 1, n_cols, n_cols+1",
              "views": views}
     (out / "ground_truth.json").write_text(json.dumps(truth, indent=1) + "\n")
@@ -293,10 +357,11 @@ def order_corners(corners: np.ndarray, n_cols: int, n_rows: int, image: np.ndarr
     1. Right-handed: in the image (u right, v down) the row direction X turned clockwise must give the
        column direction Y, i.e. det[dX dY] > 0, as for a printed face seen from the front. Otherwise
        the rows are reversed along X.
-    2. The 180-degree ambiguity: if the square at the far end (between the last two corners of the
-       last two rows) holds the marker disc rather than the square at corner 0, turn the grid round.
-       `marker_score` compares a square's centre with a ring around it, so this works whatever the
-       colours of the two end squares (boards with an odd or even number of squares).
+    2. The turn ambiguity: a 7 x 9 board (8 x 10 squares) looks the same turned by 180 degrees, a square
+       board (n_cols == n_rows) by 90 degrees too, and OpenCV may start at any of its ends. Of the grid's
+       rotations (two, or four for a square board, all right-handed) the one with the marker disc in
+       the square at corner 0 is kept. `marker_score` compares a square's centre with a ring around
+       it, so this works whatever the colours of the end squares (odd or even numbers of squares).
 
     Returns (corners (n_rows * n_cols, 2), how) with how "marker" or "unmarked".
     """
@@ -307,37 +372,74 @@ def order_corners(corners: np.ndarray, n_cols: int, n_rows: int, image: np.ndarr
         grid = grid[:, ::-1]
     how = "unmarked"
     if image is not None:
-        first = marker_score(image, grid[0:2, 0:2])
-        last = marker_score(image, grid[-2:, -2:][::-1, ::-1])
-        best = max(first, last)
-        if best > 12 and abs(first - last) > 0.5 * best:
+        if n_cols == n_rows:  # rot90 of the index grid keeps it right-handed
+            candidates = [np.rot90(grid, q, axes=(0, 1)) for q in range(4)]
+        else:
+            candidates = [grid, grid[::-1, ::-1]]
+        scores = np.array([marker_score(image, g[0:2, 0:2]) for g in candidates])
+        order = np.argsort(scores)[::-1]
+        best, second = scores[order[0]], scores[order[1]]
+        if best > 12 and best - second > 0.5 * best:
             how = "marker"
-            if last > first:
-                grid = grid[::-1, ::-1]
-    return grid.reshape(-1, 2), how
+            grid = candidates[order[0]]
+    return np.ascontiguousarray(grid).reshape(-1, 2), how
 
 
-def find_corners(image: np.ndarray, n_cols: int = N_COLS, n_rows: int = N_ROWS):
-    """Inner corners of a chessboard to sub-pixel accuracy, ordered (`order_corners`); None if absent.
+def grid_misfit(corners: np.ndarray, n_cols: int, n_rows: int) -> float:
+    """How far detected corners are from a plane's grid: the largest distance of a corner from the
+    best homography of the ideal grid, in units of the median corner spacing.
 
-    findChessboardCorners (adaptive threshold, normalised image; findChessboardCornersSB as a
-    fallback), then cornerSubPix with a window scaled to the corner spacing.
+    Lens distortion and noise leave a few hundredths to a tenth (the Astra set: at most 0.10); a grid
+    that OpenCV put together wrongly (a corner taken from the next square) is off by half a spacing
+    or more.
     """
-    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
-    found, corners = cv2.findChessboardCorners(image, (n_cols, n_rows), flags=flags)
-    if not found:
-        found, corners = cv2.findChessboardCornersSB(image, (n_cols, n_rows),
-                                                     flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
-        if not found:
-            return None, "chessboard not found"
-    corners = corners.reshape(-1, 2).astype(np.float32)
+    c = np.asarray(corners, float).reshape(-1, 2)
+    X, Y = np.meshgrid(np.arange(n_cols, dtype=float), np.arange(n_rows, dtype=float))
+    H, _ = cv2.findHomography(np.column_stack([X.ravel(), Y.ravel()]), c, 0)
+    if H is None:
+        return float("inf")
+    p = cv2.perspectiveTransform(np.column_stack([X.ravel(), Y.ravel()]).reshape(-1, 1, 2), H).reshape(-1, 2)
+    g = c.reshape(n_rows, n_cols, 2)
+    steps = np.r_[np.linalg.norm(np.diff(g, axis=0), axis=2).ravel(),
+                  np.linalg.norm(np.diff(g, axis=1), axis=2).ravel()]
+    return float(np.linalg.norm(p - c, axis=1).max() / max(np.median(steps), 1e-9))
+
+
+MAX_GRID_MISFIT = 0.25  # `grid_misfit` above this: a misassembled grid
+
+
+def _refine(image: np.ndarray, corners: np.ndarray, n_cols: int, n_rows: int) -> np.ndarray:
+    """cornerSubPix with a window scaled to the corner spacing (a third of it, 3-11 px half-width)."""
+    corners = np.asarray(corners, np.float32).reshape(-1, 2)
     grid = corners.reshape(n_rows, n_cols, 2)
     spacing = min(np.linalg.norm(np.diff(grid, axis=0), axis=2).min(),
                   np.linalg.norm(np.diff(grid, axis=1), axis=2).min())
     half = int(np.clip(round(0.33 * spacing), 3, 11))
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-3)
     corners = cv2.cornerSubPix(image, corners.reshape(-1, 1, 2), (half, half), (-1, -1), criteria)
-    return order_corners(corners.reshape(-1, 2).astype(float), n_cols, n_rows, image)
+    return corners.reshape(-1, 2).astype(float)
+
+
+def find_corners(image: np.ndarray, n_cols: int = N_COLS, n_rows: int = N_ROWS):
+    """Inner corners of a chessboard to sub-pixel accuracy, ordered (`order_corners`); None if absent.
+
+    findChessboardCorners (adaptive threshold, normalised image), then cornerSubPix with a window
+    scaled to the corner spacing. findChessboardCornersSB is the fallback when the first finds nothing
+    or a grid that is not a plane's (`grid_misfit`; it happens on small, steeply tilted, noisy boards).
+    """
+    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+    found, corners = cv2.findChessboardCorners(image, (n_cols, n_rows), flags=flags)
+    if found:
+        corners = _refine(image, corners, n_cols, n_rows)
+        if grid_misfit(corners, n_cols, n_rows) <= MAX_GRID_MISFIT:
+            return order_corners(corners, n_cols, n_rows, image)
+    found, corners = cv2.findChessboardCornersSB(image, (n_cols, n_rows), flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
+    if not found:
+        return None, "chessboard not found"
+    corners = _refine(image, corners, n_cols, n_rows)
+    if grid_misfit(corners, n_cols, n_rows) > MAX_GRID_MISFIT:
+        return None, "chessboard found but its corners do not form a plane's grid (misdetection)"
+    return order_corners(corners, n_cols, n_rows, image)
 
 
 @dataclass
@@ -355,13 +457,19 @@ class Detections:
 def detect_folder(directory: str | Path, n_cols: int = N_COLS, n_rows: int = N_ROWS) -> Detections:
     """Find the board in every image of a folder. Boards not found are skipped and named, not fatal.
 
-    ChessboardError for: no images, an unreadable file, images of different sizes.
+    A file that cannot be decoded is skipped too ("not a readable image"). ChessboardError for: no
+    images, no readable image at all, images of different sizes. (Whether enough views are left is
+    the caller's question: `calibrate` and `hw2 calibrate` need at least 3.)
     """
     paths = list_images(directory)
     size, size_from = None, None
     det = Detections(Path(directory), (0, 0), [], [], [], [], len(paths))
     for path in paths:
-        image = read_grey(path)
+        try:
+            image = read_grey(path)
+        except ChessboardError:
+            det.skipped.append({"file": path.name, "reason": "not a readable image"})
+            continue
         hw = (image.shape[1], image.shape[0])
         if size is None:
             size, size_from = hw, path.name
@@ -375,5 +483,8 @@ def detect_folder(directory: str | Path, n_cols: int = N_COLS, n_rows: int = N_R
         det.files.append(path)
         det.corners.append(corners)
         det.orientation.append(how)
+    if size is None:
+        raise ChessboardError(f"{directory}: none of the {len(paths)} image files is a readable image "
+                              f"({', '.join(p.name for p in paths[:5])}{', ...' if len(paths) > 5 else ''})")
     det.image_size = size
     return det

@@ -207,7 +207,9 @@ def test_astra_set_matches_opencv(shared_data):
         assert abs(ours.A[i, j] / K_cv[i, j] - 1) < 0.01
     # the course's figures for this camera (DESIGN.md): fx ~ 502, fy ~ 468, cx ~ 311, cy ~ 243
     assert abs(ours.A[0, 0] - 502) < 5 and abs(ours.A[1, 1] - 468) < 5
-    assert abs(ours.A[0, 1]) < 1e-12  # zero skew, as OpenCV
+    # the handout's sanity checks on the closed form (the refined A has zero skew by construction)
+    assert abs(ours.A_closed[0, 1]) < 0.02 * ours.A_closed[0, 0]
+    assert np.hypot(ours.A_closed[0, 2] - 319.5, ours.A_closed[1, 2] - 239.5) < 40
 
 
 def test_undistortion_matches_cv2(truth, calibration):
@@ -220,8 +222,75 @@ def test_undistortion_matches_cv2(truth, calibration):
         inner = (map_u > 2) & (map_v > 2) & (map_u < 637) & (map_v < 477)
         assert inner.mean() > 0.8
         assert np.abs(ours - ref)[inner].mean() < 1.0
+
+
+def test_figure_4_triple_is_original_a_only_and_cv2_undistort(truth, calibration):
+    """The handout's Figure 4 resamples into the same camera A (cv2.undistort's default): with k = 0
+    that is the original image, pixel for pixel; with k it is cv2.undistort(image, A, k)."""
+    image = cb.read_grey(CHESSBOARDS_DIR / truth["views"][14]["file"])
+    A, k = calibration.A, calibration.dist_k
     original, a_only, a_and_k = cal.undistortImages([image], A, k)[0]
-    assert original is image and a_only.shape == a_and_k.shape == image.shape
+    assert original is image
+    np.testing.assert_array_equal(a_only, image)
+    ref = cv2.undistort(image, A, np.r_[k, 0, 0, 0]).astype(float)
+    map_u, map_v = cal.undistortion_map(A, k, (640, 480))
+    inner = (map_u > 2) & (map_v > 2) & (map_u < 637) & (map_v < 477)
+    assert inner.mean() > 0.8
+    assert np.abs(a_and_k.astype(float) - ref)[inner].mean() < 1.0
+
+
+def test_undistort_with_k_zero_and_the_same_a_is_the_identity(calibration):
+    rng = np.random.default_rng(3)
+    A = calibration.A
+    grey = rng.integers(0, 256, size=(480, 640), dtype=np.uint8)
+    np.testing.assert_array_equal(cal.undistortImage(grey, A, [0.0, 0.0]), grey)  # last row, column too
+    colour = rng.integers(0, 256, size=(480, 640, 3), dtype=np.uint8)
+    np.testing.assert_array_equal(cal.undistortImage(colour, A, [0.0, 0.0]), colour)
+    real = rng.uniform(0, 1, size=(48, 64))
+    A_small = np.array([[60.0, 0.0, 31.2], [0.0, 55.0, 24.7], [0.0, 0.0, 1.0]])
+    np.testing.assert_array_equal(cal.undistortImage(real, A_small, [0.0, 0.0]), real)
+
+
+def test_undistort_points_inverts_the_map_and_matches_cv2(truth, calibration):
+    A, k = calibration.A, calibration.dist_k
+    corners = truth["views"][3]["corners_px"]
+    ours = cal.undistortPoints(corners, A, k)
+    ref = cv2.undistortPoints(corners.reshape(-1, 1, 2), A, np.r_[k, 0, 0, 0], P=A).reshape(-1, 2)
+    np.testing.assert_allclose(ours, ref, atol=1e-6)
+    # sending the undistorted point back through the forward model gives the original pixel
+    y = (ours[:, 1] - A[1, 2]) / A[1, 1]
+    x = (ours[:, 0] - A[0, 2]) / A[0, 0]
+    xd, yd = cal.distort_normalised(x, y, k)
+    np.testing.assert_allclose(np.column_stack([A[0, 0] * xd + A[0, 2], A[1, 1] * yd + A[1, 2]]), corners,
+                               atol=1e-8)
+
+
+def test_figure_4_draws_fitted_lines_that_straighten(truth, calibration):
+    """The outer corner rows bow in the original (true corners: no noise) and lie on straight lines
+    after undistortion with A and k; Figure 4 draws the fitted lines and reports the distances."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hw2lib import calibration_plots as cp
+
+    A, k = truth["K"], truth["dist_k"]
+    corners = truth["views"][3]["corners_px"]
+
+    def bend(c):
+        return max(np.abs(cal.line_fit(line)[2]).max() for line in cp.outer_corner_lines(c, N_COLS, N_ROWS))
+
+    assert bend(corners) > 0.3 and bend(cal.undistortPoints(corners, A, k)) < 1e-6
+    c, d, off = cal.line_fit(np.array([[0.0, 1.0], [1.0, 2.0], [2.0, 3.0]]))
+    np.testing.assert_allclose(np.abs(d), np.sqrt([0.5, 0.5])) and np.testing.assert_allclose(off, 0, atol=1e-12)
+    image = cb.read_grey(CHESSBOARDS_DIR / truth["views"][3]["file"])
+    fig = cp.plotUndistortionTriples(cal.undistortImages([image], A, k), corners=[corners], A=A, dist_k=k)
+    axes = fig.axes
+    assert len(axes) == 3 and all(len(ax.lines) == 8 for ax in axes)  # 4 fitted lines + 4 corner rows each
+    bends = [float(ax.get_title().split("max ")[1].split(" px")[0]) for ax in axes]
+    assert bends[0] == bends[1] > 0.3 and bends[2] < 0.01
+    plt.close(fig)
 
 
 def test_undistortion_straightens_the_board(truth, calibration):
@@ -238,7 +307,8 @@ def test_undistortion_straightens_the_board(truth, calibration):
     image = cb.read_grey(CHESSBOARDS_DIR / truth["views"][14]["file"])  # a large board, much distorted
     straight = cal.undistortImage(image, calibration.A, calibration.dist_k)
     before, after = homography_misfit(image), homography_misfit(straight)
-    assert before > 0.25 and after < 0.1 and after < before / 4
+    # after: only the corner noise is left (about 0.2 px RMS on this set, a little less after the fit)
+    assert before > 0.25 and after < 0.2 and after < before / 2.5
 
 
 def test_yaml_round_trips(tmp_path, calibration):

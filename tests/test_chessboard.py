@@ -51,9 +51,10 @@ def test_every_board_found_and_ordered_as_the_world_grid(truth, detections):
     by_name = {v["file"]: v for v in truth["views"]}
     errors = np.array([c - by_name[f.name]["corners_px"] for f, c in zip(detections.files, detections.corners,
                                                                          strict=True)])
-    # a wrong order would put corners a square (10+ px) away; sub-pixel accuracy on a blurred, noisy render
-    assert np.abs(errors).max() < 0.6
-    assert np.sqrt(np.mean(np.sum(errors ** 2, axis=2))) < 0.15
+    # a wrong order would put corners a square (10+ px) away; the render's blur, noise and compression make
+    # the corners about as noisy as a real camera's: 0.15-0.3 px RMS
+    assert np.abs(errors).max() < 1.5
+    assert 0.15 < np.sqrt(np.mean(np.sum(errors ** 2, axis=2))) < 0.3
 
 
 def test_set_contains_upside_down_boards(truth):
@@ -69,7 +70,7 @@ def test_order_holds_when_the_image_is_turned_round(truth):
     corners, how = cb.find_corners(turned)
     expected = np.array([639, 479]) - view["corners_px"]
     assert how == "marker"
-    assert np.abs(corners - expected).max() < 0.6
+    assert np.abs(corners - expected).max() < 1.5
 
 
 def test_opencv_order_is_reversed_to_right_handed(truth):
@@ -81,15 +82,29 @@ def test_opencv_order_is_reversed_to_right_handed(truth):
         np.testing.assert_allclose(corners, view["corners_px"])
 
 
-@pytest.mark.parametrize("n_cols,n_rows,square", [(6, 5, 0.025), (8, 6, 0.02)])
-def test_any_board_size_renders_and_detects(tmp_path, n_cols, n_rows, square):
-    cb.write_dataset(seed=3, out_dir=tmp_path, n_views=3, n_cols=n_cols, n_rows=n_rows, square=square)
+@pytest.mark.parametrize("n_cols,n_rows,square,n_views", [(6, 5, 0.025, 3), (8, 6, 0.02, 3), (8, 8, 0.02, 4),
+                                                           (6, 6, 0.025, 4)])
+def test_any_board_size_renders_and_detects(tmp_path, n_cols, n_rows, square, n_views):
+    """Square boards look the same turned by 90 degrees: the marker picks one of four rotations."""
+    cb.write_dataset(seed=3, out_dir=tmp_path, n_views=n_views, n_cols=n_cols, n_rows=n_rows, square=square)
     truth = cb.load_ground_truth(tmp_path)
     det = cb.detect_folder(tmp_path, n_cols, n_rows)
-    assert len(det.corners) == 3 and set(det.orientation) == {"marker"}
+    assert len(det.corners) == n_views and set(det.orientation) == {"marker"}
     for f, c in zip(det.files, det.corners, strict=True):
         view = next(v for v in truth["views"] if v["file"] == f.name)
-        assert np.abs(c - view["corners_px"]).max() < 0.6
+        assert np.abs(c - view["corners_px"]).max() < 1.5, f.name
+
+
+def test_square_board_any_rotation_is_put_right(tmp_path):
+    cb.write_dataset(seed=5, out_dir=tmp_path, n_views=1, n_cols=7, n_rows=7, square=0.02)
+    view = cb.load_ground_truth(tmp_path)["views"][0]
+    image = cb.read_grey(tmp_path / view["file"])
+    grid = view["corners_px"].reshape(7, 7, 2)
+    for q in range(4):
+        for g in (np.rot90(grid, q), np.rot90(grid, q)[:, ::-1]):
+            corners, how = cb.order_corners(np.ascontiguousarray(g).reshape(-1, 2), 7, 7, image)
+            assert how == "marker"
+            np.testing.assert_allclose(corners, view["corners_px"])
 
 
 def test_astra_boards_all_found_right_handed(shared_data):
@@ -108,7 +123,7 @@ def test_bad_inputs_name_the_file(tmp_path):
     with pytest.raises(cb.ChessboardError, match="not a folder"):
         cb.detect_folder(tmp_path / "missing")
     (tmp_path / "broken.png").write_bytes(b"not a png")
-    with pytest.raises(cb.ChessboardError, match="broken.png: not a readable image"):
+    with pytest.raises(cb.ChessboardError, match=r"none of the 1 image files is a readable image \(broken.png\)"):
         cb.detect_folder(tmp_path)
     (tmp_path / "broken.png").unlink()
     cv2.imwrite(str(tmp_path / "a.png"), np.full((480, 640), 128, np.uint8))
@@ -118,3 +133,32 @@ def test_bad_inputs_name_the_file(tmp_path):
     (tmp_path / "b.png").unlink()
     det = cb.detect_folder(tmp_path)
     assert det.skipped == [{"file": "a.png", "reason": "chessboard not found (7x9 inner corners)"}]
+
+
+def test_unreadable_file_is_skipped_not_fatal(tmp_path):
+    import shutil
+
+    for f in sorted(CHESSBOARDS_DIR.glob("board_*.png"))[:3]:
+        shutil.copy(f, tmp_path)
+    (tmp_path / "a.png").write_text("this is a text file, not an image\n")
+    det = cb.detect_folder(tmp_path)
+    assert det.n_images == 4 and [f.name for f in det.files] == ["board_01.png", "board_02.png", "board_03.png"]
+    assert det.skipped == [{"file": "a.png", "reason": "not a readable image"}]
+    assert det.image_size == (640, 480)
+
+
+def test_misassembled_grid_falls_back_to_the_sector_based_detector(truth, monkeypatch):
+    """findChessboardCorners sometimes returns a grid with a corner taken from the wrong square (seen on
+    small, steeply tilted, noisy boards): `grid_misfit` notices, findChessboardCornersSB is tried."""
+    view = truth["views"][4]
+    image = cb.read_grey(CHESSBOARDS_DIR / view["file"])
+    assert cb.grid_misfit(view["corners_px"], 7, 9) < 0.1
+    wrong = view["corners_px"].copy()
+    wrong[[10, 17]] = wrong[[17, 10]]  # two corners of neighbouring rows swapped
+    assert cb.grid_misfit(wrong, 7, 9) > 0.5
+    monkeypatch.setattr(cb.cv2, "findChessboardCorners",
+                        lambda *a, **k: (True, wrong.astype(np.float32).reshape(-1, 1, 2)))
+    corners, how = cb.find_corners(image)
+    assert how == "marker" and np.abs(corners - view["corners_px"]).max() < 1.5
+    monkeypatch.setattr(cb.cv2, "findChessboardCornersSB", lambda *a, **k: (False, None))
+    assert cb.find_corners(image) == (None, "chessboard not found")

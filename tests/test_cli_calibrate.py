@@ -38,7 +38,7 @@ def test_default_run_on_the_committed_set(capsys, truth, tmp_path):
     assert abs(K[0, 0] / K_true[0, 0] - 1) < 0.005 and abs(K[1, 1] / K_true[1, 1] - 1) < 0.005
     assert np.hypot(*(K[:2, 2] - K_true[:2, 2])) < 2
     assert abs(result["k"][0] - truth["dist_k"][0]) < 0.01
-    assert len(result["per_image_rms"]) == result["n_used"]
+    assert len(result["per_image_rms"]) == len(result["files"]) == result["n_used"]
     assert result["rms_px"] < result["rms_px_closed_form"]
     assert np.sqrt(np.mean(np.square(result["per_image_rms"]))) == pytest.approx(result["rms_px"], rel=1e-9)
     d = yaml.safe_load((tmp_path / "cam.yaml").read_text())
@@ -92,7 +92,8 @@ def test_bad_folders_give_one_clear_line(capsys, tmp_path):
     broken.mkdir()
     shutil.copy(CHESSBOARDS_DIR / "board_01.png", broken)
     (broken / "board_02.png").write_bytes(b"\x89PNG not really")
-    cases.append((broken, "board_02.png: not a readable image"))
+    cases.append((broken, "only 1 of 2 images have a usable 7x9 board; at least 3 are needed. "
+                          "Skipped: board_02.png (not a readable image)"))
     sizes = tmp_path / "sizes"
     sizes.mkdir()
     shutil.copy(CHESSBOARDS_DIR / "board_01.png", sizes)
@@ -106,9 +107,29 @@ def test_bad_folders_give_one_clear_line(capsys, tmp_path):
 
 def test_bad_flags(capsys):
     for argv, message in [(["--corners", "7by9"], "--corners '7by9'"), (["--k", "0.1"], "--k '0.1'"),
-                          (["--square", "-1"], "--square -1")]:
+                          (["--square", "-1"], "--square -1"),
+                          (["--square", "inf"], "--square inf: the square side must be a finite positive"),
+                          (["--square", "nan"], "--square nan: the square side must be a finite positive"),
+                          (["--k", "nan,0"], "--k 'nan,0': k1 and k2 must be finite numbers"),
+                          (["--k", "inf,0"], "--k 'inf,0': k1 and k2 must be finite numbers"),
+                          (["--k", "0,-inf"], "--k '0,-inf': k1 and k2 must be finite numbers")]:
         assert main(["calibrate", *argv]) == 2
-        assert message in capsys.readouterr().err
+        err = capsys.readouterr().err.strip()
+        assert message in err and err.count("\n") == 0 and "Traceback" not in err, err
+
+
+def test_unreadable_file_among_good_boards_is_skipped(capsys, tmp_path):
+    for f in sorted(CHESSBOARDS_DIR.glob("board_*.png"))[:4]:
+        shutil.copy(f, tmp_path)
+    (tmp_path / "a.png").write_text("not an image\n")
+    status, result, _ = run_json(capsys, "--images", str(tmp_path))
+    assert status == 0 and result["n_images"] == 5 and result["n_used"] == 4
+    assert result["skipped"] == [{"file": "a.png", "reason": "not a readable image"}]
+    for f in sorted(tmp_path.glob("board_*.png"))[2:]:
+        f.unlink()
+    status, result, _ = run_json(capsys, "--images", str(tmp_path))
+    assert status == 2 and "only 2 of 3 images" in result["error"] and "at least 3" in result["error"]
+    assert "a.png (not a readable image)" in result["error"]
 
 
 def test_parallel_boards_are_degenerate(capsys, tmp_path):

@@ -4,6 +4,7 @@
                   [--yaml OUT] [--json]
 """
 
+import math
 import time
 
 from hw2lib.cli import CommandError
@@ -28,6 +29,8 @@ def _dist_k(text: str):
         k = []
     if len(k) != 2:
         raise CommandError(f"--k {text!r}: expected two numbers k1,k2, e.g. 0.15,0.01")
+    if not all(math.isfinite(x) for x in k):
+        raise CommandError(f"--k {text!r}: k1 and k2 must be finite numbers, e.g. 0.15,0.01")
     return k
 
 
@@ -58,8 +61,8 @@ def run(args) -> dict:
 
     start = time.perf_counter()
     n_cols, n_rows = _corners(args.corners)
-    if not args.square > 0:
-        raise CommandError(f"--square {args.square}: the square side must be a positive length in metres")
+    if not (math.isfinite(args.square) and args.square > 0):
+        raise CommandError(f"--square {args.square}: the square side must be a finite positive length in metres")
     dist_k = _dist_k(args.k) if args.k is not None else None
     try:
         det = detect_folder(args.images, n_cols, n_rows)
