@@ -5,7 +5,7 @@ import pytest
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from hw2lib.paths import SHARED_DATA, shared_path  # noqa: E402
+from hw2lib.paths import CHESSBOARDS_DIR, SHARED_DATA, shared_path  # noqa: E402
 
 
 @pytest.fixture
@@ -20,3 +20,19 @@ def shared_data():
         return path
 
     return get
+
+
+@pytest.fixture(scope="session")
+def truth():
+    """Ground truth of the committed synthetic chessboards."""
+    from hw2lib import chessboard
+
+    return chessboard.load_ground_truth(CHESSBOARDS_DIR)
+
+
+@pytest.fixture(scope="session")
+def detections():
+    """Corners detected in the committed synthetic chessboards (shared by the P1 tests)."""
+    from hw2lib import chessboard
+
+    return chessboard.detect_folder(CHESSBOARDS_DIR)

@@ -13,16 +13,6 @@ N_COLS, N_ROWS, SQUARE = 7, 9, 0.0205
 
 
 @pytest.fixture(scope="module")
-def truth():
-    return cb.load_ground_truth(CHESSBOARDS_DIR)
-
-
-@pytest.fixture(scope="module")
-def detections():
-    return cb.detect_folder(CHESSBOARDS_DIR)
-
-
-@pytest.fixture(scope="module")
 def calibration(detections):
     return cal.calibrate(detections.corners, N_COLS, N_ROWS, SQUARE, detections.image_size)
 

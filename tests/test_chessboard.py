@@ -10,16 +10,6 @@ from hw2lib import chessboard as cb
 from hw2lib.paths import CHESSBOARDS_DIR
 
 
-@pytest.fixture(scope="module")
-def truth():
-    return cb.load_ground_truth(CHESSBOARDS_DIR)
-
-
-@pytest.fixture(scope="module")
-def detections():
-    return cb.detect_folder(CHESSBOARDS_DIR)
-
-
 def test_committed_set_regenerates_byte_for_byte(tmp_path):
     result = cb.write_dataset(seed=0, out_dir=tmp_path)
     committed = sorted(p.name for p in CHESSBOARDS_DIR.iterdir())
