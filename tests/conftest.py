@@ -3,7 +3,6 @@ import os
 import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 from hw2lib.paths import CHESSBOARDS_DIR, SHARED_DATA, shared_path  # noqa: E402
 
