@@ -21,6 +21,56 @@ def test_bad_goal_is_one_clear_line(goal, capsys):
     assert err.count("\n") == 0 and "expected X,Y,TH" in err
 
 
+@pytest.mark.parametrize("option,value", [("--goal", "1,2,nan"), ("--goal", "inf,0,0"), ("--start", "0,nan,0"),
+                                          ("--goal", "1,-4,-inf")])
+def test_non_finite_pose_is_one_clear_line(option, value, capsys):
+    assert main(["sim", option, value, "--json"]) == 2
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["error"]  # still valid JSON, no NaN in it
+    err = captured.err.strip()
+    assert err.count("\n") == 0 and option in err and "finite" in err
+
+
+BAD_NUMBERS = [(["--camera-hz", "-5"], "--camera-hz"), (["--lidar-hz", "-1"], "--lidar-hz"),
+               (["--camera-hz", "nan"], "--camera-hz"), (["--lidar-hz", "inf"], "--lidar-hz"),
+               (["--seconds", "nan"], "--seconds"), (["--seconds", "inf"], "--seconds")]
+
+
+@pytest.mark.parametrize("args,message", BAD_NUMBERS)
+def test_bad_rates_and_seconds_are_rejected_before_running(args, message, capsys):
+    assert main(["sim", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and message in err
+
+
+def test_video_folder_is_checked_before_the_run(tmp_path, capsys):
+    missing = tmp_path / "no" / "such" / "cam.mp4"
+    assert main(["sim", "--video", str(missing), "--seconds", "30"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "does not exist" in err
+    assert not (tmp_path / "no").exists()  # nothing created, and no 30 s run before the error
+    assert main(["sim", "--bag", str(missing.parent / "bag")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_unwritable_video_folder_is_rejected(tmp_path, capsys):
+    locked = tmp_path / "locked"
+    locked.mkdir(mode=0o500)
+    import os
+
+    if os.access(locked, os.W_OK):
+        pytest.skip("running as a user who can write anywhere (root)")
+    assert main(["sim", "--video", str(locked / "cam.mp4")]) == 2
+    assert "not writable" in capsys.readouterr().err
+
+
+def test_run_to_goal_checks_the_video_path_first(tmp_path):
+    from hw2lib.robot.run import run_to_goal
+
+    with pytest.raises(ValueError, match="does not exist"):
+        run_to_goal((0.5, 0, 0), seconds=30, video=tmp_path / "missing" / "cam.mp4")
+
+
 def test_sim_json_with_video_and_bag(tmp_path):
     video, bag = tmp_path / "cam.mp4", tmp_path / "bag"
     result = run_cli("sim", "--goal", "0.6,-0.4,-0.5", "--seconds", "20", "--video", str(video), "--bag",

@@ -72,6 +72,24 @@ def test_scheduler_runs_each_node_at_its_rate_on_sim_time():
     assert clock.steps == 1000  # exactly 2 s of 2 ms steps
 
 
+@pytest.mark.parametrize("rate", [-5.0, -0.1, float("nan"), float("inf"), 1000.0])
+def test_scheduler_rejects_bad_rates(rate):
+    sched = Scheduler(FakeClock())
+    with pytest.raises(ValueError, match="rate"):
+        sched.add(Counter("bad", rate))
+    assert not sched.nodes  # nothing half-added
+
+
+@pytest.mark.parametrize("rate", [None, 0])
+def test_scheduler_rate_none_or_zero_means_no_ticks(rate):
+    clock = FakeClock()
+    sched = Scheduler(clock)
+    node = sched.add(Counter("quiet", rate))
+    fast = sched.add(Counter("fast", 500.0))  # the physics rate itself is allowed: every step
+    sched.run(0.1)
+    assert node.times == [] and len(fast.times) == 50
+
+
 def test_graph_topics_and_types():
     g = Graph()
     got = []

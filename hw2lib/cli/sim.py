@@ -1,25 +1,47 @@
 """`hw2 sim`: the signs world with the pose controller driving the TurtleBot to a goal."""
 
+import math
+import os
+
 from hw2lib.cli import CommandError
 
 HELP = "run the TurtleBot in the MuJoCo signs world with the pose controller to --goal"
 
 
-def parse_pose(text: str) -> tuple[float, float, float]:
-    """'X,Y,TH' -> (x, y, th); anything else is a CommandError saying so."""
+def parse_pose(text: str, option: str = "--goal") -> tuple[float, float, float]:
+    """'X,Y,TH' -> (x, y, th) of finite numbers; anything else is a CommandError naming `option`."""
     parts = [p.strip() for p in text.split(",")]
     try:
         values = tuple(float(p) for p in parts)
     except ValueError:
         values = ()
     if len(values) != 3:
-        raise CommandError(f"--goal {text!r}: expected X,Y,TH (three numbers, e.g. 1.5,-4,0)")
+        raise CommandError(f"{option} {text!r}: expected X,Y,TH (three numbers, e.g. 1.5,-4,0)")
+    if not all(math.isfinite(v) for v in values):
+        raise CommandError(f"{option} {text!r}: expected X,Y,TH as finite numbers (no nan or inf)")
     return values
+
+
+def check_rate(value: float, option: str) -> float | None:
+    """A sensor rate from the command line: a finite number >= 0 Hz (0: sensor off -> None)."""
+    if not math.isfinite(value) or value < 0:
+        raise CommandError(f"{option} {value}: expected a rate >= 0 Hz (0 turns the sensor off)")
+    return value or None
+
+
+def check_output_file(path: str, option: str) -> None:
+    """The folder of an output file must exist and be writable (checked before a run, not after)."""
+    from pathlib import Path
+
+    parent = Path(path).expanduser().resolve().parent
+    if not parent.is_dir():
+        raise CommandError(f"{option} {path}: folder {parent} does not exist; create it first")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise CommandError(f"{option} {path}: folder {parent} is not writable")
 
 
 def select_renderer(name: str | None) -> None:
     """Ask for an OpenGL platform before MuJoCo is imported (it reads MUJOCO_GL once, at import)."""
-    import os
     import sys
 
     if name in ("egl", "osmesa") and "mujoco" not in sys.modules:
@@ -45,21 +67,26 @@ def add_arguments(parser):
 def run(args) -> dict:
     from pathlib import Path
 
-    goal, start = parse_pose(args.goal), parse_pose(args.start)
-    if args.seconds <= 0:
-        raise CommandError(f"--seconds {args.seconds}: expected a positive number of seconds")
+    goal, start = parse_pose(args.goal, "--goal"), parse_pose(args.start, "--start")
+    if not (math.isfinite(args.seconds) and args.seconds > 0):
+        raise CommandError(f"--seconds {args.seconds}: expected a positive, finite number of seconds")
+    camera_hz, lidar_hz = check_rate(args.camera_hz, "--camera-hz"), check_rate(args.lidar_hz, "--lidar-hz")
     if args.bag and Path(args.bag).exists():
         raise CommandError(f"--bag {args.bag}: already exists; a bag is written to a new folder")
+    if args.bag:
+        check_output_file(args.bag, "--bag")
     if args.video and not args.video.lower().endswith(".mp4"):
         raise CommandError(f"--video {args.video}: expected a file name ending in .mp4")
-    if args.video and not args.camera_hz:
+    if args.video and not camera_hz:
         raise CommandError("--video needs the camera: give --camera-hz > 0")
+    if args.video:
+        check_output_file(args.video, "--video")
     select_renderer(args.renderer)
     from hw2lib.robot.run import run_to_goal
 
     try:
         summary, _ = run_to_goal(goal, args.seconds, start=start, video=args.video, bag=args.bag, seed=args.seed,
-                                 camera_hz=args.camera_hz or None, lidar_hz=args.lidar_hz or None,
+                                 camera_hz=camera_hz, lidar_hz=lidar_hz,
                                  renderer=args.renderer, sim_param=not args.odom,
                                  bag_storage=args.bag_storage)
     except ValueError as err:  # e.g. a renderer that cannot be had in this process

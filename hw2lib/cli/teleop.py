@@ -34,7 +34,7 @@ def run(args) -> dict:
     from hw2lib.cli.sim import parse_pose
     from hw2lib.robot import teleop as T
 
-    start = parse_pose(args.start)
+    start = parse_pose(args.start, "--start")
     if args.keys is not None:
         try:
             T.check_script(args.keys)
@@ -43,8 +43,8 @@ def run(args) -> dict:
     elif not _interactive_ok():
         raise CommandError("no terminal to read keys from: run `hw2 teleop` in a terminal, "
                            "or script it, e.g. `hw2 teleop --keys wwwwwwwwww..........s`")
-    if args.seconds is not None and args.seconds <= 0:
-        raise CommandError(f"--seconds {args.seconds}: expected a positive number")
+    if args.seconds is not None and not (args.seconds > 0 and args.seconds != float("inf")):
+        raise CommandError(f"--seconds {args.seconds}: expected a positive, finite number")
     from hw2lib.robot.run import Robot
 
     robot = Robot(camera_hz=None, lidar_hz=5.0, start=start)

@@ -6,6 +6,7 @@ ticks nodes in a fixed order, so a run is deterministic: same seed, same numbers
 into whole numbers of physics steps, so sim time never drifts between nodes.
 """
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -129,9 +130,18 @@ class Scheduler:
         self.step = 0
 
     def add(self, node: Node) -> Node:
+        """Connect `node` and schedule it at `node.rate` Hz: None or 0 means callbacks only (no ticks);
+        a negative, non-finite or faster-than-the-physics-step rate is a ValueError."""
+        rate = node.rate
+        if rate is not None and rate != 0:
+            if not math.isfinite(rate) or rate < 0:
+                raise ValueError(f"node {node.name!r}: rate {rate} Hz; expected a rate > 0 Hz (None or 0: no ticks)")
+            if rate * self.clock.timestep > 1.0 + 1e-9:
+                raise ValueError(f"node {node.name!r}: rate {rate} Hz is faster than the physics step "
+                                 f"({1 / self.clock.timestep:g} Hz)")
         node.connect(self.graph)
         self.nodes.append(node)
-        self.period_steps.append(max(1.0, 1.0 / (node.rate * self.clock.timestep)) if node.rate else 0.0)
+        self.period_steps.append(1.0 / (rate * self.clock.timestep) if rate else 0.0)
         self.first_step.append(self.step)
         self.ticks.append(0)
         self.next_step.append(self.step)

@@ -162,8 +162,13 @@ def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, video=None,
     The summary is what `hw2 sim --json` prints: reached_goal (within POS_EPS, THETA_EPS),
     final_pose, sim_seconds, wall_seconds, real_time_factor, renderer.
     """
+    from hw2lib.sim.video import check_video_path
     from hw2lib.sim.worlds import signs_world
 
+    if video is not None:
+        check_video_path(video)  # before the run, not after it
+        if not camera_hz:
+            raise ValueError("a video needs the camera: give camera_hz > 0")
     world = world or signs_world()
     robot = Robot(world, seed=seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=renderer,
                   params={"sim": sim_param}, keep_frames=video is not None, bag=bag, start=start,
