@@ -123,12 +123,27 @@ STARTS = [(0.0, 0.0, 0.0), (2.5, 1.0, np.pi), (-1.0, -5.0, np.pi / 2), (3.0, -5.
 
 @pytest.mark.parametrize("start", STARTS)
 def test_pose_controller_parks_from_a_spread_of_starts(start):
+    """The default node (align_heading=True) ends within POS_EPS and THETA_EPS from every start."""
     goal = (1.5, -4.0, 0.0) if start != (0.5, 1.0, -np.pi / 2) else (-0.5, -1.0, np.pi / 2)
     summary, robot = run_to_goal(goal, seconds=80, start=start, camera_hz=None, lidar_hz=None)
     assert summary["reached_goal"], summary
     assert summary["position_error"] < POS_EPS and summary["heading_error"] < THETA_EPS
     cmd = robot.recorder.trajectory.arrays()["cmd"]
     assert np.abs(cmd[:, 0]).max() <= V_MAX + 1e-9 and np.abs(cmd[:, 1]).max() <= OM_MAX + 1e-9
+
+
+def test_pure_hw1_law_reaches_the_position_but_not_always_the_heading():
+    """align_heading=False is the HW1 law: it parks at rho < RHO_STOP (so within POS_EPS) with whatever
+    heading it has then; that heading error is why the default turns in place (see PoseController)."""
+    heading_errors = []
+    for start in STARTS:
+        goal = (1.5, -4.0, 0.0) if start != (0.5, 1.0, -np.pi / 2) else (-0.5, -1.0, np.pi / 2)
+        summary, _ = run_to_goal(goal, seconds=80, start=start, camera_hz=None, lidar_hz=None, align_heading=False)
+        assert summary["position_error"] < POS_EPS, (start, summary)
+        heading_errors.append(summary["heading_error"])
+    print("pure HW1 law, final heading errors (rad):", heading_errors)  # measured: 0.24 0.32 0.06 0.69 0.70
+    assert max(heading_errors) > THETA_EPS  # what the departure is for
+    assert min(heading_errors) > 0.03  # nothing aligns the heading at the goal
 
 
 def test_pose_controller_from_odometry():

@@ -5,12 +5,14 @@ goal and delta the angle of that line in the goal frame,
     alpha = wrap(atan2(y_g - y, x_g - x) - th),   delta = wrap(alpha + th - th_g),
     V  = K1 rho cos(alpha),
     om = K2 alpha + K1 (sin(alpha) cos(alpha) / alpha) (alpha + K3 delta),
-saturated to |V| <= V_MAX, |om| <= OM_MAX, and zero once rho < RHO_STOP.
+saturated to |V| <= V_MAX, |om| <= OM_MAX, and zero once rho < RHO_STOP (HW1: stop when rho < 0.03).
 
-The law's heading converges only as rho -> 0: stopped at rho < 0.03 it leaves the heading up to
-~0.7 rad off the goal's (measured from several starts, in the simulator and in pure kinematics).
-So on arrival the node turns in place, om = K2 (th_g - th), until |th_g - th| < THETA_ALIGN, and then
-stays parked until a new goal comes.
+Departure from HW1 (on by default, `PoseController(align_heading=False)` gives the pure law): the
+law's heading converges only as rho -> 0, so stopped at rho < 0.03 it leaves the heading 0.06-0.70
+rad off the goal's from the test starts (in the simulator and in pure kinematics), which misses the
+supervisor's THETA_EPS = 0.3 from some of them. With `align_heading` the node, on arrival, turns in
+place, om = K2 wrap(th_g - th), until |th_g - th| < THETA_ALIGN, and then stays parked until a new
+goal comes.
 """
 
 import numpy as np
@@ -46,7 +48,7 @@ def parking_law(pose, goal, k1: float = K1, k2: float = K2, k3: float = K3, v_ma
     return float(np.clip(V, -v_max, v_max)), float(np.clip(om, -om_max, om_max))
 
 
-def align_heading(pose, goal, k2: float = K2, om_max: float = OM_MAX, tol: float = THETA_ALIGN) -> float:
+def turn_in_place_rate(pose, goal, k2: float = K2, om_max: float = OM_MAX, tol: float = THETA_ALIGN) -> float:
     """Turn-in-place rate om = K2 wrap(th_g - th) (saturated), 0 within `tol` of the goal heading."""
     error = float(wrap_angle(goal[2] - pose[2]))
     if abs(error) < tol:
@@ -59,14 +61,20 @@ class PoseController(Node):
 
     Parameter `sim` (as in the course): True uses the simulator's ground truth (/ground_truth/pose),
     False the wheel odometry (/odom). No goal yet: publishes nothing.
+
+    `align_heading=True` (default) is a departure from HW1: once rho < RHO_STOP the node turns in
+    place to the goal heading (`turn_in_place_rate`) before it parks, because the pure law stops with
+    heading errors of 0.06-0.70 rad and so can miss THETA_EPS. `align_heading=False` is the HW1 law
+    exactly: it parks (V = om = 0) as soon as rho < RHO_STOP, whatever the heading.
     """
 
     name = "pose_controller"
     rate = RATE
 
-    def __init__(self, name=None, rate=None, gains=(K1, K2, K3)):
+    def __init__(self, name=None, rate=None, gains=(K1, K2, K3), align_heading: bool = True):
         super().__init__(name, rate)
         self.gains = gains
+        self.align_heading = align_heading
         self.goal = None
         self.pose = None
         self.last_cmd = (0.0, 0.0)
@@ -94,7 +102,7 @@ class PoseController(Node):
         if self.parked:
             self.last_cmd = (0.0, 0.0)
         elif np.hypot(self.goal[0] - self.pose[0], self.goal[1] - self.pose[1]) < RHO_STOP:
-            om = align_heading(self.pose, self.goal, self.gains[1])
+            om = turn_in_place_rate(self.pose, self.goal, self.gains[1]) if self.align_heading else 0.0
             self.parked = om == 0.0
             self.last_cmd = (0.0, om)
         else:

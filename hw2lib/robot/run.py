@@ -156,11 +156,12 @@ def parked(robot: Robot, controller: PoseController) -> bool:
 def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, video=None, bag=None, seed: int = 0,
                 camera_hz: float | None = 10.0, lidar_hz: float | None = 5.0, renderer: str | None = None,
                 stop_when_parked: bool = True, sim_param: bool = True,
-                bag_storage: str = "sqlite3") -> tuple[dict, Robot]:
+                bag_storage: str = "sqlite3", align_heading: bool = True) -> tuple[dict, Robot]:
     """Run the pose controller to `goal` in the signs world (default); returns (summary dict, robot).
 
     The summary is what `hw2 sim --json` prints: reached_goal (within POS_EPS, THETA_EPS),
-    final_pose, sim_seconds, wall_seconds, real_time_factor, renderer.
+    final_pose, sim_seconds, wall_seconds, real_time_factor, renderer. `align_heading=False` runs the
+    pure HW1 law (no turn in place at the goal; see `PoseController`).
     """
     from hw2lib.sim.video import check_video_path
     from hw2lib.sim.worlds import signs_world
@@ -173,7 +174,7 @@ def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, video=None,
     robot = Robot(world, seed=seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=renderer,
                   params={"sim": sim_param}, keep_frames=video is not None, bag=bag, start=start,
                   bag_storage=bag_storage)
-    controller = robot.add(PoseController())
+    controller = robot.add(PoseController(align_heading=align_heading))
     robot.publish("/cmd_pose", M.pose2d(*goal))
     try:
         sim_seconds = robot.run(seconds, until=(lambda: parked(robot, controller)) if stop_when_parked else None)
