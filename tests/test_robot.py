@@ -118,6 +118,41 @@ def test_parking_law_saturates_and_stops():
     assert V == pytest.approx(0.4 * 0.2) and om == pytest.approx(0.0)
 
 
+def test_parking_law_alpha_zero_with_a_heading_offset():
+    # Goal straight ahead (alpha = 0) but turned by +0.5 rad: delta = alpha + th - th_g = -0.5. With
+    # sin(a)cos(a)/a -> 1 as a -> 0, om = K2*0 + K1*1*(0 + K3*delta) = K1*K3*delta = 0.4*0.8*(-0.5) = -0.16.
+    V, om = parking_law((0, 0, 0), (0.3, 0, 0.5))
+    assert V == pytest.approx(0.4 * 0.3) and om == pytest.approx(-0.16)
+    # The same geometry rotated and moved: the law only sees alpha and delta, so the same om.
+    V, om = parking_law((1.0, 2.0, np.pi / 2), (1.0, 2.3, np.pi / 2 + 0.5))
+    assert V == pytest.approx(0.12) and om == pytest.approx(-0.16)
+    # And the sign flips with delta.
+    assert parking_law((0, 0, 0), (0.3, 0, -0.5))[1] == pytest.approx(0.16)
+
+
+def test_parking_law_turns_left_toward_a_goal_on_the_left():
+    V, om = parking_law((0, 0, 0), (1.0, 1.0, 0.0))  # alpha = delta = pi/4
+    assert om > 0 and V > 0
+    V, om = parking_law((0, 0, 0), (0.0, 0.5, np.pi / 2))  # alpha = pi/2: turn only, V = K1 rho cos = 0
+    assert om > 0 and V == pytest.approx(0.0, abs=1e-12)
+    assert parking_law((0, 0, 0), (1.0, -1.0, 0.0))[1] < 0  # and right for a goal on the right
+
+
+def test_parking_law_generic_pose_by_hand():
+    # pose (0.5, -0.2, 0.3), goal (1.1, 0.4, -0.4): dx = dy = 0.6, so rho = 0.6*sqrt(2) = 0.848528 and the
+    # line of sight is at pi/4; alpha = pi/4 - 0.3 = 0.485398, delta = alpha + 0.3 + 0.4 = 1.185398.
+    rho, alpha, delta = 0.6 * np.sqrt(2), np.pi / 4 - 0.3, np.pi / 4 + 0.4
+    assert (rho, alpha, delta) == pytest.approx((0.848528, 0.485398, 1.185398), abs=1e-6)
+    V = 0.4 * rho * np.cos(alpha)  # K1 rho cos(alpha) = 0.30021 -> saturated to V_MAX = 0.2
+    om = 0.8 * alpha + 0.4 * np.sin(alpha) * np.cos(alpha) / alpha * (alpha + 0.8 * delta)
+    assert V == pytest.approx(0.30021, abs=1e-5) and om == pytest.approx(0.87588, abs=1e-5)  # om < OM_MAX
+    assert parking_law((0.5, -0.2, 0.3), (1.1, 0.4, -0.4)) == pytest.approx((0.2, om), abs=1e-9)
+    # Unsaturated: gains small enough that neither limit binds, checked term by term.
+    V, om = parking_law((0.5, -0.2, 0.3), (1.1, 0.4, -0.4), k1=0.2, k2=0.3, k3=0.5)
+    assert V == pytest.approx(0.2 * rho * np.cos(alpha))
+    assert om == pytest.approx(0.3 * alpha + 0.2 * np.sin(alpha) * np.cos(alpha) / alpha * (alpha + 0.5 * delta))
+
+
 STARTS = [(0.0, 0.0, 0.0), (2.5, 1.0, np.pi), (-1.0, -5.0, np.pi / 2), (3.0, -5.0, -2.5), (0.5, 1.0, -np.pi / 2)]
 
 
