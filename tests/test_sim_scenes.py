@@ -49,8 +49,31 @@ def test_scene_compiles_and_leaves_the_robot_free(seed):
 
 def test_stop_signs_face_the_robot():
     for seed in range(20):
-        spec = random_scene_spec(seed, n_signs=(1, 1))
+        spec = random_scene_spec(seed, n_signs=(1, 1), warn=False)
+        assert len(spec.signs()) == 1
         for sign in spec.signs():
             normal = np.array([np.sin(sign.yaw), -np.cos(sign.yaw)])
             to_robot = -np.array([sign.x, sign.y]) / np.hypot(sign.x, sign.y)
             assert normal @ to_robot > 0.99
+
+
+@pytest.mark.parametrize("counts", [{"n_signs": (1, 1)}, {"n_signs": (2, 2), "n_distractors": (3, 3)}, {}])
+def test_requested_signs_and_distractors_are_all_placed(counts):
+    for seed in range(50):
+        spec = random_scene_spec(seed, warn=False, **counts)
+        lo, hi = counts.get("n_signs", (0, 2))
+        assert lo <= len(spec.signs()) <= hi, seed
+        placed, requested = spec.counts["placed"], spec.counts["requested"]
+        assert placed["sign"] == requested["sign"] == len(spec.signs()), seed
+        assert placed["distractor"] == requested["distractor"], seed
+        assert sum(placed.values()) == len(spec.objects)
+        if "n_distractors" in counts:
+            assert requested["distractor"] == 3
+
+
+def test_impossible_counts_are_clear():
+    with pytest.raises(ValueError, match="no room for stop sign"):
+        random_scene_spec(0, n_signs=(40, 40), room_size=(4.0, 4.0))
+    with pytest.warns(UserWarning, match="no room left for"):
+        spec = random_scene_spec(0, n_furniture=(60, 60), room_size=(4.0, 4.0))
+    assert spec.counts["placed"]["furniture"] < spec.counts["requested"]["furniture"] == 60

@@ -6,6 +6,7 @@ it into a `World` with the TurtleBot in it. A dataset generator can add its own 
 (`spec.extra_xml`, e.g. pedestrians) before building. Same seed, same scene, same pixels.
 """
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +25,9 @@ from hw2lib.sim.worlds import (
     wall_on_segment_xml,
     world_xml,
 )
+
+SIGN_TRIES = 200  # draws of (bearing, distance) per sign before giving up
+SIGN_CLEARANCE = 0.35  # m, a sign's keep-out radius (the old 0.15 + 0.2 m gap)
 
 FLOOR_KINDS = ("wood", "checker", "tiles", "carpet")
 WALL_KINDS = ("plaster", "stripes", "checker")
@@ -54,6 +58,7 @@ class SceneSpec:
     extra_xml: str = ""
     extra_assets_xml: str = ""
     extra_assets: dict = field(default_factory=dict)
+    counts: dict = field(default_factory=dict)  # {"requested": {role: n}, "placed": {role: n}}
 
     def signs(self) -> list[SceneObject]:
         return [o for o in self.objects if o.kind == "stop_sign"]
@@ -85,11 +90,14 @@ def _free_spot(rng, room, placed, radius, margin=0.3, keep_clear=((0.0, 0.0, 0.6
 
 
 def random_scene_spec(seed: int, n_furniture=(3, 7), n_clutter=(3, 10), n_distractors=(0, 3),
-                      n_signs=(0, 2), room_size=(4.0, 9.0)) -> SceneSpec:
+                      n_signs=(0, 2), room_size=(4.0, 9.0), warn: bool = True) -> SceneSpec:
     """Draw a scene: the robot at the room centre facing +x, everything else placed around it.
 
-    Counts are (low, high) inclusive ranges; stop signs face the robot's start, within its camera's view
-    half of the time.
+    Counts are (low, high) inclusive ranges; each is drawn, then the objects are placed: stop signs first
+    (facing the robot's start, within its camera's view half of the time), then red distractors, then
+    furniture and clutter. The drawn and placed counts are in `spec.counts`; a sign or distractor that
+    does not fit is a ValueError, furniture or clutter that does not fit is dropped with a warning
+    (`warn=False`: silently, still counted).
     """
     rng = np.random.default_rng(seed)
     room = (float(rng.uniform(*room_size)), float(rng.uniform(*room_size)), float(rng.uniform(0.5, 1.2)))
@@ -105,6 +113,9 @@ def random_scene_spec(seed: int, n_furniture=(3, 7), n_clutter=(3, 10), n_distra
     start = (0.0, 0.0, float(rng.uniform(-np.pi, np.pi)))
     placed: list = []
     objects: list[SceneObject] = []
+    requested = {role: int(rng.integers(lo, hi + 1)) for role, (lo, hi) in
+                 [("sign", n_signs), ("distractor", n_distractors), ("furniture", n_furniture),
+                  ("clutter", n_clutter)]}
 
     def place(kind, radius, size, rgba, role, yaw=None):
         spot = _free_spot(rng, room, placed, radius)
@@ -116,7 +127,32 @@ def random_scene_spec(seed: int, n_furniture=(3, 7), n_clutter=(3, 10), n_distra
         objects.append(obj)
         return obj
 
-    for _ in range(int(rng.integers(n_furniture[0], n_furniture[1] + 1))):
+    # Signs first, then distractors (what the detector datasets need), then furniture and clutter in what room is
+    # left; a sign or distractor that cannot be placed is an error, a dropped piece of furniture or clutter is
+    # counted in spec.counts (and warned about).
+    for k in range(requested["sign"]):
+        in_view = rng.random() < 0.5
+        for _ in range(SIGN_TRIES):
+            bearing = start[2] + (rng.uniform(-0.5, 0.5) if in_view else rng.uniform(-np.pi, np.pi))
+            dist = rng.uniform(0.8, min(room[:2]) / 2 - 0.4)
+            x, y = dist * np.cos(bearing), dist * np.sin(bearing)
+            if all(np.hypot(x - px, y - py) >= pr + SIGN_CLEARANCE for px, py, pr in placed):
+                break
+        else:
+            raise ValueError(f"scene seed {seed}: no room for stop sign {k + 1} of {requested['sign']} in a "
+                             f"{room[0]:.1f} x {room[1]:.1f} m room; ask for fewer signs (n_signs)")
+        placed.append((x, y, SIGN_CLEARANCE))
+        # The face normal is R(yaw) (0, -1) = (sin yaw, -cos yaw); yaw = bearing - pi/2 points it at the origin.
+        objects.append(SceneObject("stop_sign", round(float(x), 4), round(float(y), 4),
+                                   round(float(bearing - np.pi / 2), 4), (), (0.8, 0.1, 0.1, 1), "sign"))
+    for k in range(requested["distractor"]):
+        kind = ("box", "sphere", "cylinder")[rng.integers(3)]
+        s = rng.uniform(0.1, 0.3)
+        size = {"box": (s, s, s * rng.uniform(0.8, 2.5)), "sphere": (s / 2,), "cylinder": (s / 2, s * 2)}[kind]
+        if place(kind, s, size, _red_colour(rng), "distractor") is None:
+            raise ValueError(f"scene seed {seed}: no room for distractor {k + 1} of {requested['distractor']} in a "
+                             f"{room[0]:.1f} x {room[1]:.1f} m room; ask for fewer (n_distractors)")
+    for _ in range(requested["furniture"]):
         kind = ("box", "table", "cylinder")[rng.integers(3)]
         if kind == "cylinder":
             r = rng.uniform(0.1, 0.35)
@@ -125,29 +161,18 @@ def random_scene_spec(seed: int, n_furniture=(3, 7), n_clutter=(3, 10), n_distra
             w, dd = rng.uniform(0.4, 1.4), rng.uniform(0.3, 0.9)
             h = rng.uniform(0.4, 0.9)
             place(kind, np.hypot(w, dd) / 2, (w, dd, h), _muted_colour(rng), "furniture")
-    for _ in range(int(rng.integers(n_clutter[0], n_clutter[1] + 1))):
+    for _ in range(requested["clutter"]):
         kind = ("box", "sphere", "cylinder")[rng.integers(3)]
         s = rng.uniform(0.04, 0.15)
         size = {"box": (s, s * rng.uniform(0.6, 1.5), s * rng.uniform(0.6, 2.0)), "sphere": (s / 2,),
                 "cylinder": (s / 2, s * rng.uniform(0.8, 3.0))}[kind]
         place(kind, s, size, _muted_colour(rng, 0.1, 0.95), "clutter")
-    for _ in range(int(rng.integers(n_distractors[0], n_distractors[1] + 1))):
-        kind = ("box", "sphere", "cylinder")[rng.integers(3)]
-        s = rng.uniform(0.1, 0.3)
-        size = {"box": (s, s, s * rng.uniform(0.8, 2.5)), "sphere": (s / 2,), "cylinder": (s / 2, s * 2)}[kind]
-        place(kind, s, size, _red_colour(rng), "distractor")
-    for _ in range(int(rng.integers(n_signs[0], n_signs[1] + 1))):
-        in_view = rng.random() < 0.5
-        bearing = start[2] + (rng.uniform(-0.5, 0.5) if in_view else rng.uniform(-np.pi, np.pi))
-        dist = rng.uniform(0.8, min(room[:2]) / 2 - 0.4)
-        x, y = dist * np.cos(bearing), dist * np.sin(bearing)
-        if any(np.hypot(x - px, y - py) < pr + 0.2 for px, py, pr in placed):
-            continue
-        placed.append((x, y, 0.15))
-        # The face normal is R(yaw) (0, -1) = (sin yaw, -cos yaw); yaw = bearing - pi/2 points it at the origin.
-        objects.append(SceneObject("stop_sign", round(float(x), 4), round(float(y), 4),
-                                   round(float(bearing - np.pi / 2), 4), (), (0.8, 0.1, 0.1, 1), "sign"))
-    return SceneSpec(seed, room, floor, wall, lights, objects, start)
+    counts = {"requested": requested, "placed": {role: sum(o.role == role for o in objects) for role in requested}}
+    dropped = {role: n - counts["placed"][role] for role, n in requested.items() if counts["placed"][role] < n}
+    if dropped and warn:
+        warnings.warn(f"scene seed {seed}: no room left for {dropped} in a {room[0]:.1f} x {room[1]:.1f} m room "
+                      f"(placed {counts['placed']}; see spec.counts)", stacklevel=2)
+    return SceneSpec(seed, room, floor, wall, lights, objects, start, counts=counts)
 
 
 def _floor_image(floor: dict) -> np.ndarray:
