@@ -216,3 +216,85 @@ def test_backend_choice_happens_before_mujoco_import(request_name, expect):
         assert (platform, backend) == ("-", "raycast")
     else:
         assert platform in ("egl", "osmesa", "-") and backend in BACKENDS
+
+
+@pytest.fixture
+def gl_state(monkeypatch):
+    """hw2lib.sim.gl's module state, restored after a test that calls choose_gl_platform with fakes."""
+    from hw2lib.sim import gl
+
+    monkeypatch.setattr(gl, "SOURCE", gl.SOURCE)
+    saved = dict(gl.REASONS)
+    yield gl
+    gl.REASONS.clear()
+    gl.REASONS.update(saved)
+
+
+def test_automatic_choice_falls_back_egl_osmesa_raycast(gl_state):
+    gl = gl_state
+    no_egl_context = {"egl": gl.context_error("egl", "EGL_NOT_INITIALIZED"), "osmesa": None}
+    env = {}
+    assert gl.choose_gl_platform(env, probe_fn=no_egl_context.get) == "osmesa"  # libEGL there, no context
+    assert env["MUJOCO_GL"] == "osmesa" and env["PYOPENGL_PLATFORM"] == "osmesa"
+    assert gl.REASONS == {"egl": "cannot create an EGL context (EGL_NOT_INITIALIZED)"}
+    nothing = {"egl": "libEGL not found", "osmesa": "libOSMesa not found"}
+    env = {}
+    assert gl.choose_gl_platform(env, probe_fn=nothing.get) is None and "MUJOCO_GL" not in env
+    assert gl.REASONS == nothing
+    env = {}
+    assert gl.choose_gl_platform(env, probe_fn=lambda p: None) == "egl" and env["MUJOCO_GL"] == "egl"
+
+
+def test_explicit_requests_and_user_mujoco_gl(gl_state):
+    gl = gl_state
+    def never(platform):
+        raise AssertionError("no probe for an explicit choice")
+
+    env = {"MUJOCO_GL": "glfw"}  # the user's own MUJOCO_GL is respected, whatever it is
+    assert gl.choose_gl_platform(env, probe_fn=never) == "glfw" and "MUJOCO_GL=glfw" in gl.SOURCE
+    env = {"HW2_RENDERER": "egl"}
+    assert gl.choose_gl_platform(env, probe_fn=never, library_fn=lambda p: False) is None
+    assert gl.REASONS == {"egl": "libEGL not found"}
+    env = {"MUJOCO_GL": "egl", gl.AUTO_ENV: "egl"}  # chosen by a parent process: trusted
+    assert gl.choose_gl_platform(env, probe_fn=never) == "egl" and "parent" in gl.SOURCE
+
+
+def test_the_real_probe_finds_what_is_installed():
+    from hw2lib.sim import gl
+
+    for platform in ("egl", "osmesa"):
+        reason = gl.probe(platform)
+        if gl.library_found(platform):
+            assert reason is None or reason.startswith(f"cannot create an {gl.label(platform)} context"), reason
+        else:
+            assert reason == f"lib{gl._LIBRARIES[platform]} not found"
+
+
+def _run_python(code, **env_changes):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "HW2_RENDERER", "HW2_GL_AUTO")}
+    env |= env_changes
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+
+
+def test_hw2_renderer_egl_without_libegl_says_so():
+    code = ("import ctypes.util; find = ctypes.util.find_library; "
+            "ctypes.util.find_library = lambda name: None if name == 'EGL' else find(name); "
+            "import hw2lib.sim; from hw2lib.sim.render import choose_backend; choose_backend()")
+    proc = _run_python(code, HW2_RENDERER="egl")
+    assert proc.returncode != 0
+    assert "ValueError: HW2_RENDERER=egl: libEGL not found" in proc.stderr, proc.stderr[-500:]
+
+
+def test_users_mujoco_gl_is_respected_and_reported():
+    code = ("import hw2lib.sim, os; from hw2lib.sim.render import choose_backend; "
+            "print(os.environ['MUJOCO_GL'], hw2lib.sim.GL_PLATFORM, choose_backend())")
+    proc = _run_python(code, MUJOCO_GL="glfw", DISPLAY="")
+    assert proc.returncode == 0, proc.stderr[-500:]
+    mujoco_gl, platform, backend = proc.stdout.split()
+    assert (mujoco_gl, platform) == ("glfw", "glfw") and backend in ("glfw", "raycast")
+    if backend == "raycast":  # no display here: said so, naming the user's setting
+        assert "MUJOCO_GL=glfw from your environment" in proc.stderr and "cannot create a GLFW context" in proc.stderr

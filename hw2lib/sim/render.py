@@ -1,7 +1,8 @@
 """Cameras: MuJoCo's OpenGL renderer (EGL or OSMesa, headless) or a pure ray-cast camera.
 
 The backend is chosen automatically and reported once: the OpenGL platform picked at import by
-`hw2lib.sim.gl` if a context can be made, else the ray-cast camera. Override with HW2_RENDERER
+`hw2lib.sim.gl` (your MUJOCO_GL if set; else EGL, then OSMesa, each only if a context can really be
+made) if a context can be made, else the ray-cast camera. Override with HW2_RENDERER
 (egl | osmesa | raycast, read before mujoco is imported) or `backend="raycast"` at any time.
 
 Pinhole model (OpenCV pixel convention: u right, v down, origin at the top-left pixel centre):
@@ -16,6 +17,7 @@ import mujoco
 import numpy as np
 
 import hw2lib.sim
+from hw2lib.sim import gl
 from hw2lib.sim.gl import BACKENDS
 from hw2lib.sim.turtlebot import ROBOT_GROUP
 
@@ -44,33 +46,51 @@ def gl_available() -> bool:
     """Whether an OpenGL context can be made on the platform chosen at import (tried once)."""
     global _GL_WORKS
     if _GL_WORKS is None:
-        if hw2lib.sim.GL_PLATFORM is None:
+        platform = hw2lib.sim.GL_PLATFORM
+        if platform is None:
             _GL_WORKS = False
         else:
             try:
                 probe = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8)
                 probe.close()
                 _GL_WORKS = True
-            except Exception as err:  # no display / driver: fall back, say why once
-                _report(f"OpenGL ({hw2lib.sim.GL_PLATFORM}) unavailable: {err}")
+            except Exception as err:  # no display / driver: fall back (or fail, if asked for), say why once
+                gl.REASONS[platform] = gl.context_error(platform, err)
                 _GL_WORKS = False
     return _GL_WORKS
 
 
 def choose_backend(requested: str | None = None) -> str:
-    """The camera backend to use: `requested`, else HW2_RENDERER, else the GL platform, else raycast."""
-    from hw2lib.sim.gl import requested_backend
+    """The camera backend: `requested`, else HW2_RENDERER, else the GL platform chosen at import, else raycast.
 
-    wanted = requested or requested_backend()
+    An explicit request (argument or HW2_RENDERER) that cannot be met is a ValueError saying why
+    ("libEGL not found", "cannot create an EGL context (...)"); the automatic choice falls back to the
+    ray-cast camera and reports why on stderr, once.
+    """
+    wanted = requested or gl.requested_backend()
+    how = f"renderer={requested!r}" if requested else f"HW2_RENDERER={wanted}"
     if wanted is not None and wanted not in BACKENDS:
         raise ValueError(f"renderer {wanted!r}: expected one of {', '.join(BACKENDS)}")
     if wanted == "raycast":
         return "raycast"
     platform = hw2lib.sim.GL_PLATFORM
-    if wanted is not None and wanted != platform:
-        raise ValueError(f"renderer {wanted!r} was requested but MuJoCo was imported with MUJOCO_GL={platform}; "
-                         f"set HW2_RENDERER={wanted} before starting Python")
-    return platform if gl_available() else "raycast"
+    if wanted is not None:
+        if platform != wanted:
+            if platform is None and wanted in gl.REASONS:
+                raise ValueError(f"{how}: {gl.REASONS[wanted]}; install it, or use HW2_RENDERER=raycast")
+            raise ValueError(f"{how}, but MuJoCo was imported with MUJOCO_GL={platform or '(unset)'} ({gl.SOURCE}); "
+                             f"set HW2_RENDERER={wanted} (and no MUJOCO_GL) before starting Python")
+        if not gl_available():
+            raise ValueError(f"{how}: {gl.REASONS[platform]}; use HW2_RENDERER=raycast (or another platform)")
+        return platform
+    if platform is None:
+        why = "; ".join(f"{p}: {r}" for p, r in gl.REASONS.items()) or gl.SOURCE
+        _report(f"no OpenGL platform ({why}): the ray-cast camera is used")
+        return "raycast"
+    if gl_available():
+        return platform
+    _report(f"OpenGL {platform} ({gl.SOURCE}): {gl.REASONS[platform]}: the ray-cast camera is used")
+    return "raycast"
 
 
 class Camera:
@@ -85,7 +105,7 @@ class Camera:
         self.fovy = np.radians(model.cam_fovy[self.camera_id])
         self.K = intrinsics(width, height, self.fovy)
         self.backend = choose_backend(backend)
-        _report(f"camera renderer: {self.backend} (override with HW2_RENDERER=egl|osmesa|raycast)")
+        _report(f"camera renderer: {self.backend} ({gl.SOURCE}; override with HW2_RENDERER=egl|osmesa|raycast)")
         self.visible_groups = np.array([g not in hidden_groups for g in range(6)], np.uint8)
         if self.backend == "raycast":
             self._impl = RayCastCamera(model, self.camera_id, self.K, width, height, self.visible_groups,
