@@ -82,6 +82,9 @@ def main() -> int:
         print(json.dumps(measure(args.child)))
         return 0
     rows = [run_child(b) for b in available_backends()]
+    for r in rows:
+        if "error" not in r:
+            r["closed_loop_target_met"] = r["closed_loop_x_real_time"] >= TARGET_LOOP
     if args.json:
         print(json.dumps({"backends": rows, "targets": {"physics": TARGET_PHYSICS, "closed_loop": TARGET_LOOP}}))
         return 0
@@ -98,6 +101,11 @@ def main() -> int:
               f"{r['closed_loop_x_real_time']:>16.1f}x {r['closed_loop_no_camera_x_real_time']:>15.1f}x "
               f"{r['lidar_scan_ms']:>8.3f}   physics {ok(r['physics_x_real_time'], TARGET_PHYSICS)}, "
               f"loop {ok(r['closed_loop_x_real_time'], TARGET_LOOP)}")
+    for r in rows:
+        if "error" not in r and not r["closed_loop_target_met"]:
+            short = TARGET_LOOP - r["closed_loop_x_real_time"]
+            print(f"SHORTFALL: {r['backend']} closed loop {r['closed_loop_x_real_time']:.1f}x real time, target "
+                  f"{TARGET_LOOP:.0f}x: {short:.1f}x ({short / TARGET_LOOP:.0%}) short")
     return 0
 
 

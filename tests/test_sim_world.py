@@ -193,6 +193,35 @@ def test_stop_sign_label_box_matches_its_red_pixels(pose):
     assert (u.max() - u.min()) > 0.7 * (xmax - xmin) and (v.max() - v.min()) > 0.7 * (ymax - ymin)
 
 
+@pytest.mark.parametrize("scene,poses", [("signs", [(0, 0, 0), (0.5, -1, -1.2), (2.0, -3.0, 2.5), (0.5, 0.5, 1.57)]),
+                                         ("scene8", [(0, 0, 1.0)]), ("room", [(5, 5, 0), (2, 3, 1)])])
+def test_raycast_camera_matches_mujocos_render_on_floor_and_walls(scene, poses):
+    """The ray-cast camera places plane and wall textures where MuJoCo's OpenGL renderer does."""
+    import mujoco
+
+    if choose_backend() not in ("egl", "osmesa"):
+        pytest.skip("no OpenGL renderer (EGL or OSMesa) in this process to compare with")
+    from hw2lib.sim.scenes import random_scene
+
+    world = {"signs": signs_world, "room": room_world, "scene8": lambda: random_scene(8)}[scene]()
+    sim = TurtleBotSim(world)
+    ray = Camera(sim.model, backend="raycast", texture_maps=world.texture_maps)
+    floor = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    walls = [g for g in range(sim.model.ngeom)
+             if (mujoco.mj_id2name(sim.model, mujoco.mjtObj.mjOBJ_GEOM, g) or "").startswith("wall")]
+    for pose in poses:
+        sim.reset(pose)
+        gl_image, ray_image = sim.image().astype(float).mean(axis=2), ray.render(sim.data).astype(float).mean(axis=2)
+        geom = ray._impl.geom_id.reshape(ray_image.shape)
+        for name, region in [("floor", geom == floor), ("walls", np.isin(geom, walls))]:
+            if region.sum() < 2000:
+                continue
+            r = np.corrcoef(gl_image[region], ray_image[region])[0, 1]
+            assert r > 0.8, f"{scene} {pose} {name}: correlation {r:.3f} of the ray-cast and OpenGL renders"
+    ray.close()
+    sim.close()
+
+
 def test_bad_renderer_is_a_clear_error():
     with pytest.raises(ValueError, match="expected one of"):
         Camera(signs_world().model(), backend="vulkan")

@@ -93,6 +93,9 @@ def choose_gl_platform(environ=None, probe_fn=None, library_fn=None) -> str | No
     library_fn = library_fn or library_found
     REASONS.clear()
     user_gl = environ.get("MUJOCO_GL", "").strip().lower()
+    if environ is os.environ and "mujoco" in sys.modules:  # too late to choose: MuJoCo has read MUJOCO_GL
+        SOURCE = f"mujoco was imported before hw2lib.sim, with MUJOCO_GL={user_gl or '(unset: glfw)'}"
+        return user_gl or "glfw"
     if user_gl:
         if environ.get(AUTO_ENV) == user_gl:
             SOURCE = "automatic, chosen by the parent process"

@@ -187,15 +187,37 @@ def texture_image(model: mujoco.MjModel, tex_id: int) -> np.ndarray:
     return model.tex_data[adr:adr + h * w * c].reshape(h, w, c)[..., :3]
 
 
+def plane_texture_map(size, repeat, uniform: bool = True):
+    """MuJoCo's 2-D texture coordinates on a plane (and on a box's local +-z faces), local xyz -> (u, v).
+
+    Measured against MuJoCo's OpenGL render (a texture whose colours encode its own coordinates):
+        u = (x + size_x) * repeat_x / 2,   v = (size_y - y) * repeat_y / 2
+    with texuniform="true" (repeats per 2 m: the texture starts at the geom's -x, +y corner, image row 0
+    along its +y edge). With texuniform="false" the repeats are per geom instead: repeat / (2 size).
+    """
+    sx, sy = float(size[0]), float(size[1])
+    rx, ry = float(repeat[0]) / 2, float(repeat[1]) / 2
+    if not uniform:
+        rx, ry = rx / max(sx, 1e-9), ry / max(sy, 1e-9)
+
+    def plane_uv(local):
+        return np.column_stack([(local[:, 0] + sx) * rx, (sy - local[:, 1]) * ry])
+
+    return plane_uv
+
+
 class RayCastCamera:
     """A camera without OpenGL: one `mj_multiRay` ray per pixel, shaded by geom colour.
 
     Shading: colour * (ambient + sum of diffuse * max(0, n . -light_dir)) with the world's directional
-    lights and a headlight; planes with textures and the geoms in `texture_maps` are textured.
+    lights and a headlight. Textured: planes and boxes with a 2-D texture (the texture placement of
+    MuJoCo's renderer, `plane_texture_map`; a box's texture on its local +-z faces) and the geoms in
+    `texture_maps` (name -> local xyz -> uv, e.g. the stop sign's mesh). The rays are cast in two
+    halves on two threads (mj_multiRay releases the GIL) and shaded in float32.
     """
 
-    SKY_TOP = np.array([0.45, 0.55, 0.7])
-    SKY_HORIZON = np.array([0.8, 0.82, 0.85])
+    SKY_TOP = np.array([0.45, 0.55, 0.7], np.float32)
+    SKY_HORIZON = np.array([0.8, 0.82, 0.85], np.float32)
 
     def __init__(self, model, camera_id, K, width, height, visible_groups, texture_maps):
         self.model, self.camera_id = model, camera_id
@@ -205,12 +227,23 @@ class RayCastCamera:
         self.rays_cam = rays / np.linalg.norm(rays, axis=1, keepdims=True)
         self.shape = (height, width)
         self.geomgroup = visible_groups
-        self.colours = _geom_colours(model)
+        self.colours = np.vstack([_geom_colours(model), np.zeros(3)]).astype(np.float32)  # row -1: misses
         self.textured = self._textured_geoms(texture_maps)
         n = len(self.rays_cam)
         self.geom_id = np.zeros(n, np.int32)
         self.dist = np.zeros(n)
         self.normal = np.zeros((n, 3))
+        self._rays = np.zeros((n, 3))
+        self.rays_cam32 = self.rays_cam.astype(np.float32)
+        self._rays32 = np.zeros((n, 3), np.float32)
+        hd = model.vis.headlight
+        self._light_ambient = np.float32(hd.ambient[0] + model.light_ambient[:, 0].sum())
+        self._headlight = np.float32(hd.diffuse[0])
+        self._light_diffuse = model.light_diffuse[:, 0].astype(np.float32)
+        import os
+
+        self._chunks = np.array_split(np.arange(n), 2 if (os.cpu_count() or 1) > 1 else 1)
+        self._pool = None
 
     def _textured_geoms(self, texture_maps):
         m = self.model
@@ -223,52 +256,83 @@ class RayCastCamera:
             if tex < 0:
                 continue
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)
+            image = (texture_image(m, tex).astype(np.float32) / 255 * m.mat_rgba[mat, :3]).astype(np.float32)
             if name in texture_maps:
-                out[g] = (texture_image(m, tex).astype(float) / 255 * m.mat_rgba[mat, :3], texture_maps[name])
-            elif m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE:
-                repeat = m.mat_texrepeat[mat]
-                out[g] = (texture_image(m, tex).astype(float) / 255 * m.mat_rgba[mat, :3],
-                          lambda local, r=repeat / 2: np.column_stack([local[:, 0] * r[0], -local[:, 1] * r[1]]))
+                out[g] = (image, texture_maps[name], None)
+            elif int(m.geom_type[g]) in (int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_BOX)):
+                face_axis = None if int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE) else 2
+                out[g] = (image, plane_texture_map(m.geom_size[g], m.mat_texrepeat[mat], bool(m.mat_texuniform[mat])),
+                          face_axis)
         return out
+
+    def _cast(self, data, origin):
+        m = self.model
+
+        def cast(ix):
+            a, b = ix[0], ix[-1] + 1
+            mujoco.mj_multiRay(m, data, origin, self._rays[a:b].ravel(), self.geomgroup, 1, -1, self.geom_id[a:b],
+                               self.dist[a:b], self.normal[a:b].reshape(-1), b - a, 100.0)
+
+        if len(self._chunks) == 1:
+            cast(self._chunks[0])
+            return
+        if self._pool is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(len(self._chunks))
+        list(self._pool.map(cast, self._chunks))
 
     def render(self, data):
         m = self.model
         # Copies: numpy's matmul on views of MuJoCo's buffers takes a slow path (~100x slower).
         R_T = np.ascontiguousarray(data.cam_xmat[self.camera_id].reshape(3, 3).T)
         origin = data.cam_xpos[self.camera_id].copy()
-        rays = self.rays_cam @ R_T
-        mujoco.mj_multiRay(m, data, origin, rays.ravel(), self.geomgroup, 1, -1, self.geom_id, self.dist,
-                           self.normal.reshape(-1), len(rays), 100.0)
-        hit = self.geom_id >= 0
-        colour = np.empty((len(rays), 3))
-        miss = ~hit
-        elevation = np.clip(rays[miss, 2], 0, 1)[:, None]
-        colour[miss] = self.SKY_HORIZON + (self.SKY_TOP - self.SKY_HORIZON) * elevation
-        gid = self.geom_id[hit]
-        hit_rays = rays[hit]
-        base = self.colours[gid]
-        points = origin + hit_rays * self.dist[hit, None]
-        for g, (image, uv_of) in self.textured.items():
-            sel = gid == g
-            if not sel.any():
+        np.matmul(self.rays_cam, R_T, out=self._rays)
+        self._cast(data, origin)
+        gid = self.geom_id
+        rays32 = self._rays32
+        np.matmul(self.rays_cam32, R_T.astype(np.float32), out=rays32)
+        normal = self.normal.astype(np.float32)
+        dist = self.dist.astype(np.float32)
+        base = self.colours[gid]  # (n, 3); misses take the last row, replaced by the sky below
+        for g, (image, uv_of, face_axis) in self.textured.items():
+            sel = np.flatnonzero(gid == g)
+            if not len(sel):
                 continue
-            local = (points[sel] - data.geom_xpos[g]) @ np.ascontiguousarray(data.geom_xmat[g].reshape(3, 3))
+            R_geom = np.ascontiguousarray(data.geom_xmat[g].reshape(3, 3), dtype=np.float32)
+            origin_local = (origin - data.geom_xpos[g]).astype(np.float32) @ R_geom
+            if face_axis is not None:  # a box: the texture on its local +-z faces only
+                sel = sel[np.abs(normal[sel] @ R_geom[:, face_axis]) > 0.5]
             mesh = m.geom_dataid[g]
-            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and mesh >= 0:
-                # MuJoCo re-frames mesh vertices to their principal axes; undo it (asset = R p + pos).
-                R_mesh = np.zeros(9)
-                mujoco.mju_quat2Mat(R_mesh, m.mesh_quat[mesh])
-                local = local @ R_mesh.reshape(3, 3).T + m.mesh_pos[mesh]
+            if uv_of.__name__ == "plane_uv":  # only local x, y are needed
+                local = origin_local[:2] + (rays32[sel] @ R_geom[:, :2]) * dist[sel, None]
+            else:
+                local = origin_local + (rays32[sel] @ R_geom) * dist[sel, None]
+                if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and mesh >= 0:
+                    # MuJoCo re-frames mesh vertices to their principal axes; undo it (asset = R p + pos).
+                    R_mesh = np.zeros(9)
+                    mujoco.mju_quat2Mat(R_mesh, m.mesh_quat[mesh])
+                    local = local @ R_mesh.reshape(3, 3).T.astype(np.float32) + m.mesh_pos[mesh].astype(np.float32)
             uv = uv_of(local)
             h, w = image.shape[:2]
-            col = (np.floor(uv[:, 0] * w).astype(np.int64)) % w
-            row = (np.floor(uv[:, 1] * h).astype(np.int64)) % h
-            base[sel] = image[row, col]
-        normal = self.normal[hit]
-        light = m.vis.headlight.ambient[0] + m.vis.headlight.diffuse[0] * np.abs(np.einsum("ij,ij->i", normal,
-                                                                                            hit_rays))
-        for i in range(m.nlight):
-            direction = data.light_xdir[i].copy()
-            light += m.light_ambient[i, 0] + m.light_diffuse[i, 0] * np.maximum(-(normal @ direction), 0)
-        colour[hit] = base * np.minimum(light, 1.2)[:, None]
-        return (np.clip(colour, 0, 1) * 255).astype(np.uint8).reshape(*self.shape, 3)
+            index = (np.floor(uv[:, 1] * h).astype(np.int32) % h) * w + np.floor(uv[:, 0] * w).astype(np.int32) % w
+            base[sel] = np.take(image.reshape(-1, 3), index, axis=0)
+        light = self._light_ambient + self._headlight * np.abs(np.einsum("ij,ij->i", normal, rays32))
+        if m.nlight:
+            directions = np.ascontiguousarray(data.light_xdir[:m.nlight], dtype=np.float32)  # (nlight, 3)
+            light += np.maximum(normal @ -directions.T, 0) @ self._light_diffuse
+        np.minimum(light, 1.2, out=light)
+        colour = base
+        colour *= light[:, None]
+        miss = np.flatnonzero(gid < 0)
+        if len(miss):
+            elevation = np.clip(rays32[miss, 2], 0, 1)[:, None]
+            colour[miss] = self.SKY_HORIZON + (self.SKY_TOP - self.SKY_HORIZON) * elevation
+        np.clip(colour, 0, 1, out=colour)
+        colour *= 255
+        return colour.astype(np.uint8).reshape(*self.shape, 3)
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
