@@ -209,6 +209,17 @@ def test_teleop_script_turns_the_robot_in_place():
     assert np.hypot(x, y) < 0.02 and abs(abs(th) - np.pi) < 0.2
 
 
+def test_teleop_hold_turns_as_documented():
+    from hw2lib.robot import teleop as T
+
+    assert "about 2.65 rad" in T.__doc__
+    robot = Robot(camera_hz=None, lidar_hz=None)
+    robot.add(Teleop(hold("a" * 10, 3.14)))  # 0.55 rad while ramping to 1 rad/s, then 2.1 s at 1 rad/s
+    robot.run(3.1)
+    assert robot.pose()[2] == pytest.approx(2.65, abs=0.08)
+    assert T.ramp_distance(1.0, 0.1) + 2.1 == pytest.approx(2.65)
+
+
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
 def test_bag_round_trip(tmp_path, storage):
     published = []

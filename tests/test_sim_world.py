@@ -327,3 +327,43 @@ def test_users_mujoco_gl_is_respected_and_reported():
     assert (mujoco_gl, platform) == ("glfw", "glfw") and backend in ("glfw", "raycast")
     if backend == "raycast":  # no display here: said so, naming the user's setting
         assert "MUJOCO_GL=glfw from your environment" in proc.stderr and "cannot create a GLFW context" in proc.stderr
+
+
+def test_lidar_plane_cuts_the_stop_sign_board_as_documented():
+    import inspect
+
+    import mujoco
+
+    from hw2lib.sim import worlds
+    from hw2lib.sim.turtlebot import LIDAR_OFFSET
+    from hw2lib.sim.worlds import SIGN_CENTRE_HEIGHT, SIGN_RADIUS
+
+    sim = TurtleBotSim(signs_world(), lidar_noise=0.0)
+    sim.reset((0.15, -1.0, -np.pi / 2))  # 1 m in front of the sign, facing it
+    z = sim.lidar.origin(sim.data)[2]
+    assert z == pytest.approx(LIDAR_OFFSET[2] + 0.001, abs=1e-3)
+    half = SIGN_RADIUS * np.cos(np.pi / 8)  # the octagon's flat top and bottom
+    assert SIGN_CENTRE_HEIGHT - half < z < SIGN_CENTRE_HEIGHT + half
+    assert f"lidar plane ({LIDAR_OFFSET[2]:.3f} m" in inspect.getsource(worlds)  # the comment says the same
+    ranges = sim.lidar.true_ranges(sim.data)
+    board = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_GEOM, "stop_sign_board")
+    assert sim.lidar._geom[0] == board  # the beam straight ahead hits the board, 3.2 cm more for the lidar offset
+    assert ranges[0] == pytest.approx(1.0 + 0.032 - 0.01, abs=0.005)
+
+
+def test_top_view_draws_the_stop_sign_red_and_labelled():
+    import matplotlib.pyplot as plt
+
+    from hw2lib.sim import plots
+    from hw2lib.sim.topview import footprints
+
+    sim = TurtleBotSim(signs_world())
+    signs = [f for f in footprints(sim.model, sim.data) if f.get("label") == "stop sign"]
+    assert len(signs) == 1
+    r, g, b = signs[0]["rgba"][:3]
+    assert r > g + b  # red, not the material's white
+    assert np.allclose(signs[0]["xy"].mean(axis=0), (0.15, -2.0), atol=0.02)
+    fig, ax = plt.subplots()
+    plots.draw_world(ax, sim)
+    assert "stop sign" in [t.get_text() for t in ax.texts]
+    plt.close(fig)

@@ -5,8 +5,10 @@
 
 The `Teleop` node publishes /cmd_vel at 10 Hz. Keys come from presses (terminal, notebook buttons)
 or a script: a string read one character per tick, '.' meaning no key that tick. `hold(keys, s)`
-presses `keys` and then waits until `s` seconds have passed, e.g. hold("aaaaaaaaaa", 3.14) turns
-about half a turn at 1 rad/s.
+presses `keys` and then waits until `s` seconds have passed. The presses ramp the rate, so e.g.
+hold("aaaaaaaaaa", 3.14) is not half a turn: it ramps to 1 rad/s over the first second (0.55 rad),
+then turns at 1 rad/s for the 2.1 s left, about 2.65 rad in all by the end of the script (and keeps
+turning until an 's'). `keys_for_turn(np.pi)` accounts for the ramp.
 """
 
 from collections import deque

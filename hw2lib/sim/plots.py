@@ -15,10 +15,16 @@ def draw_world(ax, sim, title: str | None = None, goal=None):
     for item in footprints(sim.model, sim.data):
         colour = np.clip(item["rgba"][:3], 0, 1)
         alpha = 0.35 if item["group"] else 0.9
+        labelled = "label" in item
+        edge, lw = (colour, 2.5) if labelled else ("k", 0.5)  # a thin board stays visible with a thick edge
         if item["kind"] == "polygon":
-            ax.add_patch(patches.Polygon(item["xy"], closed=True, fc=colour, ec="k", lw=0.5, alpha=alpha))
+            ax.add_patch(patches.Polygon(item["xy"], closed=True, fc=colour, ec=edge, lw=lw, alpha=alpha))
+            centre = item["xy"].mean(axis=0)
         else:
-            ax.add_patch(patches.Circle(item["centre"], item["radius"], fc=colour, ec="k", lw=0.5, alpha=alpha))
+            ax.add_patch(patches.Circle(item["centre"], item["radius"], fc=colour, ec=edge, lw=lw, alpha=alpha))
+            centre = item["centre"]
+        if labelled:
+            ax.annotate(item["label"], centre, xytext=(6, 4), textcoords="offset points", color=colour, fontsize=8)
     xmin, xmax, ymin, ymax = sim.world.extent
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)

@@ -1,13 +1,18 @@
 """The world seen from above: each geom's footprint on the floor, for maps and plots (pure numpy).
 
 A footprint is a dict: kind "polygon" (xy: (N, 2) corners) or "circle" (centre, radius), with the
-geom's name, colour and group. Floors (planes) and the robot are left out.
+geom's name, colour and group, and a "label" for the objects a map should name (the stop sign's
+board, drawn in the sign's red rather than its material's white). Floors (planes) and the robot are
+left out.
 """
 
 import mujoco
 import numpy as np
 
+from hw2lib.sim.textures import STOP_RED
 from hw2lib.sim.turtlebot import ROBOT_GROUP
+
+STOP_SIGN_MESH = "stop_sign"
 
 ROUND = {int(mujoco.mjtGeom.mjGEOM_CYLINDER), int(mujoco.mjtGeom.mjGEOM_SPHERE),
          int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_ELLIPSOID)}
@@ -33,6 +38,9 @@ def footprints(model: mujoco.MjModel, data: mujoco.MjData) -> list[dict]:
             colour = model.mat_rgba[model.geom_matid[g]].copy()
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
         item = {"name": name, "rgba": colour, "group": int(group)}
+        if kind == mujoco.mjtGeom.mjGEOM_MESH and mujoco.mj_id2name(
+                model, mujoco.mjtObj.mjOBJ_MESH, model.geom_dataid[g]) == STOP_SIGN_MESH:
+            item |= {"rgba": np.array([*np.array(STOP_RED) / 255, 1.0]), "label": "stop sign"}
         if kind == mujoco.mjtGeom.mjGEOM_BOX:
             item |= {"kind": "polygon", "xy": _box_corners(pos, mat, size)}
         elif kind in ROUND:
@@ -48,6 +56,11 @@ def footprints(model: mujoco.MjModel, data: mujoco.MjData) -> list[dict]:
     return out
 
 
+def _cross(a, b) -> float:
+    """z of the cross product of two 2-D vectors."""
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
 def _convex_hull(points: np.ndarray) -> np.ndarray:
     """Monotone-chain convex hull of 2-D points, counter-clockwise."""
     pts = np.unique(np.round(points, 9), axis=0)
@@ -57,7 +70,7 @@ def _convex_hull(points: np.ndarray) -> np.ndarray:
     def half(seq):
         hull = []
         for p in seq:
-            while len(hull) >= 2 and np.cross(hull[-1] - hull[-2], p - hull[-2]) <= 0:
+            while len(hull) >= 2 and _cross(hull[-1] - hull[-2], p - hull[-2]) <= 0:
                 hull.pop()
             hull.append(p)
         return hull[:-1]

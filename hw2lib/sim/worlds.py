@@ -17,7 +17,7 @@ from hw2lib.sim.turtlebot import actuators_xml, robot_body_xml
 STOP_SIGN_POSE = (0.15, -2.0, np.pi)  # x, y, yaw: facing the robot at the origin
 SIGNS_GOAL = (1.5, -4.0, 0.0)
 SIGN_RADIUS = 0.10  # m, circumradius of the octagon (20 cm across, a sign for a 20 cm robot)
-SIGN_CENTRE_HEIGHT = 0.25  # m: the board spans 0.16-0.34 m, so the lidar plane (0.182 m) cuts it
+SIGN_CENTRE_HEIGHT = 0.25  # m: the board spans 0.16-0.34 m, so the lidar plane (0.205 m, LIDAR_OFFSET) cuts it
 SIGN_THICKNESS = 0.02
 WALL_HEIGHT = 0.6
 WALL_THICKNESS = 0.1
