@@ -227,19 +227,44 @@ def test_bag_round_trip(tmp_path, storage):
     robot.graph.listeners.append(lambda topic, msg, t: published.append((topic, t, M.serialize(msg))))
     robot.add(PoseController())
     robot.publish("/cmd_pose", M.pose2d(1.5, -4, 0))
-    robot.run(1.0)
+    robot.run(0.5)
+    sign = M.detected_object(7, "stop_sign", 0.99, 1.25, 0.12, -0.08, [101.5, 120.0, 180.25, 190.0])
+    robot.publish("/detector/stop_sign", sign)  # the course's own message type, at t = 0.5 s
+    robot.run(0.5)
     robot.close()
     topics = bag_topics(tmp_path / "run")
     expected = {"/cmd_pose", "/cmd_vel", "/odom", "/ground_truth/pose", "/scan", "/camera/image_raw",
-                "/camera/camera_info"}
+                "/camera/camera_info", "/detector/stop_sign"}
     assert set(topics) == expected
     assert topics["/camera/image_raw"] == ("sensor_msgs/msg/Image", 10)
+    assert topics["/detector/stop_sign"] == ("hw2_msgs/msg/DetectedObject", 1)
     back = read_bag(tmp_path / "run")
     for topic in expected:
         sent = [(t, raw) for name, t, raw in published if name == topic]
         got = [(t, M.serialize(msg)) for t, msg in back[topic]]
         assert len(got) == len(sent) == topics[topic][1]
         assert all(abs(a[0] - b[0]) < 1e-9 and a[1] == b[1] for a, b in zip(sent, got, strict=True)), topic
+
+    # A reader that knows nothing of the workbook: rosbags' AnyReader with only the definitions in the bag.
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([tmp_path / "run"]) as reader:
+        assert "hw2_msgs/msg/DetectedObject" in reader.typestore.types  # registered from the bag itself
+        conns = [c for c in reader.connections if c.topic == "/detector/stop_sign"]
+        (conn, timestamp, raw), = list(reader.messages(connections=conns))
+        msg = reader.deserialize(raw, conn.msgtype)
+        sent_t = [t for name, t, _ in published if name == "/detector/stop_sign"]
+        assert timestamp == round(sent_t[0] * 1e9)
+        assert (msg.id, msg.name, msg.confidence, msg.distance) == (7, "stop_sign", 0.99, 1.25)
+        assert (msg.thetaleft, msg.thetaright) == (0.12, -0.08)
+        assert list(msg.corners) == [101.5, 120.0, 180.25, 190.0]
+        scans = [c for c in reader.connections if c.topic == "/scan"]
+        n_scans = 0
+        for conn, _, raw in reader.messages(connections=scans):
+            scan = reader.deserialize(raw, conn.msgtype)
+            assert len(scan.ranges) == 360
+            n_scans += 1
+        assert n_scans == topics["/scan"][1]
 
 
 def test_run_summary_fields():

@@ -72,16 +72,26 @@ def project_with_K(K, cam_pos, cam_mat, point):
 BACKEND_PARAMS = [b for b in BACKENDS if b == "raycast" or b == choose_backend()]
 
 
-@pytest.mark.parametrize("backend", BACKEND_PARAMS)
-def test_camera_info_K_projects_within_one_pixel(backend):
+K_MARKERS = [(1.5, 0.0, 0.198), (1.2, 0.45, 0.35), (1.0, -0.5, 0.05), (2.0, 0.9, 0.6), (1.4, -0.6, 0.5),
+             (1.0, -0.7, 0.85), (1.0, 0.72, 0.85), (1.0, 0.72, 0.05)]
+
+
+def k_projection_errors(backend) -> list[float]:
+    """Pixel error of each marker's K projection against the centroid of the red blob matched to it.
+
+    Markers and blobs are matched one-to-one (Hungarian assignment on distance), so two markers can
+    never both claim the same blob. Used in-process and, for a second GL platform, in a subprocess.
+    """
+    from scipy import ndimage
+    from scipy.optimize import linear_sum_assignment
+
     from hw2lib.robot.messages import camera_info
 
     # Points ahead of the robot at (0, 0, 0), from the image centre out to ~20 px from its corners.
-    points = [(1.5, 0.0, 0.198), (1.2, 0.45, 0.35), (1.0, -0.5, 0.05), (2.0, 0.9, 0.6), (1.4, -0.6, 0.5),
-              (1.0, -0.7, 0.85), (1.0, 0.72, 0.85), (1.0, 0.72, 0.05)]
-    sim = TurtleBotSim(world_with_markers(points), renderer=backend)
+    sim = TurtleBotSim(world_with_markers(K_MARKERS), renderer=backend)
     sim.reset((0, 0, 0))
     cam = sim.camera
+    assert cam.backend == backend
     info = camera_info(0.0, cam.K, cam.width, cam.height)
     K = np.asarray(info.k).reshape(3, 3)
     assert len(info.k) == 9 and len(info.p) == 12
@@ -90,18 +100,47 @@ def test_camera_info_K_projects_within_one_pixel(backend):
     cam_pos, cam_mat = sim.data.cam_xpos[cam_id], sim.data.cam_xmat[cam_id].reshape(3, 3)
     assert np.allclose(cam_pos, CAMERA_OFFSET, atol=2e-3)  # the original frame offset from the base
     rgb = sim.image().astype(int)
+    sim.close()
     red = (rgb[..., 0] > rgb[..., 1] + rgb[..., 2])
-    from scipy import ndimage
-
     labels, n = ndimage.label(red)
     centroids = np.array(ndimage.center_of_mass(red, labels, range(1, n + 1)))[:, ::-1]  # (u, v)
-    assert n == len(points), f"{n} red blobs for {len(points)} markers"
-    errors = []
-    for point in points:
-        uv = project_with_K(K, cam_pos, cam_mat, point)
-        errors.append(np.min(np.linalg.norm(centroids - uv, axis=1)))
-    sim.close()
+    assert n == len(K_MARKERS), f"{backend}: {n} red blobs for {len(K_MARKERS)} markers"
+    projected = np.array([project_with_K(K, cam_pos, cam_mat, p) for p in K_MARKERS])
+    cost = np.linalg.norm(projected[:, None, :] - centroids[None, :, :], axis=2)
+    rows, cols = linear_sum_assignment(cost)
+    assert len(set(cols)) == len(K_MARKERS)
+    return [float(e) for e in cost[rows, cols]]
+
+
+@pytest.mark.parametrize("backend", BACKEND_PARAMS)
+def test_camera_info_K_projects_within_one_pixel(backend):
+    errors = k_projection_errors(backend)
     assert max(errors) < 1.0, f"{backend}: K projection errors {np.round(errors, 3)} px"
+
+
+def test_camera_info_K_projects_within_one_pixel_on_osmesa():
+    """The same check on OSMesa, in its own process (MuJoCo fixes its GL platform at import)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from hw2lib.sim import gl
+
+    if not gl.library_found("osmesa"):
+        pytest.skip("libOSMesa not found (apt install libosmesa6)")
+    reason = gl.probe("osmesa")
+    if reason is not None:
+        pytest.skip(f"OSMesa: {reason}")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "HW2_GL_AUTO")} | {"HW2_RENDERER": "osmesa"}
+    code = ("import json, sys; sys.path.insert(0, sys.argv[1]); from test_sim_world import k_projection_errors; "
+            "print(json.dumps(k_projection_errors('osmesa')))")
+    proc = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent)], capture_output=True, text=True,
+                          env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-1500:]
+    errors = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert len(errors) == len(K_MARKERS) and max(errors) < 1.0, f"osmesa: K projection errors {errors} px"
 
 
 ROOM_POSES = [(5.0, 5.0, 0.0), (4.0, 9.0, 1.0), (7.0, 2.0, -2.5), (1.2, 3.0, 0.7), (6.5, 6.5, 3.0)]
@@ -149,21 +188,44 @@ def test_invalid_returns_follow_rep_117():
     assert np.isfinite(ranges).any()
 
 
-def test_odometry_drifts_a_little_and_deterministically():
-    ends = []
-    for seed in (0, 0, 1):
-        sim = TurtleBotSim(signs_world(), seed=seed)
-        sim.reset((0, 0, 0))
-        for v, om in [(0.2, 0.0), (0.1, 0.8), (0.2, -0.4)] * 3:
-            sim.set_cmd_vel(v, om)
-            for _ in range(30):
-                sim.step(1 / 30)
-                sim.update_odometry(1 / 30)
-        ends.append((sim.odometry.pose.copy(), sim.pose()))
-    (odom, truth), (odom2, _), (odom3, _) = ends
-    assert np.array_equal(odom, odom2) and not np.array_equal(odom, odom3)
-    drift = np.hypot(*(odom[:2] - truth[:2]))
-    assert 0.002 < drift < 0.2, f"odometry drift {drift:.4f} m after ~4 m"
+def drive_and_measure_drift(world, seed, odometry=None, seconds_per_leg=3):
+    """Drive arcs (~4.4 m) in the open; returns (odometry position error m, distance travelled m, end odometry)."""
+    sim = TurtleBotSim(world, seed=seed)
+    if odometry is not None:
+        sim.odometry = odometry
+    sim.reset((5.0, 5.0, 0.0))
+    travelled, last = 0.0, sim.pose()[:2]
+    for v, om in [(0.2, 0.0), (0.1, 0.8), (0.2, -0.4)] * 3:
+        sim.set_cmd_vel(v, om)
+        for _ in range(30 * seconds_per_leg):
+            sim.step(1 / 30)
+            sim.update_odometry(1 / 30)
+            pose = sim.pose()[:2]
+            travelled, last = travelled + np.hypot(*(pose - last)), pose
+    return float(np.hypot(*(sim.odometry.pose[:2] - sim.pose()[:2]))), travelled, sim.odometry.pose.copy()
+
+
+# Wheel odometry of a small differential-drive robot on a hard floor drifts a few per cent of the distance
+# travelled (TurtleBot3: ~1-5 %/m, growing with turns); the calibration errors of WheelOdometry (wheel radii
+# 0.4 %, separation 1 %) are chosen to land there. Measured: mean 3.6 %/m over seeds 0-5 on this path.
+DRIFT_PER_METRE_BAND = (0.01, 0.05)
+
+
+def test_odometry_drift_per_metre_is_realistic_and_deterministic():
+    from hw2lib.sim.sensors import WheelOdometry
+
+    world = room_world()
+    runs = [drive_and_measure_drift(world, seed) for seed in range(6)]
+    per_metre = np.array([drift / travelled for drift, travelled, _ in runs])
+    assert all(4.0 < travelled < 5.0 for _, travelled, _ in runs)
+    lo, hi = DRIFT_PER_METRE_BAND
+    assert lo < per_metre.mean() < hi, f"mean odometry drift {per_metre.mean():.2%}/m, outside {lo:.0%}-{hi:.0%}/m"
+    assert per_metre.max() < 3 * hi, per_metre  # no seed wildly off
+    again = drive_and_measure_drift(world, 0)
+    assert np.array_equal(again[2], runs[0][2]) and not np.array_equal(runs[0][2], runs[1][2])  # seeded
+    # A perfectly calibrated odometry still drifts (wheel slip in the physics), but less.
+    perfect = drive_and_measure_drift(world, 0, WheelOdometry((5.0, 5.0, 0.0), radius_error=0, separation_error=0))
+    assert perfect[0] / perfect[1] < per_metre.mean()
 
 
 def test_raycast_camera_sees_the_stop_sign():
@@ -271,7 +333,9 @@ def test_automatic_choice_falls_back_egl_osmesa_raycast(gl_state):
     assert gl.choose_gl_platform(env, probe_fn=nothing.get) is None and "MUJOCO_GL" not in env
     assert gl.REASONS == nothing
     env = {}
+    env = {"PYOPENGL_PLATFORM": "osmesa"}  # inherited from a parent that used OSMesa
     assert gl.choose_gl_platform(env, probe_fn=lambda p: None) == "egl" and env["MUJOCO_GL"] == "egl"
+    assert env["PYOPENGL_PLATFORM"] == "egl"
 
 
 def test_explicit_requests_and_user_mujoco_gl(gl_state):

@@ -128,6 +128,7 @@ def choose_gl_platform(environ=None, probe_fn=None, library_fn=None) -> str | No
     platform = candidates[0]
     environ["MUJOCO_GL"] = platform
     environ[AUTO_ENV] = platform
-    if platform == "osmesa":
-        environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+    # PyOpenGL must agree with MuJoCo; a value inherited from a parent process that used another platform
+    # (MuJoCo sets PYOPENGL_PLATFORM at import) would make the import fail.
+    environ["PYOPENGL_PLATFORM"] = platform
     return platform
