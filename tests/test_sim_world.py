@@ -206,9 +206,10 @@ def drive_and_measure_drift(world, seed, odometry=None, seconds_per_leg=3):
 
 
 # Wheel odometry of a small differential-drive robot on a hard floor drifts a few per cent of the distance
-# travelled (TurtleBot3: ~1-5 %/m, growing with turns); the calibration errors of WheelOdometry (wheel radii
-# 0.4 %, separation 1 %) are chosen to land there. Measured: mean 3.6 %/m over seeds 0-5 on this path.
-DRIFT_PER_METRE_BAND = (0.01, 0.05)
+# travelled (TurtleBot3: ~1-4 %/m, growing with turns); WheelOdometry's calibration errors (wheel radii
+# 0.2 %, separation 0.5 %) plus the physics' wheel slip land there. Measured on this path: mean 2.9 %/m over
+# seeds 0-5 (worst seed 8.2 %/m); a perfect calibration still drifts 1.8 %/m (slip).
+DRIFT_PER_METRE_BAND = (0.01, 0.04)
 
 
 def test_odometry_drift_per_metre_is_realistic_and_deterministic():
@@ -220,7 +221,7 @@ def test_odometry_drift_per_metre_is_realistic_and_deterministic():
     assert all(4.0 < travelled < 5.0 for _, travelled, _ in runs)
     lo, hi = DRIFT_PER_METRE_BAND
     assert lo < per_metre.mean() < hi, f"mean odometry drift {per_metre.mean():.2%}/m, outside {lo:.0%}-{hi:.0%}/m"
-    assert per_metre.max() < 3 * hi, per_metre  # no seed wildly off
+    assert per_metre.max() < 0.10, per_metre  # no seed wildly off
     again = drive_and_measure_drift(world, 0)
     assert np.array_equal(again[2], runs[0][2]) and not np.array_equal(runs[0][2], runs[1][2])  # seeded
     # A perfectly calibrated odometry still drifts (wheel slip in the physics), but less.

@@ -69,11 +69,13 @@ class WheelOdometry:
         x += ds cos(th + dth/2),  y += ds sin(th + dth/2),  th += dth.
     Drift comes from the calibration: the odometry's r_l, r_r and L differ from the robot's true
     dimensions by small seeded errors (std `radius_error`, `separation_error`), plus the physical
-    wheel slip of the simulation.
+    wheel slip of the simulation. The defaults (0.2 % per wheel radius, 0.5 % on the separation, as
+    after a rough calibration) give a drift of ~2-3 % of the distance travelled on mixed arcs
+    (tests/test_sim_world.py measures it), what a TurtleBot3's odometry does on a hard floor.
     """
 
-    def __init__(self, pose=(0.0, 0.0, 0.0), seed: int = 0, ticks: int = 4096, radius_error: float = 0.004,
-                 separation_error: float = 0.01):
+    def __init__(self, pose=(0.0, 0.0, 0.0), seed: int = 0, ticks: int = 4096, radius_error: float = 0.002,
+                 separation_error: float = 0.005):
         rng = np.random.default_rng(seed)
         self.radius_left, self.radius_right = WHEEL_RADIUS * (1 + radius_error * rng.standard_normal(2))
         self.separation = WHEEL_SEPARATION * (1 + separation_error * rng.standard_normal())
