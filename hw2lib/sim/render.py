@@ -193,7 +193,8 @@ def plane_texture_map(size, repeat, uniform: bool = True):
     Measured against MuJoCo's OpenGL render (a texture whose colours encode its own coordinates):
         u = (x + size_x) * repeat_x / 2,   v = (size_y - y) * repeat_y / 2
     with texuniform="true" (repeats per 2 m: the texture starts at the geom's -x, +y corner, image row 0
-    along its +y edge). With texuniform="false" the repeats are per geom instead: repeat / (2 size).
+    along its +y edge). With texuniform="false" the repeats are over the whole geom instead (scale
+    repeat / (2 size)); both measured, to ~0.002 of a texture, on the floor plane and on box walls.
     """
     sx, sy = float(size[0]), float(size[1])
     rx, ry = float(repeat[0]) / 2, float(repeat[1]) / 2
