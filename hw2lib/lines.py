@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hw2lib.angles import wrap_angle
+
 DEFAULT_PARAMS = {
     "LINE_POINT_DIST_THRESHOLD": 0.02,  # m: a point farther than this from the fitted line splits it
     "MIN_POINTS_PER_SEGMENT": 4,        # fewest points a segment may have
@@ -51,11 +53,6 @@ def line_params(params: Mapping | None = None) -> dict:
     if lam is not None and not 0 < lam < np.pi / 2:
         raise LineParamsError(f"ADAPTIVE_LAMBDA must be in (0, pi/2) rad or None, got {lam}")
     return merged
-
-
-def wrap_angle(a):
-    """Wrap angles to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2 * np.pi)
 
 
 def line_from_sums(n, sum_x, sum_y, sum_x2_minus_y2, sum_2xy):

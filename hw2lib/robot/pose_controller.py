@@ -17,6 +17,7 @@ goal comes.
 
 import numpy as np
 
+from hw2lib.angles import wrap_angle
 from hw2lib.robot import messages as M
 from hw2lib.robot.graph import Node
 
@@ -25,11 +26,6 @@ V_MAX, OM_MAX = 0.2, 1.0
 RHO_STOP = 0.03  # m
 THETA_ALIGN = 0.05  # rad, final turn-in-place tolerance
 RATE = 10.0  # Hz
-
-
-def wrap_angle(a):
-    """Wrap angles to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(a, float), 2 * np.pi)
 
 
 def parking_law(pose, goal, k1: float = K1, k2: float = K2, k3: float = K3, v_max: float = V_MAX,

@@ -7,6 +7,7 @@ return is closer than range_min. Noise is Gaussian, from a seeded generator: sam
 import mujoco
 import numpy as np
 
+from hw2lib.angles import wrap_angle
 from hw2lib.sim.turtlebot import ROBOT_GROUP, WHEEL_RADIUS, WHEEL_SEPARATION
 
 LIDAR_GROUPS = np.array([g != ROBOT_GROUP for g in range(6)], np.uint8)
@@ -16,11 +17,6 @@ def yaw_from_quat(q) -> float:
     """Heading of a quaternion (w, x, y, z) about the world z axis, wrapped to (-pi, pi]."""
     w, x, y, z = q
     return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
-
-
-def wrap_angle(a):
-    """Wrap angles to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(a, float), 2 * np.pi)
 
 
 class Lidar:
