@@ -17,7 +17,7 @@ data: venv
 	.venv/bin/hw2 data all --seed $(SEED)
 
 run: data
-	MPLBACKEND=Agg $(PY) -m hw2lib.build --out build
+	$(PY) -m hw2lib.build --out build
 
 lab: venv
 	.venv/bin/jupyter lab notebooks/

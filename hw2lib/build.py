@@ -66,7 +66,6 @@ def main(argv=None) -> int:
     summary_dir = out_dir / "summary"
     summary_dir.mkdir(parents=True, exist_ok=True)
     os.environ["HW2_SUMMARY_DIR"] = str(summary_dir)
-    os.environ.setdefault("MPLBACKEND", "Agg")
 
     notebooks = sorted(args.notebooks.glob("P*.ipynb"))
     if not notebooks:
