@@ -51,3 +51,10 @@ def test_committed_data_is_small():
     total = sum((REPO_ROOT / f).stat().st_size for f in files if (REPO_ROOT / f).exists())
     assert total < 8 * 2**20, f"committed data is {total / 2**20:.1f} MB; keep it to a few MB"
     assert not [f for f in files if f.startswith("data/generated/")]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_notebook_draws_inline(path):
+    # Without it a kernel started with MPLBACKEND=Agg (CI, make run) shows no figure at all.
+    first_code = next(c for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "code")
+    assert "%matplotlib inline" in "".join(first_code["source"]), f"{path.name}: start with %matplotlib inline"
