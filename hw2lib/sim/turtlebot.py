@@ -28,7 +28,7 @@ WHEEL_TORQUE = 1.0  # N m, Dynamixel XL430 stall torque
 
 def robot_body_xml(x: float = 0.0, y: float = 0.0, theta: float = 0.0) -> str:
     """The robot as an MJCF <body> with a free joint, starting at pose (x, y, theta)."""
-    r, half_sep = WHEEL_RADIUS, WHEEL_SEPARATION / 2
+    half_sep = WHEEL_SEPARATION / 2
     lx, _, lz = LIDAR_OFFSET
     cx, _, cz = CAMERA_OFFSET
     fovy = np.degrees(CAMERA_HFOV)  # square image: vertical FOV equals horizontal FOV
@@ -47,21 +47,22 @@ def robot_body_xml(x: float = 0.0, y: float = 0.0, theta: float = 0.0) -> str:
       <site name="lidar" pos="{lx} 0 {lz}" size="0.005"/>
       <site name="base" pos="0 0 0" size="0.005"/>
       <camera name="camera" pos="{cx} 0 {cz}" xyaxes="0 -1 0 0 0 1" fovy="{fovy:.6f}"/>
-      <body name="wheel_left" pos="0 {half_sep} {r}">
-        <joint name="wheel_left" type="hinge" axis="0 1 0" armature="1e-4"/>
-        <geom type="cylinder" size="{r} {WHEEL_WIDTH / 2}" zaxis="0 1 0" rgba="0.05 0.05 0.05 1" mass="0.03"
-              group="{g}" contype="0" conaffinity="0"/>
-        <geom type="sphere" size="{r}" rgba="0 0 0 0" mass="0.001" friction="1.2 0.005 0.0001" group="{g}"
-              contype="2" conaffinity="1"/>
-      </body>
-      <body name="wheel_right" pos="0 {-half_sep} {r}">
-        <joint name="wheel_right" type="hinge" axis="0 1 0" armature="1e-4"/>
-        <geom type="cylinder" size="{r} {WHEEL_WIDTH / 2}" zaxis="0 1 0" rgba="0.05 0.05 0.05 1" mass="0.03"
-              group="{g}" contype="0" conaffinity="0"/>
-        <geom type="sphere" size="{r}" rgba="0 0 0 0" mass="0.001" friction="1.2 0.005 0.0001" group="{g}"
-              contype="2" conaffinity="1"/>
-      </body>
+{_wheel_xml("wheel_left", half_sep)}{_wheel_xml("wheel_right", -half_sep)}
     </body>"""
+
+
+def _wheel_xml(name: str, y: float) -> str:
+    """One wheel: a hinge, a visual cylinder, and a sphere that touches the floor (a flat cylinder
+    scrubs when turning)."""
+    r, g = WHEEL_RADIUS, ROBOT_GROUP
+    return f"""
+      <body name="{name}" pos="0 {y} {r}">
+        <joint name="{name}" type="hinge" axis="0 1 0" armature="1e-4"/>
+        <geom type="cylinder" size="{r} {WHEEL_WIDTH / 2}" zaxis="0 1 0" rgba="0.05 0.05 0.05 1" mass="0.03"
+              group="{g}" contype="0" conaffinity="0"/>
+        <geom type="sphere" size="{r}" rgba="0 0 0 0" mass="0.001" friction="1.2 0.005 0.0001" group="{g}"
+              contype="2" conaffinity="1"/>
+      </body>"""
 
 
 def actuators_xml() -> str:
