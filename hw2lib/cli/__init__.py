@@ -29,12 +29,7 @@ class CommandError(Exception):
 
 
 def _load(name: str):
-    try:
-        return importlib.import_module(COMMANDS[name])
-    except ModuleNotFoundError as err:
-        if err.name != COMMANDS[name]:
-            raise
-        return importlib.import_module("hw2lib.cli.later")
+    return importlib.import_module(COMMANDS[name])
 
 
 def build_parser() -> argparse.ArgumentParser:

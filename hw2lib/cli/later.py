@@ -8,9 +8,6 @@ PLANNED = {
     "classify": "Problem 4 (transfer learning)",
     "detect": "Problem 4 (sliding-window / convolutional detection, saliency)",
     "handout": "the student handout builder",
-    "calibrate": "Problem 1 (camera calibration)",
-    "sim": "Problem 0 (MuJoCo TurtleBot world)",
-    "teleop": "Problem 0 (MuJoCo TurtleBot world)",
 }
 
 

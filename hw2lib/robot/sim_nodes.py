@@ -4,7 +4,15 @@ from hw2lib.robot import messages as M
 from hw2lib.robot.graph import Node
 
 
-class TurtleBotBase(Node):
+class SimNode(Node):
+    """A node that reads or drives the simulated robot `sim` (a `TurtleBotSim`)."""
+
+    def __init__(self, sim, name=None, rate=None):
+        super().__init__(name, rate)
+        self.sim = sim
+
+
+class TurtleBotBase(SimNode):
     """The base: /cmd_vel (Twist) in; /odom (wheel odometry) and /ground_truth/pose (Pose2D) out.
 
     A /cmd_vel is applied at once (saturated to the robot's limits); odometry integrates the wheel
@@ -13,10 +21,6 @@ class TurtleBotBase(Node):
 
     name = "turtlebot3_core"
     rate = 30.0
-
-    def __init__(self, sim, name=None, rate=None):
-        super().__init__(name, rate)
-        self.sim = sim
 
     def setup(self):
         self.subscribe("/cmd_vel", self.on_cmd_vel, "geometry_msgs/msg/Twist")
@@ -33,15 +37,11 @@ class TurtleBotBase(Node):
         self.publish("/ground_truth/pose", M.pose2d(*self.sim.pose()))
 
 
-class LidarNode(Node):
+class LidarNode(SimNode):
     """/scan (LaserScan): 360 beams from angle 0, counter-clockwise, at `rate` Hz."""
 
     name = "lidar"
     rate = 5.0
-
-    def __init__(self, sim, name=None, rate=None):
-        super().__init__(name, rate)
-        self.sim = sim
 
     def setup(self):
         self.advertise("/scan", "sensor_msgs/msg/LaserScan")
@@ -52,15 +52,11 @@ class LidarNode(Node):
                                            lidar.range_max, 1.0 / self.rate))
 
 
-class CameraNode(Node):
+class CameraNode(SimNode):
     """/camera/image_raw (Image, rgb8) and /camera/camera_info (CameraInfo) at `rate` Hz."""
 
     name = "camera"
     rate = 10.0
-
-    def __init__(self, sim, name=None, rate=None):
-        super().__init__(name, rate)
-        self.sim = sim
 
     def setup(self):
         self.advertise("/camera/image_raw", "sensor_msgs/msg/Image")
