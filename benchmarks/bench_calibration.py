@@ -12,7 +12,8 @@ import time
 import numpy as np
 
 from hw2lib import calibration as cal
-from hw2lib import chessboard as cb
+from hw2lib.calibration import boards as cb
+from hw2lib.calibration import corners
 from hw2lib.paths import CHESSBOARDS_DIR, shared_path
 
 N_COLS, N_ROWS, SQUARE = 7, 9, 0.0205
@@ -29,7 +30,7 @@ def best_time(fn, repeat):
 
 def compare(name, directory, repeat, truth=None):
     start = time.perf_counter()
-    det = cb.detect_folder(directory, N_COLS, N_ROWS)
+    det = corners.detect_folder(directory, N_COLS, N_ROWS)
     t_detect = time.perf_counter() - start
     t_ours, ours = best_time(lambda: cal.calibrate(det.corners, N_COLS, N_ROWS, SQUARE, det.image_size), repeat)
     t_cv, (rms_cv, K_cv, k_cv, _, _) = best_time(

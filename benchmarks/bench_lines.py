@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from hw2lib.lidar import simulate_scan
-from hw2lib.lines import ExtractLines, FindBreakpoints, FindSplit, FitLine, line_params, segment_endpoints
+from hw2lib.lines.scans import simulate_scan
+from hw2lib.lines.split_merge import ExtractLines, FindSplit, FitLine, find_breakpoints, line_params, segment_endpoints
 
 
 def reference_extract(theta, rho, params):
@@ -27,7 +27,7 @@ def reference_extract(theta, rho, params):
         k = FindSplit(theta[i:j], rho[i:j], alpha, r, params) if j - i >= m else -1
         return [(i, j, alpha, r)] if k < 0 else split(i, i + k) + split(i + k, j)
 
-    bounds = np.concatenate([[0], FindBreakpoints(theta, rho, params), [len(rho)]])
+    bounds = np.concatenate([[0], find_breakpoints(theta, rho, params), [len(rho)]])
     segments = []
     for start, end in zip(bounds[:-1], bounds[1:], strict=True):
         if end - start < m:

@@ -24,14 +24,14 @@ def shared_data():
 @pytest.fixture(scope="session")
 def truth():
     """Ground truth of the committed synthetic chessboards."""
-    from hw2lib import chessboard
+    from hw2lib.calibration import boards
 
-    return chessboard.load_ground_truth(CHESSBOARDS_DIR)
+    return boards.load_ground_truth(CHESSBOARDS_DIR)
 
 
 @pytest.fixture(scope="session")
 def detections():
     """Corners detected in the committed synthetic chessboards (shared by the P1 tests)."""
-    from hw2lib import chessboard
+    from hw2lib.calibration import corners
 
-    return chessboard.detect_folder(CHESSBOARDS_DIR)
+    return corners.detect_folder(CHESSBOARDS_DIR)

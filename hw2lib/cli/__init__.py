@@ -8,6 +8,7 @@ output. Heavy imports happen inside `run`, so `hw2 --help` stays fast.
 import argparse
 import importlib
 import json
+import math
 import sys
 
 COMMANDS = {
@@ -26,6 +27,20 @@ COMMANDS = {
 
 class CommandError(Exception):
     """A problem with the user's input: printed as one clear line, exit status 2."""
+
+
+def parse_pose(text: str, option: str = "--goal") -> tuple[float, float, float]:
+    """'X,Y,TH' -> (x, y, th) of finite numbers; anything else is a CommandError naming `option`."""
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise CommandError(f"{option} {text!r}: expected X,Y,TH (three numbers, e.g. 1.5,-4,0)")
+    if not all(math.isfinite(v) for v in values):
+        raise CommandError(f"{option} {text!r}: expected X,Y,TH as finite numbers (no nan or inf)")
+    return values
 
 
 def _load(name: str):

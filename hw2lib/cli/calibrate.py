@@ -57,7 +57,8 @@ def run(args) -> dict:
     from pathlib import Path
 
     from hw2lib.calibration import CalibrationError, calibrate, writeCalibrationYaml
-    from hw2lib.chessboard import ChessboardError, detect_folder
+    from hw2lib.calibration.boards import ChessboardError
+    from hw2lib.calibration.corners import detect_folder
 
     start = time.perf_counter()
     n_cols, n_rows = _corners(args.corners)

@@ -5,13 +5,13 @@ import time
 
 HELP = "generate the workbook's datasets (committed scans and chessboards, rendered caches)"
 
-# target -> (module, function). Each function takes (seed: int) and returns a dict of figures
-# (at least "files": number written and "dir": where).
+# target -> (module, function), or None while its problem is not built. Each function takes
+# (seed: int) and returns a dict of figures (at least "files": number written and "dir": where).
 TARGETS = {
-    "scans": ("hw2lib.lidar", "write_course_scans"),
-    "chessboards": ("hw2lib.chessboard", "write_dataset"),
-    "pedestrians": ("hw2lib.datasets", "write_pedestrians"),
-    "signs": ("hw2lib.datasets", "write_signs"),
+    "scans": ("hw2lib.lines.scans", "write_course_scans"),
+    "chessboards": ("hw2lib.calibration.boards", "write_dataset"),
+    "pedestrians": None,  # Problem 3 (not yet built)
+    "signs": None,  # Problem 4 (not yet built)
 }
 
 
@@ -22,14 +22,11 @@ def add_arguments(parser):
 
 
 def _generator(target):
-    module_name, func_name = TARGETS[target]
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as err:
-        if err.name != module_name:
-            raise
+    """The generator function of a target, or None while its problem is not built."""
+    if TARGETS[target] is None:
         return None
-    return getattr(module, func_name, None)
+    module_name, func_name = TARGETS[target]
+    return getattr(importlib.import_module(module_name), func_name)
 
 
 def run(args) -> dict:

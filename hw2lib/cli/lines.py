@@ -27,8 +27,8 @@ def add_arguments(parser):
 
 def run(args) -> dict:
     from hw2lib.cli import CommandError
-    from hw2lib.lidar import ScanFormatError, course_scan_paths, read_scan_csv
     from hw2lib.lines import LineParamsError, extract_scan_lines, line_params
+    from hw2lib.lines.scans import ScanFormatError, course_scan_paths, read_scan_csv
 
     paths = args.scans or course_scan_paths()
     if args.adaptive_lambda is not None and not 0 < args.adaptive_lambda < 90:
@@ -59,7 +59,7 @@ def run(args) -> dict:
             "seconds": round(lines.seconds, 6)})
     result = {"scans": results}
     if args.plot:
-        from hw2lib.viz import plot_scan_lines
+        from hw2lib.lines.plots import plot_scan_lines
 
         plot_scan_lines(extracted, params, out=args.plot)
         result["plot"] = str(args.plot)

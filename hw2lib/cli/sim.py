@@ -3,23 +3,9 @@
 import math
 import os
 
-from hw2lib.cli import CommandError
+from hw2lib.cli import CommandError, parse_pose
 
 HELP = "run the TurtleBot in the MuJoCo signs world with the pose controller to --goal"
-
-
-def parse_pose(text: str, option: str = "--goal") -> tuple[float, float, float]:
-    """'X,Y,TH' -> (x, y, th) of finite numbers; anything else is a CommandError naming `option`."""
-    parts = [p.strip() for p in text.split(",")]
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        values = ()
-    if len(values) != 3:
-        raise CommandError(f"{option} {text!r}: expected X,Y,TH (three numbers, e.g. 1.5,-4,0)")
-    if not all(math.isfinite(v) for v in values):
-        raise CommandError(f"{option} {text!r}: expected X,Y,TH as finite numbers (no nan or inf)")
-    return values
 
 
 def check_rate(value: float, option: str) -> float | None:

@@ -3,7 +3,7 @@
 import sys
 import time
 
-from hw2lib.cli import CommandError
+from hw2lib.cli import CommandError, parse_pose
 
 HELP = "drive the TurtleBot in the signs world with the keyboard (w/x/a/d/s), or scripted with --keys"
 
@@ -31,7 +31,6 @@ def _read_keys(timeout: float) -> str:
 
 
 def run(args) -> dict:
-    from hw2lib.cli.sim import parse_pose
     from hw2lib.robot import teleop as T
 
     start = parse_pose(args.start, "--start")

@@ -2,7 +2,7 @@
 
 A `World` is MJCF text plus its in-memory assets (textures drawn by `hw2lib.sim.textures`) and the
 facts the robot software needs (start pose, goal, stop-sign pose). `World.model()` compiles it.
-The room is built from `hw2lib.lidar`'s own geometry, so the simulated lidar and Problem 2's ray
+The room is built from `hw2lib.room`'s own geometry, so the simulated lidar and Problem 2's ray
 caster see the same walls, boxes and circles.
 """
 
@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from hw2lib import room
 from hw2lib.sim import textures
 from hw2lib.sim.turtlebot import actuators_xml, robot_body_xml
 
@@ -216,17 +217,15 @@ def _same_segment(a: np.ndarray, b: np.ndarray, tol: float = 1e-6) -> np.ndarray
 
 
 def room_world(start=(5.0, 5.0, 0.0), box_height: float = 0.8, circle_height: float = 0.8) -> World:
-    """Problem 2's 10 m room, built from `hw2lib.lidar`'s geometry (walls, boxes, circles, rotated box).
+    """Problem 2's 10 m room, built from `hw2lib.room`'s geometry (walls, boxes, circles, rotated box).
 
     Walls are the room segments that are not box edges; each wall's inner face lies on its segment.
     Circles of radius 0.1 are the table legs; a table top at 0.7 m spans them, above the lidar.
     """
-    from hw2lib import lidar
-
-    boxes = np.asarray(lidar.room_boxes(), float)
-    circles = np.asarray(lidar.room_circles(), float)
-    rotated = np.asarray(lidar.ROTATED_BOX, float)
-    segments = np.asarray(lidar.ROOM.segments, float)
+    boxes = np.asarray(room.room_boxes(), float)
+    circles = np.asarray(room.room_circles(), float)
+    rotated = np.asarray(room.ROTATED_BOX, float)
+    segments = np.asarray(room.ROOM.segments, float)
     box_edges = np.vstack([_box_edges(np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]]))
                            for x, y, w, h in boxes] + [_box_edges(rotated)])
     wall_segments = segments[~_same_segment(segments, box_edges)]

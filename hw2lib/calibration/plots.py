@@ -1,5 +1,5 @@
-"""Figures 1-4 of Problem 1 (camera calibration). Plotting only: the numbers come from
-hw2lib.calibration, which never imports this module.
+"""Figures 1-4 of Problem 1 (camera calibration). Plotting only: the numbers come from the rest
+of hw2lib.calibration, which never imports this module.
 
 Images are drawn with the origin at the top-left and v growing downwards (OpenCV's pixel frame,
 `imshow`'s default). The original course code flipped v (plotting with the origin at the bottom);
@@ -11,14 +11,15 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from hw2lib.calibration import (
+from hw2lib.calibration.undistort import line_fit, undistort_points
+from hw2lib.calibration.zhang import (
     genCornerCoordinates,
     transformWorld2PixImageDist,
     transformWorld2PixImageUndist,
 )
 
 
-def plotCornerExtraction(images, corners, n_cols: int, n_rows: int, titles=None, ncols: int = 3):
+def plot_corner_extraction(images, corners, n_cols: int, n_rows: int, titles=None, ncols: int = 3):
     """Figure 1: detected corners on the images; corner 0 ringed, the first row (X) in red."""
     n = len(images)
     nrows = int(np.ceil(n / ncols))
@@ -136,19 +137,17 @@ def outer_corner_lines(corners, n_cols: int, n_rows: int):
     return [g[0], g[-1], g[:, 0], g[:, -1]]
 
 
-def plotUndistortionTriples(triples, titles=None, corners=None, A=None, dist_k=None, n_cols: int = 7,
+def plot_undistortion_triples(triples, titles=None, corners=None, A=None, dist_k=None, n_cols: int = 7,
                             n_rows: int = 9, A_new=None, exaggerate: float = 20.0):
     """Figure 4: per image, original / undistorted with A only (k = 0) / undistorted with A and k.
 
     With `corners` (per image, the corners detected in the original, (n_rows * n_cols, 2)) and the
     calibration A, dist_k: in each panel the outer corner rows and columns are moved to where that
-    panel puts them (`undistortPoints`, k = 0 for the middle panel), a straight line is fitted through
+    panel puts them (`undistort_points`, k = 0 for the middle panel), a straight line is fitted through
     each (orange), and the corners are drawn off their line `exaggerate` times further than they are
     (cyan). In the original the rows bow (lens distortion); undistorted with A and k they lie on their
     lines up to the corner noise. Each title gives the largest distance of a corner from its line.
     """
-    from hw2lib.calibration import line_fit, undistortPoints
-
     n = len(triples)
     fig, axes = plt.subplots(n, 3, figsize=(12, 3.9 * n), squeeze=False)
     heads = ["original", "undistorted, A only (k = 0)", "undistorted, A and k"]
@@ -156,7 +155,7 @@ def plotUndistortionTriples(triples, titles=None, corners=None, A=None, dist_k=N
         panel_corners = [None] * 3
         if corners is not None:
             c = np.asarray(corners[i], float)
-            panel_corners = [c, undistortPoints(c, A, [0.0, 0.0], A_new), undistortPoints(c, A, dist_k, A_new)]
+            panel_corners = [c, undistort_points(c, A, [0.0, 0.0], A_new), undistort_points(c, A, dist_k, A_new)]
         for j, image in enumerate(triple):
             ax = axes[i, j]
             ax.imshow(image, cmap="gray", vmin=0, vmax=255)
@@ -189,7 +188,7 @@ def plotUndistortionTriples(triples, titles=None, corners=None, A=None, dist_k=N
     return fig
 
 
-def plotPerImageRms(per_image_rms, names, outliers=(), ax=None):
+def plot_per_image_rms(per_image_rms, names, outliers=(), ax=None):
     """Bar chart of the refined reprojection RMS per view; flagged outliers in red."""
     if ax is None:
         _, ax = plt.subplots(figsize=(10, 2.6))
@@ -202,33 +201,3 @@ def plotPerImageRms(per_image_rms, names, outliers=(), ax=None):
     ax.set_title("reprojection RMS per view (red: flagged outlier, left out)")
     ax.figure.tight_layout()
     return ax.figure
-
-
-class ComparisonTable:
-    """Rows of named figures side by side (ours, OpenCV, truth ...); HTML in Jupyter, text elsewhere."""
-
-    def __init__(self, columns, rows, digits: int = 4):
-        self.columns = list(columns)
-        self.rows = rows  # {row name: [value per column]}
-        self.digits = digits
-
-    def _cell(self, value) -> str:
-        if value is None:
-            return "-"
-        if isinstance(value, float):
-            return f"{value:.{self.digits}g}"
-        return str(value)
-
-    def __repr__(self) -> str:
-        width = max(len(r) for r in self.rows)
-        w = max(14, *(len(c) + 2 for c in self.columns))
-        lines = [" " * width + "".join(f"{c:>{w}}" for c in self.columns)]
-        for name, values in self.rows.items():
-            lines.append(f"{name:<{width}}" + "".join(f"{self._cell(v):>{w}}" for v in values))
-        return "\n".join(lines)
-
-    def _repr_html_(self) -> str:
-        head = "".join(f"<th>{c}</th>" for c in ["", *self.columns])
-        body = "".join("<tr><td>" + name + "</td>" + "".join(f"<td>{self._cell(v)}</td>" for v in values)
-                       + "</tr>" for name, values in self.rows.items())
-        return f"<table><tr>{head}</tr>{body}</table>"

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from hw2lib import chessboard as cb
+from hw2lib.calibration import boards as cb
 from hw2lib.cli import main
 from hw2lib.paths import CHESSBOARDS_DIR
 

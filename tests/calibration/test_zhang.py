@@ -6,7 +6,10 @@ import pytest
 import yaml
 
 from hw2lib import calibration as cal
-from hw2lib import chessboard as cb
+from hw2lib import camera
+from hw2lib.calibration import corners as cn
+from hw2lib.calibration import refine, zhang
+from hw2lib.calibration import undistort as und
 from hw2lib.paths import CHESSBOARDS_DIR
 
 N_COLS, N_ROWS, SQUARE = 7, 9, 0.0205
@@ -67,7 +70,7 @@ def test_radial_distortion_least_squares_is_exact_given_the_rest(truth, grid):
     views = truth["views"]
     u = [v["corners_px"][:, 0] for v in views]
     w = [v["corners_px"][:, 1] for v in views]
-    k = cal.estimateRadialDistortion(u, w, X, Y, truth["K"], [v["R"] for v in views], [v["t"] for v in views])
+    k = refine.estimate_radial_distortion(u, w, X, Y, truth["K"], [v["R"] for v in views], [v["t"] for v in views])
     np.testing.assert_allclose(k, truth["dist_k"], atol=1e-9)
 
 
@@ -75,13 +78,13 @@ def test_rotation_projection_and_rodrigues(truth):
     rng = np.random.default_rng(5)
     R = truth["views"][0]["R"]
     Q = R + 0.01 * rng.normal(size=(3, 3))
-    Rq = cal.closest_rotation(Q)
+    Rq = zhang.closest_rotation(Q)
     np.testing.assert_allclose(Rq.T @ Rq, np.eye(3), atol=1e-12)
     assert np.linalg.det(Rq) > 0 and np.linalg.norm(Rq - R) < 0.05
     for v in truth["views"]:
-        w = cal.rotation_vector(v["R"])
+        w = refine.rotation_vector(v["R"])
         np.testing.assert_allclose(w, cv2.Rodrigues(v["R"])[0].ravel(), atol=1e-9)
-        np.testing.assert_allclose(cal.rodrigues(w)[0], v["R"], atol=1e-12)
+        np.testing.assert_allclose(refine.rodrigues(w)[0], v["R"], atol=1e-12)
 
 
 def test_rotation_vector_inverts_rodrigues_up_to_pi():
@@ -89,15 +92,15 @@ def test_rotation_vector_inverts_rodrigues_up_to_pi():
     for theta in [0.0, 1e-7, 0.5, 3.0, np.pi - 2e-3, np.pi - 1e-5, np.pi]:
         for _ in range(20):
             axis = rng.normal(size=3)
-            R = cal.rodrigues(theta * axis / np.linalg.norm(axis))[0]
+            R = refine.rodrigues(theta * axis / np.linalg.norm(axis))[0]
             np.testing.assert_allclose(R, cv2.Rodrigues(theta * axis / np.linalg.norm(axis))[0], atol=1e-12)
-            np.testing.assert_allclose(cal.rodrigues(cal.rotation_vector(R))[0], R, atol=1e-11)
+            np.testing.assert_allclose(refine.rodrigues(refine.rotation_vector(R))[0], R, atol=1e-11)
 
 
 @pytest.mark.parametrize("zero_skew,fix_k", [(True, False), (False, False), (True, True)])
 def test_analytic_jacobian_matches_finite_differences(truth, grid, zero_skew, fix_k):
     X, Y = grid
-    layout = cal._Layout(zero_skew=zero_skew, fix_k=fix_k)
+    layout = refine._Layout(zero_skew=zero_skew, fix_k=fix_k)
     A = truth["K"].copy()
     A[0, 1] = 0.0 if zero_skew else 0.8
     views = truth["views"][:4]
@@ -106,10 +109,10 @@ def test_analytic_jacobian_matches_finite_differences(truth, grid, zero_skew, fi
 
     def f(q):
         A_, k_, w_, t_ = layout.unpack(q, truth["dist_k"])
-        return cal._project_all(A_, k_, w_, t_, P)[0].ravel()
+        return refine._project_all(A_, k_, w_, t_, P)[0].ravel()
 
     A_, k_, w_, t_ = layout.unpack(p, truth["dist_k"])
-    J = cal._jacobian(A_, k_, w_, layout, P, cal._project_all(A_, k_, w_, t_, P)[1])
+    J = refine._jacobian(A_, k_, w_, layout, P, refine._project_all(A_, k_, w_, t_, P)[1])
     steps = 1e-6 * np.maximum(1, np.abs(p))
     J_num = np.column_stack([(f(p + h * e) - f(p - h * e)) / (2 * h) for h, e in zip(steps, np.eye(len(p)),
                                                                                    strict=True)])
@@ -184,7 +187,7 @@ def test_degenerate_views_are_refused(truth, grid):
 
 
 def test_astra_set_matches_opencv(shared_data):
-    det = cb.detect_folder(shared_data("astra_23"))
+    det = cn.detect_folder(shared_data("astra_23"))
     ours = cal.calibrate(det.corners, N_COLS, N_ROWS, SQUARE, det.image_size)
     obj = np.zeros((63, 3), np.float32)
     obj[:, :2] = np.mgrid[0:7, 0:9].T.reshape(-1, 2) * SQUARE
@@ -203,12 +206,12 @@ def test_astra_set_matches_opencv(shared_data):
 
 
 def test_undistortion_matches_cv2(truth, calibration):
-    image = cb.read_grey(CHESSBOARDS_DIR / truth["views"][2]["file"])
+    image = cn.read_grey(CHESSBOARDS_DIR / truth["views"][2]["file"])
     A, k = calibration.A, calibration.dist_k
-    for A_new in (None, cal.ideal_camera(A, (640, 480))):
-        ours = cal.undistortImage(image, A, k, A_new).astype(float)
+    for A_new in (None, und.ideal_camera(A, (640, 480))):
+        ours = und.undistort_image(image, A, k, A_new).astype(float)
         ref = cv2.undistort(image, A, np.r_[k, 0, 0, 0], None, A if A_new is None else A_new).astype(float)
-        map_u, map_v = cal.undistortion_map(A, k, (640, 480), A_new)
+        map_u, map_v = und.undistortion_map(A, k, (640, 480), A_new)
         inner = (map_u > 2) & (map_v > 2) & (map_u < 637) & (map_v < 477)
         assert inner.mean() > 0.8
         assert np.abs(ours - ref)[inner].mean() < 1.0
@@ -217,13 +220,13 @@ def test_undistortion_matches_cv2(truth, calibration):
 def test_figure_4_triple_is_original_a_only_and_cv2_undistort(truth, calibration):
     """The handout's Figure 4 resamples into the same camera A (cv2.undistort's default): with k = 0
     that is the original image, pixel for pixel; with k it is cv2.undistort(image, A, k)."""
-    image = cb.read_grey(CHESSBOARDS_DIR / truth["views"][14]["file"])
+    image = cn.read_grey(CHESSBOARDS_DIR / truth["views"][14]["file"])
     A, k = calibration.A, calibration.dist_k
     original, a_only, a_and_k = cal.undistortImages([image], A, k)[0]
     assert original is image
     np.testing.assert_array_equal(a_only, image)
     ref = cv2.undistort(image, A, np.r_[k, 0, 0, 0]).astype(float)
-    map_u, map_v = cal.undistortion_map(A, k, (640, 480))
+    map_u, map_v = und.undistortion_map(A, k, (640, 480))
     inner = (map_u > 2) & (map_v > 2) & (map_u < 637) & (map_v < 477)
     assert inner.mean() > 0.8
     assert np.abs(a_and_k.astype(float) - ref)[inner].mean() < 1.0
@@ -233,24 +236,24 @@ def test_undistort_with_k_zero_and_the_same_a_is_the_identity(calibration):
     rng = np.random.default_rng(3)
     A = calibration.A
     grey = rng.integers(0, 256, size=(480, 640), dtype=np.uint8)
-    np.testing.assert_array_equal(cal.undistortImage(grey, A, [0.0, 0.0]), grey)  # last row, column too
+    np.testing.assert_array_equal(und.undistort_image(grey, A, [0.0, 0.0]), grey)  # last row, column too
     colour = rng.integers(0, 256, size=(480, 640, 3), dtype=np.uint8)
-    np.testing.assert_array_equal(cal.undistortImage(colour, A, [0.0, 0.0]), colour)
+    np.testing.assert_array_equal(und.undistort_image(colour, A, [0.0, 0.0]), colour)
     real = rng.uniform(0, 1, size=(48, 64))
     A_small = np.array([[60.0, 0.0, 31.2], [0.0, 55.0, 24.7], [0.0, 0.0, 1.0]])
-    np.testing.assert_array_equal(cal.undistortImage(real, A_small, [0.0, 0.0]), real)
+    np.testing.assert_array_equal(und.undistort_image(real, A_small, [0.0, 0.0]), real)
 
 
 def test_undistort_points_inverts_the_map_and_matches_cv2(truth, calibration):
     A, k = calibration.A, calibration.dist_k
     corners = truth["views"][3]["corners_px"]
-    ours = cal.undistortPoints(corners, A, k)
+    ours = und.undistort_points(corners, A, k)
     ref = cv2.undistortPoints(corners.reshape(-1, 1, 2), A, np.r_[k, 0, 0, 0], P=A).reshape(-1, 2)
     np.testing.assert_allclose(ours, ref, atol=1e-6)
     # sending the undistorted point back through the forward model gives the original pixel
     y = (ours[:, 1] - A[1, 2]) / A[1, 1]
     x = (ours[:, 0] - A[0, 2]) / A[0, 0]
-    xd, yd = cal.distort_normalised(x, y, k)
+    xd, yd = camera.distort(x, y, k)
     np.testing.assert_allclose(np.column_stack([A[0, 0] * xd + A[0, 2], A[1, 1] * yd + A[1, 2]]), corners,
                                atol=1e-8)
 
@@ -263,19 +266,19 @@ def test_figure_4_draws_fitted_lines_that_straighten(truth, calibration):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from hw2lib import calibration_plots as cp
+    from hw2lib.calibration import plots as cp
 
     A, k = truth["K"], truth["dist_k"]
     corners = truth["views"][3]["corners_px"]
 
     def bend(c):
-        return max(np.abs(cal.line_fit(line)[2]).max() for line in cp.outer_corner_lines(c, N_COLS, N_ROWS))
+        return max(np.abs(und.line_fit(line)[2]).max() for line in cp.outer_corner_lines(c, N_COLS, N_ROWS))
 
-    assert bend(corners) > 0.3 and bend(cal.undistortPoints(corners, A, k)) < 1e-6
-    c, d, off = cal.line_fit(np.array([[0.0, 1.0], [1.0, 2.0], [2.0, 3.0]]))
+    assert bend(corners) > 0.3 and bend(und.undistort_points(corners, A, k)) < 1e-6
+    c, d, off = und.line_fit(np.array([[0.0, 1.0], [1.0, 2.0], [2.0, 3.0]]))
     np.testing.assert_allclose(np.abs(d), np.sqrt([0.5, 0.5])) and np.testing.assert_allclose(off, 0, atol=1e-12)
-    image = cb.read_grey(CHESSBOARDS_DIR / truth["views"][3]["file"])
-    fig = cp.plotUndistortionTriples(cal.undistortImages([image], A, k), corners=[corners], A=A, dist_k=k)
+    image = cn.read_grey(CHESSBOARDS_DIR / truth["views"][3]["file"])
+    fig = cp.plot_undistortion_triples(cal.undistortImages([image], A, k), corners=[corners], A=A, dist_k=k)
     axes = fig.axes
     assert len(axes) == 3 and all(len(ax.lines) == 8 for ax in axes)  # 4 fitted lines + 4 corner rows each
     bends = [float(ax.get_title().split("max ")[1].split(" px")[0]) for ax in axes]
@@ -289,13 +292,13 @@ def test_undistortion_straightens_the_board(truth, calibration):
     X, Y = cal.genCornerCoordinates(N_COLS, N_ROWS, SQUARE)
 
     def homography_misfit(image):
-        corners, _ = cb.find_corners(image)
+        corners, _ = cn.find_corners(image)
         H = cal.estimateHomography(corners[:, 0], corners[:, 1], X, Y)
         p = np.column_stack([X, Y, np.ones_like(X)]) @ H.T
         return cal.rms(p[:, :2] / p[:, 2:] - corners)
 
-    image = cb.read_grey(CHESSBOARDS_DIR / truth["views"][14]["file"])  # a large board, much distorted
-    straight = cal.undistortImage(image, calibration.A, calibration.dist_k)
+    image = cn.read_grey(CHESSBOARDS_DIR / truth["views"][14]["file"])  # a large board, much distorted
+    straight = und.undistort_image(image, calibration.A, calibration.dist_k)
     before, after = homography_misfit(image), homography_misfit(straight)
     # after: only the corner noise is left (about 0.2 px RMS on this set, a little less after the fit)
     assert before > 0.25 and after < 0.2 and after < before / 2.5
@@ -313,7 +316,7 @@ def test_yaml_round_trips(tmp_path, calibration):
     assert d["distortion_coefficients"]["data"] == [*calibration.dist_k.tolist(), 0.0, 0.0, 0.0]
     assert d["rectification_matrix"]["data"] == np.eye(3).ravel().tolist()
     np.testing.assert_array_equal(np.reshape(d["projection_matrix"]["data"], (3, 4))[:, :3], calibration.A)
-    A, k, size, name = cal.readCalibrationYaml(path)
+    A, k, size, name = und.read_calibration_yaml(path)
     np.testing.assert_array_equal(A, calibration.A)
     np.testing.assert_array_equal(k, calibration.dist_k)
     assert size == (640, 480) and name == "astra"

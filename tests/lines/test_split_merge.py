@@ -1,13 +1,11 @@
-"""hw2lib.lines (split-and-merge) and hw2lib.line_quality, against the known room."""
+"""hw2lib.lines (split-and-merge) and hw2lib.lines.quality, against the known room."""
 
 import numpy as np
 import pytest
 
-from hw2lib.lidar import COURSE_SCANS, Scan, beam_angles, course_scan_name, course_scan_paths, read_scan_csv
-from hw2lib.line_quality import assess_lines
+from hw2lib.angles import wrap_angle
 from hw2lib.lines import (
     ExtractLines,
-    FindBreakpoints,
     FindSplit,
     FitLine,
     LineParamsError,
@@ -15,8 +13,10 @@ from hw2lib.lines import (
     SplitLinesRecursive,
     extract_scan_lines,
     line_params,
-    wrap_angle,
 )
+from hw2lib.lines.quality import assess_lines
+from hw2lib.lines.scans import COURSE_SCANS, Scan, beam_angles, course_scan_name, course_scan_paths, read_scan_csv
+from hw2lib.lines.split_merge import find_breakpoints
 
 # With the handout's parameters one corner return of the sparse 90-beam scan bridges a box and the
 # wall behind it; part (ii) of the handout tunes the knobs per scan (see the P2 notebook).
@@ -156,7 +156,7 @@ def test_default_parameters_are_the_handouts():
 def test_partial_scans_and_offset_angles_work():
     # Beams need not start at 0 nor span 2 pi. Over random poses about one scan in three has one
     # bridge between collinear-by-chance objects (notebook part (ii)), hence <= 1 here.
-    from hw2lib.lidar import cast_scan
+    from hw2lib.room import cast_scan
 
     full_theta = beam_angles(360)
     for theta in (full_theta[:180] - np.pi / 2, full_theta + 1.234):
@@ -180,7 +180,7 @@ def test_invalid_returns_are_dropped_and_counted():
 def test_a_dropout_gap_breaks_the_scan():
     theta = np.linspace(0, 1, 11)
     keep = np.r_[0:5, 8:11]
-    assert FindBreakpoints(theta[keep], np.ones(8)).tolist() == [5]
+    assert find_breakpoints(theta[keep], np.ones(8)).tolist() == [5]
 
 
 def test_too_few_points_give_no_lines_not_an_error():

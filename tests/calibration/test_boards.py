@@ -6,7 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from hw2lib import chessboard as cb
+from hw2lib.calibration import boards as cb
+from hw2lib.calibration import corners as cn
 from hw2lib.paths import CHESSBOARDS_DIR
 
 
@@ -23,7 +24,7 @@ def test_committed_set_is_as_specified(truth):
     files = sorted(CHESSBOARDS_DIR.glob("board_*.png"))
     assert 20 <= len(files) <= 25
     assert sum(f.stat().st_size for f in files) < 4 * 2**20
-    image = cb.read_grey(files[0])
+    image = cn.read_grey(files[0])
     assert image.shape == (480, 640)
     K = truth["K"]
     assert K[0, 0] != K[1, 1] and abs(K[0, 2] - 319.5) > 3 and abs(K[1, 2] - 239.5) > 3
@@ -55,9 +56,9 @@ def test_set_contains_upside_down_boards(truth):
 
 def test_order_holds_when_the_image_is_turned_round(truth):
     view = truth["views"][0]
-    image = cb.read_grey(CHESSBOARDS_DIR / view["file"])
+    image = cn.read_grey(CHESSBOARDS_DIR / view["file"])
     turned = np.ascontiguousarray(image[::-1, ::-1])  # 180 degrees: (u, v) -> (w-1-u, h-1-v)
-    corners, how = cb.find_corners(turned)
+    corners, how = cn.find_corners(turned)
     expected = np.array([639, 479]) - view["corners_px"]
     assert how == "marker"
     assert np.abs(corners - expected).max() < 1.5
@@ -65,10 +66,10 @@ def test_order_holds_when_the_image_is_turned_round(truth):
 
 def test_opencv_order_is_reversed_to_right_handed(truth):
     view = truth["views"][1]
-    image = cb.read_grey(CHESSBOARDS_DIR / view["file"])
+    image = cn.read_grey(CHESSBOARDS_DIR / view["file"])
     grid = view["corners_px"].reshape(9, 7, 2)
     for scrambled in (grid[:, ::-1], grid[::-1, :], grid[::-1, ::-1]):
-        corners, how = cb.order_corners(scrambled.reshape(-1, 2), 7, 9, image)
+        corners, how = cn.order_corners(scrambled.reshape(-1, 2), 7, 9, image)
         np.testing.assert_allclose(corners, view["corners_px"])
 
 
@@ -78,7 +79,7 @@ def test_any_board_size_renders_and_detects(tmp_path, n_cols, n_rows, square, n_
     """Square boards look the same turned by 90 degrees: the marker picks one of four rotations."""
     cb.write_dataset(seed=3, out_dir=tmp_path, n_views=n_views, n_cols=n_cols, n_rows=n_rows, square=square)
     truth = cb.load_ground_truth(tmp_path)
-    det = cb.detect_folder(tmp_path, n_cols, n_rows)
+    det = cn.detect_folder(tmp_path, n_cols, n_rows)
     assert len(det.corners) == n_views and set(det.orientation) == {"marker"}
     for f, c in zip(det.files, det.corners, strict=True):
         view = next(v for v in truth["views"] if v["file"] == f.name)
@@ -88,17 +89,17 @@ def test_any_board_size_renders_and_detects(tmp_path, n_cols, n_rows, square, n_
 def test_square_board_any_rotation_is_put_right(tmp_path):
     cb.write_dataset(seed=5, out_dir=tmp_path, n_views=1, n_cols=7, n_rows=7, square=0.02)
     view = cb.load_ground_truth(tmp_path)["views"][0]
-    image = cb.read_grey(tmp_path / view["file"])
+    image = cn.read_grey(tmp_path / view["file"])
     grid = view["corners_px"].reshape(7, 7, 2)
     for q in range(4):
         for g in (np.rot90(grid, q), np.rot90(grid, q)[:, ::-1]):
-            corners, how = cb.order_corners(np.ascontiguousarray(g).reshape(-1, 2), 7, 7, image)
+            corners, how = cn.order_corners(np.ascontiguousarray(g).reshape(-1, 2), 7, 7, image)
             assert how == "marker"
             np.testing.assert_allclose(corners, view["corners_px"])
 
 
 def test_astra_boards_all_found_right_handed(shared_data):
-    det = cb.detect_folder(shared_data("astra_23"))
+    det = cn.detect_folder(shared_data("astra_23"))
     assert len(det.files) == 23 and not det.skipped
     assert set(det.orientation) == {"unmarked"}
     for c in det.corners:
@@ -109,19 +110,19 @@ def test_astra_boards_all_found_right_handed(shared_data):
 
 def test_bad_inputs_name_the_file(tmp_path):
     with pytest.raises(cb.ChessboardError, match="no images"):
-        cb.detect_folder(tmp_path)
+        cn.detect_folder(tmp_path)
     with pytest.raises(cb.ChessboardError, match="not a folder"):
-        cb.detect_folder(tmp_path / "missing")
+        cn.detect_folder(tmp_path / "missing")
     (tmp_path / "broken.png").write_bytes(b"not a png")
     with pytest.raises(cb.ChessboardError, match=r"none of the 1 image files is a readable image \(broken.png\)"):
-        cb.detect_folder(tmp_path)
+        cn.detect_folder(tmp_path)
     (tmp_path / "broken.png").unlink()
     cv2.imwrite(str(tmp_path / "a.png"), np.full((480, 640), 128, np.uint8))
     cv2.imwrite(str(tmp_path / "b.png"), np.full((240, 320), 128, np.uint8))
     with pytest.raises(cb.ChessboardError, match=r"b.png: image is 320x240 but a.png is 640x480"):
-        cb.detect_folder(tmp_path)
+        cn.detect_folder(tmp_path)
     (tmp_path / "b.png").unlink()
-    det = cb.detect_folder(tmp_path)
+    det = cn.detect_folder(tmp_path)
     assert det.skipped == [{"file": "a.png", "reason": "chessboard not found (7x9 inner corners)"}]
 
 
@@ -131,7 +132,7 @@ def test_unreadable_file_is_skipped_not_fatal(tmp_path):
     for f in sorted(CHESSBOARDS_DIR.glob("board_*.png"))[:3]:
         shutil.copy(f, tmp_path)
     (tmp_path / "a.png").write_text("this is a text file, not an image\n")
-    det = cb.detect_folder(tmp_path)
+    det = cn.detect_folder(tmp_path)
     assert det.n_images == 4 and [f.name for f in det.files] == ["board_01.png", "board_02.png", "board_03.png"]
     assert det.skipped == [{"file": "a.png", "reason": "not a readable image"}]
     assert det.image_size == (640, 480)
@@ -141,14 +142,14 @@ def test_misassembled_grid_falls_back_to_the_sector_based_detector(truth, monkey
     """findChessboardCorners sometimes returns a grid with a corner taken from the wrong square (seen on
     small, steeply tilted, noisy boards): `grid_misfit` notices, findChessboardCornersSB is tried."""
     view = truth["views"][4]
-    image = cb.read_grey(CHESSBOARDS_DIR / view["file"])
-    assert cb.grid_misfit(view["corners_px"], 7, 9) < 0.1
+    image = cn.read_grey(CHESSBOARDS_DIR / view["file"])
+    assert cn.grid_misfit(view["corners_px"], 7, 9) < 0.1
     wrong = view["corners_px"].copy()
     wrong[[10, 17]] = wrong[[17, 10]]  # two corners of neighbouring rows swapped
-    assert cb.grid_misfit(wrong, 7, 9) > 0.5
-    monkeypatch.setattr(cb.cv2, "findChessboardCorners",
+    assert cn.grid_misfit(wrong, 7, 9) > 0.5
+    monkeypatch.setattr(cn.cv2, "findChessboardCorners",
                         lambda *a, **k: (True, wrong.astype(np.float32).reshape(-1, 1, 2)))
-    corners, how = cb.find_corners(image)
+    corners, how = cn.find_corners(image)
     assert how == "marker" and np.abs(corners - view["corners_px"]).max() < 1.5
-    monkeypatch.setattr(cb.cv2, "findChessboardCornersSB", lambda *a, **k: (False, None))
-    assert cb.find_corners(image) == (None, "chessboard not found")
+    monkeypatch.setattr(cn.cv2, "findChessboardCornersSB", lambda *a, **k: (False, None))
+    assert cn.find_corners(image) == (None, "chessboard not found")

@@ -7,7 +7,8 @@ import sys
 import pytest
 
 from hw2lib.cli import COMMANDS, main
-from hw2lib.lidar import ROOM_SIZE, course_scan_paths
+from hw2lib.lines.scans import course_scan_paths
+from hw2lib.room import ROOM_SIZE
 
 
 def hw2(*args):

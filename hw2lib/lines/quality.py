@@ -1,6 +1,6 @@
 """Judge extracted line segments against the known room (Problem 2 quality figures).
 
-Three figures per scan, all against the exact geometry of `hw2lib.lidar.ROOM`:
+Three figures per scan, all against the exact geometry of `hw2lib.room.ROOM`:
 - on_boundary: fraction of segments that lie within `tol` of a true boundary along their whole length;
 - coverage: fraction of the boundary the scan really hits (elements with at least
   MIN_POINTS_PER_SEGMENT returns) that lies within `tol` of some extracted segment;
@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hw2lib.lidar import ROOM, Room, ray_cast
+from hw2lib.room import ROOM, Room, ray_cast
 
 
 def point_segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:

@@ -1,16 +1,16 @@
-"""hw2lib.lidar: room geometry, ray caster, scan CSV format, course scans."""
+"""hw2lib.room (geometry, ray caster) and hw2lib.lines.scans (scan CSV format, course scans)."""
 
 import numpy as np
 import pytest
 
-from hw2lib import lidar
-from hw2lib.lidar import (
+from hw2lib import room
+from hw2lib.lines import extract_scan_lines
+from hw2lib.lines.quality import residual_sigma
+from hw2lib.lines.scans import (
     COURSE_SCANS,
-    ROOM,
     Scan,
     ScanFormatError,
     beam_angles,
-    cast_scan,
     course_scan_name,
     course_scan_paths,
     read_scan_csv,
@@ -18,20 +18,19 @@ from hw2lib.lidar import (
     write_course_scans,
     write_scan_csv,
 )
-from hw2lib.line_quality import residual_sigma
-from hw2lib.lines import extract_scan_lines
+from hw2lib.room import ROOM, cast_scan
 
 
 def _inside_any_object(p: np.ndarray) -> np.ndarray:
     """Independent reference: is each point (S, 2) inside an obstacle or outside the room?"""
     x, y = p[:, 0], p[:, 1]
     inside = (x <= 0) | (x >= 10) | (y <= 0) | (y >= 10)
-    for bx, by, w, h in lidar.BOXES:
+    for bx, by, w, h in room.BOXES:
         inside |= (x >= bx) & (x <= bx + w) & (y >= by) & (y <= by + h)
-    for cx, cy, r in lidar.CIRCLES:
+    for cx, cy, r in room.CIRCLES:
         inside |= (x - cx) ** 2 + (y - cy) ** 2 <= r**2
     # Rotated box: inside when on the same side of all four edges.
-    c = lidar.ROTATED_BOX
+    c = room.ROTATED_BOX
     sides = [(c[(i + 1) % 4, 0] - c[i, 0]) * (y - c[i, 1]) - (c[(i + 1) % 4, 1] - c[i, 1]) * (x - c[i, 0])
              for i in range(4)]
     inside |= np.all(np.stack(sides) >= 0, axis=0) | np.all(np.stack(sides) <= 0, axis=0)

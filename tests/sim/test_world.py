@@ -148,18 +148,18 @@ ROOM_POSES = [(5.0, 5.0, 0.0), (4.0, 9.0, 1.0), (7.0, 2.0, -2.5), (1.2, 3.0, 0.7
 
 @pytest.mark.parametrize("pose", ROOM_POSES)
 def test_room_scan_agrees_with_lidar_ray_caster(pose):
-    from hw2lib import lidar as lidar_mod
+    from hw2lib import room
 
     sim = TurtleBotSim(room_world(start=pose), lidar_noise=0.0)
     sim.reset(pose)
     ranges = sim.lidar.true_ranges(sim.data)
     origin = sim.lidar.origin(sim.data)
     theta = wrap_angle(pose[2] + sim.lidar.angles)
-    expected = lidar_mod.cast_scan(origin[:2], theta)
+    expected = room.cast_scan(origin[:2], theta)
     finite = np.isfinite(expected)
     assert np.array_equal(finite, np.isfinite(ranges))
     error = np.abs(ranges[finite] - expected[finite])
-    assert error.max() < 0.01, f"max |sim - hw2lib.lidar| = {error.max():.4f} m at {pose}"
+    assert error.max() < 0.01, f"max |sim - hw2lib.room| = {error.max():.4f} m at {pose}"
 
 
 def test_lidar_noise_is_seeded_and_gaussian():

@@ -1,9 +1,10 @@
-"""Line extraction from a 2-D range scan by split-and-merge (AA274 PS2, Problem 2).
+"""Problem 2's student file (the original's ExtractLines.py): line extraction from a 2-D range scan
+by split-and-merge.
 
 A line is x cos(alpha) + y sin(alpha) = r with r >= 0 and alpha in (-pi, pi]. The steps keep the
 handout's names: FitLine (eq. 3), FindSplit, SplitLinesRecursive, MergeColinearNeighbors and
-ExtractLines. Points are in the robot-centred frame; `extract_scan_lines` runs the whole pipeline
-on a `Scan` and returns segments in the room frame.
+ExtractLines. Points are in the robot-centred frame; `hw2lib.lines.pipeline.extract_scan_lines`
+runs the whole pipeline on a `Scan` and returns segments in the room frame.
 
 Speed: the handout's double sums factor into products of single sums (see `line_from_sums`), so a
 fit needs only five sums. ExtractLines keeps prefix sums of them, which makes every fit of a run of
@@ -11,9 +12,7 @@ points O(1); only FindSplit touches the points, once per candidate segment.
 """
 
 import math
-import time
 from collections.abc import Mapping
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -205,23 +204,7 @@ def beam_steps(theta) -> tuple[np.ndarray, float]:
     return dphi, float(np.median(nonzero)) if nonzero.size else 0.0
 
 
-def start_at_breakpoint(theta, rho):
-    """Roll a full-circle scan to start at its largest range jump, so no wall is cut at the 2 pi seam.
-
-    Scans that do not close the circle (a gap of more than 1.5 beam spacings between the last and
-    the first beam) are returned as they are.
-    """
-    if len(rho) < 3:
-        return theta, rho
-    _, step = beam_steps(theta)
-    if step == 0 or abs(wrap_angle(theta[0] - theta[-1])) > 1.5 * step:
-        return theta, rho
-    jumps = np.abs(rho - np.roll(rho, 1))  # jumps[k]: between beam k - 1 and beam k, cyclically
-    k = int(np.argmax(jumps))
-    return np.roll(theta, -k), np.roll(rho, -k)
-
-
-def FindBreakpoints(theta, rho, params=None) -> np.ndarray:
+def find_breakpoints(theta, rho, params=None) -> np.ndarray:
     """Indices i where a new run of points starts, before any line is fitted.
 
     A run breaks where the range jumps by more than MAX_P2P_DIST, where the beam angle steps by more
@@ -257,7 +240,7 @@ def segment_endpoints(x, y, alpha, r, pointIdx) -> np.ndarray:
 def ExtractLines(theta, rho, params=None):
     """Split-and-merge line extraction from valid range returns (theta, rho), robot-centred.
 
-    1. Pre-split the scan at breakpoints (FindBreakpoints: range jumps > MAX_P2P_DIST, ...).
+    1. Pre-split the scan at breakpoints (find_breakpoints: range jumps > MAX_P2P_DIST, ...).
     2. SplitLinesRecursive on every run, then MergeColinearNeighbors within the run.
     3. Drop lines shorter than MIN_SEG_LENGTH or with fewer than MIN_POINTS_PER_SEGMENT points.
 
@@ -271,7 +254,7 @@ def ExtractLines(theta, rho, params=None):
         raise ValueError("ExtractLines takes valid returns only (finite, > 0); drop the others first "
                          "(extract_scan_lines does)")
     sums = _PointSums(theta, rho)
-    bounds = np.concatenate([[0], FindBreakpoints(theta, rho, params), [len(rho)]])
+    bounds = np.concatenate([[0], find_breakpoints(theta, rho, params), [len(rho)]])
     segments = []
     for start, end in zip(bounds[:-1], bounds[1:], strict=True):
         if end - start < params["MIN_POINTS_PER_SEGMENT"]:
@@ -283,53 +266,3 @@ def ExtractLines(theta, rho, params=None):
     seglen = np.hypot(segend[:, 2] - segend[:, 0], segend[:, 3] - segend[:, 1])
     keep = (seglen >= params["MIN_SEG_LENGTH"]) & (pointIdx[:, 1] - pointIdx[:, 0] >= params["MIN_POINTS_PER_SEGMENT"])
     return alpha[keep], r[keep], segend[keep], pointIdx[keep]
-
-
-def lines_to_world(alpha, r, x_r, y_r):
-    """Robot-centred lines (alpha, r) in the room frame: r' = r + x_r cos(alpha) + y_r sin(alpha)."""
-    r_world = np.asarray(r) + x_r * np.cos(alpha) + y_r * np.sin(alpha)
-    alpha_world = np.where(r_world < 0, np.asarray(alpha) + np.pi, alpha)
-    return wrap_angle(alpha_world), np.abs(r_world)
-
-
-@dataclass
-class ScanLines:
-    """Lines of one scan in the room frame. `pointIdx` indexes the valid returns `theta`, `rho`."""
-
-    source: str
-    x_r: float
-    y_r: float
-    theta: np.ndarray
-    rho: np.ndarray
-    alpha: np.ndarray
-    r: np.ndarray
-    segend: np.ndarray
-    pointIdx: np.ndarray
-    n_invalid: int
-    seconds: float
-
-    @property
-    def n_lines(self) -> int:
-        return len(self.alpha)
-
-
-def extract_scan_lines(scan, params=None, range_min: float = 0.0, range_max: float = np.inf) -> ScanLines:
-    """ExtractLines on a `hw2lib.lidar.Scan`, dropping invalid returns first as ROS LaserScan does.
-
-    NaN, inf, zero and negative ranges (and those outside (range_min, range_max]) are dropped and
-    counted in `n_invalid`. A scan with too few valid points yields no lines, not an error. A
-    full-circle scan is first rolled to start at its largest range jump (`start_at_breakpoint`), so
-    `theta`, `rho` of the result are the valid returns in the order used, which `pointIdx` indexes.
-    """
-    params = line_params(params)
-    start = time.perf_counter()
-    valid = scan.valid(range_min, range_max)
-    theta, rho = start_at_breakpoint(scan.theta[valid], scan.rho[valid])
-    if len(rho) >= params["MIN_POINTS_PER_SEGMENT"]:
-        alpha, r, segend, pointIdx = ExtractLines(theta, rho, params)
-    else:
-        alpha, r, segend, pointIdx = np.zeros(0), np.zeros(0), np.zeros((0, 4)), np.zeros((0, 2), dtype=int)
-    alpha_w, r_w = lines_to_world(alpha, r, scan.x_r, scan.y_r)
-    segend = segend + np.array([scan.x_r, scan.y_r, scan.x_r, scan.y_r])
-    return ScanLines(scan.source, scan.x_r, scan.y_r, theta, rho, alpha_w, r_w, segend, pointIdx,
-                     int((~valid).sum()), time.perf_counter() - start)

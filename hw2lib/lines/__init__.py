@@ -1,0 +1,25 @@
+"""Problem 2, line extraction by split-and-merge. The student file is `split_merge.py` (the
+original's ExtractLines.py); the package exports the handout's names and the pipeline:
+
+    from hw2lib import lines
+    alpha, r = lines.FitLine(theta, rho)
+
+Modules: split_merge (the handout's functions), pipeline (a whole `Scan` to room-frame lines), scans
+(the Scan type, the course CSV format, simulated scans), quality (segments judged against the true
+room), plots (the figures; the only module that imports matplotlib).
+"""
+
+from hw2lib.lines.pipeline import ScanLines, extract_scan_lines
+from hw2lib.lines.split_merge import (
+    DEFAULT_PARAMS,
+    ExtractLines,
+    FindSplit,
+    FitLine,
+    LineParamsError,
+    MergeColinearNeighbors,
+    SplitLinesRecursive,
+    line_params,
+)
+
+__all__ = ["DEFAULT_PARAMS", "ExtractLines", "FindSplit", "FitLine", "LineParamsError", "MergeColinearNeighbors",
+           "ScanLines", "SplitLinesRecursive", "extract_scan_lines", "line_params"]

@@ -1,0 +1,61 @@
+"""Problem 2's figures: scans, their segments and the true room. Plotting only: the numbers come
+from the rest of hw2lib.lines, which never imports this module."""
+
+import math
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from hw2lib.viz import draw_room
+
+
+def params_text(params) -> str:
+    text = (f"threshold {params['LINE_POINT_DIST_THRESHOLD']:.3g} m, min points "
+            f"{params['MIN_POINTS_PER_SEGMENT']}, min length {params['MIN_SEG_LENGTH']:.3g} m, "
+            f"max p2p {params['MAX_P2P_DIST']:.3g} m")
+    if params.get("ADAPTIVE_LAMBDA") is not None:
+        text += f", adaptive lambda {math.degrees(params['ADAPTIVE_LAMBDA']):.0f} deg"
+    return text
+
+
+def draw_scan_lines(ax, lines, params, quality=None, title=None):
+    """One scan: the room, the valid returns, the robot and the extracted segments.
+
+    With `quality` (a `hw2lib.lines.quality.LineQuality`), segments off the boundary are drawn red and
+    segments that bridge two objects orange.
+    """
+    draw_room(ax)
+    x = lines.x_r + lines.rho * np.cos(lines.theta)
+    y = lines.y_r + lines.rho * np.sin(lines.theta)
+    ax.plot(x, y, ".", ms=2.5, color="tab:blue", label="returns", zorder=2)
+    ax.plot(lines.x_r, lines.y_r, "k^", ms=8, label="robot", zorder=4)
+    colors = np.full(lines.n_lines, "tab:green", dtype=object)
+    if quality is not None:
+        colors[quality.bridging] = "tab:orange"
+        colors[quality.max_error > 0.05] = "tab:red"
+    for seg, color in zip(lines.segend, colors, strict=True):
+        ax.plot(seg[[0, 2]], seg[[1, 3]], "-", color=color, lw=2.2, zorder=3)
+    ax.plot([], [], "-", color="tab:green", lw=2.2, label=f"{lines.n_lines} segments")
+    if quality is not None and quality.n_bridging:
+        ax.plot([], [], "-", color="tab:orange", lw=2.2, label="bridging two objects")
+    heading = title or f"{lines.source.split('/')[-1]}"
+    if quality is not None:
+        heading += (f"\non boundary {quality.on_boundary:.0%}, coverage {quality.coverage:.1%}, "
+                    f"bridging {quality.n_bridging}")
+    ax.set_title(heading, fontsize=9)
+    ax.text(0.5, -0.13, params_text(params), transform=ax.transAxes, ha="center", va="top", fontsize=7)
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+
+
+def plot_scan_lines(extracted, params, qualities=None, out=None, titles=None):
+    """Side-by-side panels, one per scan (the handout's Problem 2 figures). Saves to `out` if given."""
+    n = len(extracted)
+    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 5.6), squeeze=False)
+    for i, (ax, lines) in enumerate(zip(axes[0], extracted, strict=True)):
+        draw_scan_lines(ax, lines, params, None if qualities is None else qualities[i],
+                        None if titles is None else titles[i])
+    fig.tight_layout()
+    if out is not None:
+        fig.savefig(out, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+    return fig
