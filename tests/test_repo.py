@@ -1,6 +1,9 @@
-"""Repository hygiene: notebooks without outputs, ruff clean, committed data small."""
+"""Repository hygiene: notebooks without outputs, ruff clean, committed data small; the layout's rules
+(short functions, imports run downward, student parts well marked)."""
 
+import ast
 import json
+import re
 import subprocess
 import sys
 
@@ -58,3 +61,114 @@ def test_notebook_draws_inline(path):
     # Without it a kernel started with MPLBACKEND=Agg (CI, make run) shows no figure at all.
     first_code = next(c for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "code")
     assert "%matplotlib inline" in "".join(first_code["source"]), f"{path.name}: start with %matplotlib inline"
+
+
+# ------------------------------------------------------------------------------------------------
+# Layout rules (issue 7): short functions, imports run downward, student parts well marked
+# ------------------------------------------------------------------------------------------------
+
+HW2LIB = REPO_ROOT / "hw2lib"
+PYTHON_FILES = sorted(p for d in ("hw2lib", "tests", "benchmarks") for p in (REPO_ROOT / d).rglob("*.py"))
+# The problem packages: none may import another (P5's detector reaches P4 through robot/).
+PROBLEM_PACKAGES = {"calibration", "lines", "pedestrians", "transfer"}
+PLOTTING = {"matplotlib", "hw2lib.viz"}
+
+
+def _module_name(path) -> str:
+    return ".".join(path.relative_to(REPO_ROOT).with_suffix("").parts).removesuffix(".__init__")
+
+
+def _imports(path) -> set[str]:
+    """Every module a file imports, at the top or inside functions (`from a import b` counts a and a.b)."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+            names |= {f"{node.module}.{alias.name}" for alias in node.names}
+    return names
+
+
+def _hw2lib_modules():
+    return [(path, _module_name(path)) for path in sorted(HW2LIB.rglob("*.py"))]
+
+
+def test_no_function_is_longer_than_60_lines():
+    long = [f"{p.relative_to(REPO_ROOT)}:{node.lineno} {node.name} ({node.end_lineno - node.lineno + 1} lines)"
+            for p in PYTHON_FILES for node in ast.walk(ast.parse(p.read_text()))
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno + 1 > 60]
+    assert not long, "functions over 60 lines: " + "; ".join(long)
+
+
+def test_no_problem_package_imports_a_sibling():
+    bad = []
+    for path, module in _hw2lib_modules():
+        parts = module.split(".")
+        if len(parts) > 2 and parts[1] in PROBLEM_PACKAGES:
+            others = {f"hw2lib.{p}" for p in PROBLEM_PACKAGES - {parts[1]}}
+            bad += [f"{module} imports {name}" for name in _imports(path)
+                    if any(name == o or name.startswith(o + ".") for o in others)]
+    assert not bad, bad
+
+
+def test_algorithms_do_not_import_plotting():
+    """Only the plots modules, viz, the CLI and the notebook builder draw; algorithms never import them."""
+    drawing = re.compile(r"^hw2lib\.(viz|\w+\.plots|cli(\..*)?|build)$")
+    bad = []
+    for path, module in _hw2lib_modules():
+        if drawing.match(module):
+            continue
+        bad += [f"{module} imports {name}" for name in _imports(path)
+                if name.split(".")[0] == "matplotlib" or name == "hw2lib.viz" or re.match(r"hw2lib\.\w+\.plots", name)]
+    assert not bad, bad
+
+
+def test_imports_run_downward():
+    """sim and the shared base (camera, room, angles, paths) import no problem package and no robot code;
+    problem packages import no robot, sim, CLI or handout code."""
+    base = {"hw2lib.camera", "hw2lib.room", "hw2lib.angles", "hw2lib.paths"}
+    upper = {f"hw2lib.{p}" for p in PROBLEM_PACKAGES} | {"hw2lib.robot", "hw2lib.cli", "hw2lib.build"}
+    bad = []
+    for path, module in _hw2lib_modules():
+        top = ".".join(module.split(".")[:2])
+        if top in base or top == "hw2lib.sim":
+            forbidden = upper
+        elif top.split(".")[-1] in PROBLEM_PACKAGES:
+            forbidden = {"hw2lib.robot", "hw2lib.sim", "hw2lib.cli", "hw2lib.build", "hw2lib.handout"}
+        else:
+            continue
+        bad += [f"{module} imports {name}" for name in _imports(path)
+                if any(name == f or name.startswith(f + ".") for f in forbidden)]
+    assert not bad, bad
+
+
+BEGIN = re.compile(r"^(\s*)### BEGIN SOLUTION \[(P[0-5] \([ivx]+\) [^\]]+)\] (\S.*)$")
+
+
+def test_solution_regions_are_well_formed_and_stubbable():
+    """Each region names its part, closes, and leaves valid Python when replaced by a raise (the handout)."""
+    parts = {}
+    for path in sorted(HW2LIB.rglob("*.py")):
+        lines = path.read_text().splitlines()
+        if not any("### BEGIN SOLUTION" in line for line in lines):
+            continue
+        out, inside = [], None
+        for n, line in enumerate(lines, 1):
+            begin = BEGIN.match(line)
+            if "### BEGIN SOLUTION" in line:
+                assert begin and inside is None, f"{path.name}:{n}: malformed or nested BEGIN SOLUTION"
+                inside = begin
+                parts.setdefault(begin.group(2), []).append(f"{path.name}:{n}")
+                out.append(f'{begin.group(1)}raise NotImplementedError("{begin.group(2)}: {begin.group(3)}")')
+            elif "### END SOLUTION" in line:
+                assert inside is not None and line.strip() == "### END SOLUTION", f"{path.name}:{n}: stray END"
+                inside = None
+            elif inside is None:
+                out.append(line)
+        assert inside is None, f"{path.name}: region {inside.group(2)} is not closed"
+        ast.parse("\n".join(out), filename=f"{path.name} (student version)")
+    repeated = {part: where for part, where in parts.items() if len(where) > 1}
+    assert not repeated, f"one region per part: {repeated}"
+    for part in ("P0 (v) get_ctrl_output", "P1 (ii) estimateHomography", "P2 (i) SplitLinesRecursive"):
+        assert part in parts, f"no region for {part}"

@@ -80,23 +80,6 @@ def line_fit(points):
     return c, d, (p - c) @ normal
 
 
-def calibration_yaml_dict(A, dist_k, image_size, camera_name: str = "camera") -> dict:
-    """The ROS camera_calibration (camera_info_manager) fields for a plumb_bob camera."""
-    w, h = image_size
-    info = camera.camera_info_fields(A, dist_k)
-    return {
-        "image_width": int(w),
-        "image_height": int(h),
-        "camera_name": camera_name,
-        "camera_matrix": {"rows": 3, "cols": 3, "data": [float(x) for x in info["k"]]},
-        "distortion_model": "plumb_bob",
-        "distortion_coefficients": {"rows": 1, "cols": 5,
-                                    "data": [float(x) for x in info["d"]]},
-        "rectification_matrix": {"rows": 3, "cols": 3, "data": [float(x) for x in info["r"]]},
-        "projection_matrix": {"rows": 3, "cols": 4, "data": [float(x) for x in info["p"]]},
-    }
-
-
 def read_calibration_yaml(path):
     """(A, dist_k, (w, h), camera_name) from a ROS camera_calibration YAML."""
     import yaml

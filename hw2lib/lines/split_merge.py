@@ -6,12 +6,20 @@ handout's names: FitLine (eq. 3), FindSplit, SplitLinesRecursive, MergeColinearN
 ExtractLines. Points are in the robot-centred frame; `hw2lib.lines.pipeline.extract_scan_lines`
 runs the whole pipeline on a `Scan` and returns segments in the room frame.
 
-Speed: the handout's double sums factor into products of single sums (see `line_from_sums`), so a
-fit needs only five sums. ExtractLines keeps prefix sums of them, which makes every fit of a run of
-points O(1); only FindSplit touches the points, once per candidate segment.
+The student writes FitLine, FindSplit, SplitLinesRecursive and MergeColinearNeighbors (part (i));
+ExtractLines, the breakpoints and the parameters are given, and every figure, check and command of
+Problem 2 runs through these four functions.
+
+Speed: the handout's double sums factor into products of single sums (see FitLine), so a fit needs
+only five sums. ExtractLines keeps prefix sums of them (`PointSums`) and hands each function the
+sums and the Cartesian points of its run through optional arguments, which makes every fit O(1);
+only FindSplit touches the points, once per candidate segment. A solution that ignores those
+arguments gives the same lines, only slower.
 """
 
+import functools
 import math
+import sys
 from collections.abc import Mapping
 
 import numpy as np
@@ -34,9 +42,15 @@ class LineParamsError(ValueError):
     """Unknown or out-of-range line extraction parameter."""
 
 
-def line_params(params: Mapping | None = None) -> dict:
+class LineParams(dict):
+    """Parameters already checked by `line_params` (so the functions below check them once)."""
+
+
+def line_params(params: Mapping | None = None) -> LineParams:
     """The defaults of DEFAULT_PARAMS updated by `params`; unknown keys and bad values are errors."""
-    merged = dict(DEFAULT_PARAMS)
+    if isinstance(params, LineParams):
+        return params
+    merged = LineParams(DEFAULT_PARAMS)
     for key, value in (params or {}).items():
         if key not in DEFAULT_PARAMS:
             raise LineParamsError(f"unknown line extraction parameter {key!r}; known: "
@@ -54,21 +68,50 @@ def line_params(params: Mapping | None = None) -> dict:
     return merged
 
 
-def line_from_sums(n, sum_x, sum_y, sum_x2_minus_y2, sum_2xy):
-    """Polar line (alpha, r) of least squares from the five sums of the n points (x_i, y_i).
+class PointSums:
+    """Prefix sums of x, y, x^2 - y^2 and 2xy over a scan's points (x, y) = rho (cos theta, sin theta).
 
-    The handout's eq. (3),
+    `run(i, j)` gives the five sums of FitLine's eq. (3) for the points [i, j) in O(1); `xy(i, j)` their
+    Cartesian coordinates (views, no copy) for FindSplit's distances.
+    """
+
+    def __init__(self, theta, rho):
+        theta, rho = np.asarray(theta, dtype=float), np.asarray(rho, dtype=float)
+        self.x = rho * np.cos(theta)
+        self.y = rho * np.sin(theta)
+        terms = np.stack([self.x, self.y, self.x**2 - self.y**2, 2 * self.x * self.y], axis=1)
+        self.prefix = np.concatenate([np.zeros((1, 4)), np.cumsum(terms, axis=0)]).tolist()
+
+    def run(self, i: int, j: int) -> tuple:
+        """(n, sum x, sum y, sum (x^2 - y^2), sum 2xy) of the points [i, j)."""
+        a, b = self.prefix[i], self.prefix[j]
+        return j - i, b[0] - a[0], b[1] - a[1], b[2] - a[2], b[3] - a[3]
+
+    def xy(self, i: int, j: int) -> tuple:
+        return self.x[i:j], self.y[i:j]
+
+
+def FitLine(theta, rho, sums=None):
+    """Least-squares polar line through the points (theta_i, rho_i), eq. (3) of the handout:
 
         alpha = 1/2 atan2( sum_i rho_i^2 sin 2theta_i - 2/n sum_i sum_j rho_i rho_j cos theta_i sin theta_j,
                            sum_i rho_i^2 cos 2theta_i - 1/n sum_i sum_j rho_i rho_j cos(theta_i + theta_j) )
                 + pi/2,
-        r = 1/n sum_i rho_i cos(theta_i - alpha),
+        r = 1/n sum_i rho_i cos(theta_i - alpha).
 
-    with x = rho cos(theta), y = rho sin(theta): rho^2 sin 2theta = 2xy, rho^2 cos 2theta = x^2 - y^2,
-    and the double sums factor, sum_ij x_i y_j = X Y and sum_ij cos(theta_i + theta_j) rho_i rho_j
-    = X^2 - Y^2, with X = sum x, Y = sum y. Scalars in, scalars out (math, not numpy: this runs
-    once per candidate line). Returns r >= 0 and alpha in (-pi, pi].
+    With x = rho cos(theta), y = rho sin(theta): rho^2 sin 2theta = 2xy, rho^2 cos 2theta = x^2 - y^2,
+    and the double sums factor, sum_ij x_i y_j = X Y and sum_ij rho_i rho_j cos(theta_i + theta_j)
+    = X^2 - Y^2 with X = sum x, Y = sum y: five single sums, O(n). `sums`, optional, are those five
+    sums (n, X, Y, sum x^2 - y^2, sum 2xy) already known (`PointSums.run`): the fit is then O(1).
+
+    Returns (alpha, r) with r >= 0 and alpha in (-pi, pi].
     """
+    ### BEGIN SOLUTION [P2 (i) FitLine] fit the polar line of eq. (3) to the points; return alpha in (-pi, pi], r >= 0
+    if sums is None:
+        theta, rho = np.asarray(theta, dtype=float), np.asarray(rho, dtype=float)
+        x, y = rho * np.cos(theta), rho * np.sin(theta)
+        sums = (len(rho), float(x.sum()), float(y.sum()), float((x * x - y * y).sum()), float((2 * x * y).sum()))
+    n, sum_x, sum_y, sum_x2_minus_y2, sum_2xy = sums
     num = sum_2xy - 2.0 * sum_x * sum_y / n
     den = sum_x2_minus_y2 - (sum_x * sum_x - sum_y * sum_y) / n
     alpha = 0.5 * math.atan2(num, den) + math.pi / 2
@@ -78,27 +121,26 @@ def line_from_sums(n, sum_x, sum_y, sum_x2_minus_y2, sum_2xy):
     if alpha > math.pi:
         alpha -= 2 * math.pi
     return alpha, r
+    ### END SOLUTION
 
 
-def FitLine(theta, rho):
-    """Least-squares polar line through the points (theta_i, rho_i), eq. (3) of the handout, in O(n).
+def FindSplit(theta, rho, alpha, r, params=None, xy=None) -> int:
+    """Where to split the points (theta_i, rho_i) fitted by (alpha, r), or -1 for no split.
 
-    Returns (alpha, r) with r >= 0 and alpha in (-pi, pi].
+    The distance of point i to the line is |rho_i cos(theta_i - alpha) - r| (= |x_i cos alpha +
+    y_i sin alpha - r|; `xy`, optional, are the points' x, y already known). As in the handout, the
+    split is at the farthest point among those that leave MIN_POINTS_PER_SEGMENT on each side, when
+    it is farther than LINE_POINT_DIST_THRESHOLD; pieces are [0, split) and [split, n). Unlike the
+    handout, a line with a point beyond the tolerance is never accepted: when only points near the
+    ends are too far, the split is at the farthest point anyway and the short piece is dropped later
+    by ExtractLines' MIN_POINTS filter.
     """
-    theta, rho = np.asarray(theta, dtype=float), np.asarray(rho, dtype=float)
-    x, y = rho * np.cos(theta), rho * np.sin(theta)
-    return line_from_sums(len(rho), float(x.sum()), float(y.sum()), float((x * x - y * y).sum()),
-                          float((2 * x * y).sum()))
-
-
-def _split_index(dist: np.ndarray, params: Mapping) -> int:
-    """Where to split points at distances `dist` from their line; -1 when all are within tolerance.
-
-    As in the handout, the split is at the farthest point among those that leave
-    MIN_POINTS_PER_SEGMENT on each side. Unlike the handout, a line with a point beyond the
-    tolerance is never accepted: when only points near the ends are too far, the split is at the
-    farthest point anyway and the short piece is dropped later by the MIN_POINTS filter.
-    """
+    ### BEGIN SOLUTION [P2 (i) FindSplit] return the index of the farthest point beyond the threshold (-1 if none)
+    params = line_params(params)
+    if xy is None:
+        dist = np.abs(np.asarray(rho, dtype=float) * np.cos(np.asarray(theta, dtype=float) - alpha) - r)
+    else:
+        dist = np.abs(xy[0] * math.cos(alpha) + xy[1] * math.sin(alpha) - r)
     tol = params["LINE_POINT_DIST_THRESHOLD"]
     m = params["MIN_POINTS_PER_SEGMENT"]
     n = len(dist)
@@ -106,94 +148,84 @@ def _split_index(dist: np.ndarray, params: Mapping) -> int:
         k = int(dist[m:n - m + 1].argmax()) + m
         if dist[k] > tol:
             return k
-    k = int(dist.argmax())
-    if dist[k] <= tol or n < 2:
+    k = int(dist.argmax()) if n else 0
+    if n < 2 or dist[k] <= tol:
         return -1
     return min(max(k, 1), n - 1)
+    ### END SOLUTION
 
 
-def FindSplit(theta, rho, alpha, r, params=None) -> int:
-    """Where to split the points (theta_i, rho_i) fitted by (alpha, r), or -1 for no split.
+def deep_recursion(func):
+    """Let a recursive splitter go as deep as its run is long: each split peels at least one point off,
+    so a run of n points needs at most n nested calls. The first (outermost) call raises Python's
+    recursion limit to that for its duration, so a 36000-beam scan cannot hit RecursionError (since
+    Python 3.11 nested Python calls do not use the C stack)."""
+    active = [False]
 
-    The distance of point i to the line is |rho_i cos(theta_i - alpha) - r|. The split is at the
-    farthest point if it is farther than LINE_POINT_DIST_THRESHOLD, preferring splits that leave at
-    least MIN_POINTS_PER_SEGMENT points on both sides; pieces are [0, split) and [split, n).
+    @functools.wraps(func)
+    def wrapper(theta, rho, startIdx, endIdx, params=None, sums=None):
+        if active[0]:
+            return func(theta, rho, startIdx, endIdx, params, sums)
+        old = sys.getrecursionlimit()
+        sys.setrecursionlimit(max(old, 2 * int(endIdx - startIdx) + 1000))  # the wrapper doubles the frames
+        active[0] = True
+        try:
+            return func(theta, rho, startIdx, endIdx, params, sums)
+        finally:
+            active[0] = False
+            sys.setrecursionlimit(old)
+
+    return wrapper
+
+
+@deep_recursion
+def SplitLinesRecursive(theta, rho, startIdx, endIdx, params=None, sums=None):
+    """Recursively split the points [startIdx, endIdx) until each piece fits one line: FitLine the run,
+    FindSplit it, and if it splits at k, SplitLinesRecursive both pieces [startIdx, startIdx + k) and
+    [startIdx + k, endIdx). Runs shorter than MIN_POINTS_PER_SEGMENT are not split. `sums`, optional,
+    is the `PointSums` of the whole scan (for O(1) fits).
+
+    Returns alpha (L,), r (L,) and pointIdx (L, 2) with each line's points [start, end), in order.
     """
+    ### BEGIN SOLUTION [P2 (i) SplitLinesRecursive] fit the run, find a split, and recurse on both pieces
     params = line_params(params)
-    dist = np.abs(np.asarray(rho) * np.cos(np.asarray(theta) - alpha) - r)
-    return _split_index(dist, params)
+    sums = PointSums(theta, rho) if sums is None else sums
+    i, j = int(startIdx), int(endIdx)
+    theta_run, rho_run = theta[i:j], rho[i:j]
+    alpha, r = FitLine(theta_run, rho_run, sums.run(i, j))
+    k = FindSplit(theta_run, rho_run, alpha, r, params, sums.xy(i, j)) \
+        if j - i >= params["MIN_POINTS_PER_SEGMENT"] else -1
+    if k < 0:
+        return np.array([alpha]), np.array([r]), np.array([[i, j]])
+    alpha1, r1, idx1 = SplitLinesRecursive(theta, rho, i, i + k, params, sums)
+    alpha2, r2, idx2 = SplitLinesRecursive(theta, rho, i + k, j, params, sums)
+    return np.concatenate([alpha1, alpha2]), np.concatenate([r1, r2]), np.concatenate([idx1, idx2])
+    ### END SOLUTION
 
 
-class _PointSums:
-    """Prefix sums of the five line-fit sums over a run of points: any [i, j) is fitted in O(1)."""
+def MergeColinearNeighbors(theta, rho, alpha, r, pointIdx, params=None, sums=None):
+    """Merge neighbouring lines whose union fits one line: FitLine the union of a line and the next,
+    and keep the union when it is contiguous and FindSplit finds no split in it. `sums`, optional, is
+    the `PointSums` of the whole scan.
 
-    def __init__(self, theta, rho):
-        self.x = rho * np.cos(theta)
-        self.y = rho * np.sin(theta)
-        terms = np.stack([self.x, self.y, self.x**2 - self.y**2, 2 * self.x * self.y], axis=1)
-        self.prefix = np.concatenate([np.zeros((1, 4)), np.cumsum(terms, axis=0)]).tolist()
-
-    def fit(self, i, j):
-        a, b = self.prefix[i], self.prefix[j]
-        return line_from_sums(j - i, b[0] - a[0], b[1] - a[1], b[2] - a[2], b[3] - a[3])
-
-    def split(self, i, j, alpha, r, params) -> int:
-        dist = np.abs(self.x[i:j] * np.cos(alpha) + self.y[i:j] * np.sin(alpha) - r)
-        k = _split_index(dist, params)
-        return -1 if k < 0 else i + k
-
-
-def _split_lines(sums: _PointSums, startIdx, endIdx, params):
-    """Split-and-merge's split step over [startIdx, endIdx); returns segments [start, end, alpha, r]."""
-    segments, todo = [], [(startIdx, endIdx)]
-    while todo:  # an explicit stack in place of recursion: deep splits cannot hit Python's limit
-        i, j = todo.pop()
-        alpha, r = sums.fit(i, j)
-        k = sums.split(i, j, alpha, r, params) if j - i >= params["MIN_POINTS_PER_SEGMENT"] else -1
-        if k < 0:
-            segments.append((i, j, alpha, r))
-        else:
-            todo += [(k, j), (i, k)]
-    segments.sort()
-    return segments
-
-
-def SplitLinesRecursive(theta, rho, startIdx, endIdx, params=None):
-    """Recursively split the points [startIdx, endIdx) until each piece fits one line (FindSplit).
-
-    Returns alpha (L,), r (L,) and pointIdx (L, 2) with each line's points [start, end).
+    Returns alpha (L',), r (L',) and pointIdx (L', 2), L' <= L.
     """
+    ### BEGIN SOLUTION [P2 (i) MergeColinearNeighbors] merge neighbours while their union fits one line
     params = line_params(params)
-    sums = _PointSums(np.asarray(theta, dtype=float), np.asarray(rho, dtype=float))
-    return _as_arrays(_split_lines(sums, startIdx, endIdx, params))
-
-
-def _merge_neighbors(sums: _PointSums, segments, params):
-    merged = [segments[0]]
-    for nxt in segments[1:]:
-        i = merged[-1][0]
-        j = nxt[1]
-        alpha, r = sums.fit(i, j)
-        if merged[-1][1] == nxt[0] and sums.split(i, j, alpha, r, params) < 0:
-            merged[-1] = (i, j, alpha, r)
-        else:
-            merged.append(nxt)
-    return merged
-
-
-def MergeColinearNeighbors(theta, rho, alpha, r, pointIdx, params=None):
-    """Merge neighbouring lines whose union fits one line (FindSplit finds no split in it)."""
-    params = line_params(params)
-    sums = _PointSums(np.asarray(theta, dtype=float), np.asarray(rho, dtype=float))
-    segments = [(int(a), int(b), float(al), float(rr)) for (a, b), al, rr in zip(pointIdx, alpha, r, strict=True)]
-    return _as_arrays(_merge_neighbors(sums, segments, params) if segments else [])
-
-
-def _as_arrays(segments):
-    if not segments:
-        return np.zeros(0), np.zeros(0), np.zeros((0, 2), dtype=int)
-    seg = np.array(segments, dtype=float)
+    sums = PointSums(theta, rho) if sums is None else sums
+    merged = []
+    for (start, end), a, d in zip(np.asarray(pointIdx, dtype=int).tolist(), alpha, r, strict=True):
+        if merged:
+            i = merged[-1][0]
+            a_union, d_union = FitLine(theta[i:end], rho[i:end], sums.run(i, end))
+            if merged[-1][1] == start and FindSplit(theta[i:end], rho[i:end], a_union, d_union, params,
+                                                    sums.xy(i, end)) < 0:
+                merged[-1] = (i, end, a_union, d_union)
+                continue
+        merged.append((start, end, float(a), float(d)))
+    seg = np.array(merged, dtype=float).reshape(-1, 4)
     return seg[:, 2], seg[:, 3], seg[:, :2].astype(int)
+    ### END SOLUTION
 
 
 def beam_steps(theta) -> tuple[np.ndarray, float]:
@@ -253,15 +285,17 @@ def ExtractLines(theta, rho, params=None):
     if not np.all(np.isfinite(rho) & (rho > 0)):
         raise ValueError("ExtractLines takes valid returns only (finite, > 0); drop the others first "
                          "(extract_scan_lines does)")
-    sums = _PointSums(theta, rho)
+    sums = PointSums(theta, rho)
     bounds = np.concatenate([[0], find_breakpoints(theta, rho, params), [len(rho)]])
-    segments = []
+    runs = []
     for start, end in zip(bounds[:-1], bounds[1:], strict=True):
         if end - start < params["MIN_POINTS_PER_SEGMENT"]:
             continue
-        run = _split_lines(sums, int(start), int(end), params)
-        segments += _merge_neighbors(sums, run, params) if len(run) > 1 else run
-    alpha, r, pointIdx = _as_arrays(segments)
+        run = SplitLinesRecursive(theta, rho, int(start), int(end), params, sums)
+        runs.append(MergeColinearNeighbors(theta, rho, *run, params, sums) if len(run[0]) > 1 else run)
+    alpha = np.concatenate([np.zeros(0)] + [a for a, _, _ in runs])
+    r = np.concatenate([np.zeros(0)] + [d for _, d, _ in runs])
+    pointIdx = np.concatenate([np.zeros((0, 2), dtype=int)] + [idx for _, _, idx in runs]).astype(int)
     segend = segment_endpoints(sums.x, sums.y, alpha, r, pointIdx)
     seglen = np.hypot(segend[:, 2] - segend[:, 0], segend[:, 3] - segend[:, 1])
     keep = (seglen >= params["MIN_SEG_LENGTH"]) & (pointIdx[:, 1] - pointIdx[:, 0] >= params["MIN_POINTS_PER_SEGMENT"])

@@ -8,6 +8,8 @@ serialise to CDR for bags unchanged. ROS 2 spells CameraInfo's matrices `k` (fla
 import numpy as np
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from hw2lib import camera
+
 DETECTED_OBJECT_MSG = """\
 uint32 id
 string name
@@ -49,10 +51,6 @@ def stamp(t: float) -> Time:
 
 def header(t: float, frame_id: str = "") -> Header:
     return Header(stamp=stamp(t), frame_id=frame_id)
-
-
-def stamp_seconds(time: Time) -> float:
-    return time.sec + time.nanosec * 1e-9
 
 
 def pose2d(x: float, y: float, theta: float) -> Pose2D:
@@ -115,10 +113,9 @@ def image_array(msg: Image) -> np.ndarray:
 def camera_info(t: float, K: np.ndarray, width: int, height: int,
                 frame_id: str = "camera_rgb_optical_frame") -> CameraInfo:
     """sensor_msgs/CameraInfo of an undistorted pinhole camera: d = 0, r = I, p = [K | 0]."""
-    K = np.asarray(K, float)
-    P = np.hstack([K, np.zeros((3, 1))])
-    return CameraInfo(header=header(t, frame_id), height=height, width=width, distortion_model="plumb_bob",
-                      d=np.zeros(5), k=K.ravel().copy(), r=np.eye(3).ravel(), p=P.ravel(), binning_x=0,
+    f = camera.camera_info_fields(K)
+    return CameraInfo(header=header(t, frame_id), height=height, width=width, distortion_model=f["distortion_model"],
+                      d=f["d"], k=f["k"], r=f["r"], p=f["p"], binning_x=0,
                       binning_y=0, roi=RegionOfInterest(x_offset=0, y_offset=0, height=0, width=0,
                                                         do_rectify=False))
 

@@ -1,4 +1,5 @@
-"""The pose controller of HW1 (the "parking" law of Aicardi et al. 1995), as a node.
+"""Problem 0's student file: the pose controller of HW1 (the "parking" law of Aicardi et al. 1995),
+as a node; the student writes `get_ctrl_output`.
 
 With rho the distance to the goal, alpha the angle from the heading to the line of sight to the
 goal and delta the angle of that line in the goal frame,
@@ -28,9 +29,14 @@ THETA_ALIGN = 0.05  # rad, final turn-in-place tolerance
 RATE = 10.0  # Hz
 
 
-def parking_law(pose, goal, k1: float = K1, k2: float = K2, k3: float = K3, v_max: float = V_MAX,
-                om_max: float = OM_MAX, rho_stop: float = RHO_STOP) -> tuple[float, float]:
-    """(V, om) of the parking law for the robot at `pose` (x, y, th) and `goal` (x_g, y_g, th_g)."""
+def get_ctrl_output(pose, goal, k1: float = K1, k2: float = K2, k3: float = K3, v_max: float = V_MAX,
+                    om_max: float = OM_MAX, rho_stop: float = RHO_STOP) -> tuple[float, float]:
+    """(V, om) of the parking law for the robot at `pose` (x, y, th) and `goal` (x_g, y_g, th_g):
+    the module docstring's law, saturated to |V| <= v_max, |om| <= om_max, (0, 0) once rho < rho_stop.
+
+    The handout's get_ctrl_output (HW1), here a function of the pose and the goal so that the node,
+    the notebook and the tests share it."""
+    ### BEGIN SOLUTION [P0 (v) get_ctrl_output] the parking law: V, om from rho, alpha, delta, saturated
     x, y, th = pose
     xg, yg, thg = goal
     rho = float(np.hypot(xg - x, yg - y))
@@ -42,6 +48,7 @@ def parking_law(pose, goal, k1: float = K1, k2: float = K2, k3: float = K3, v_ma
     V = k1 * rho * np.cos(alpha)
     om = k2 * alpha + k1 * sinc_cos * (alpha + k3 * delta)
     return float(np.clip(V, -v_max, v_max)), float(np.clip(om, -om_max, om_max))
+    ### END SOLUTION
 
 
 def turn_in_place_rate(pose, goal, k2: float = K2, om_max: float = OM_MAX, tol: float = THETA_ALIGN) -> float:
@@ -102,5 +109,5 @@ class PoseController(Node):
             self.parked = om == 0.0
             self.last_cmd = (0.0, om)
         else:
-            self.last_cmd = parking_law(self.pose, self.goal, *self.gains)
+            self.last_cmd = get_ctrl_output(self.pose, self.goal, *self.gains)
         self.publish("/cmd_vel", M.twist(*self.last_cmd))

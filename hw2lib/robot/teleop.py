@@ -72,10 +72,6 @@ class Teleop(Node):
     def add_script(self, keys: str) -> None:
         self.queue.extend(check_script(keys))
 
-    @property
-    def script_done(self) -> bool:
-        return not self.queue
-
     def tick(self, t):
         if self.queue:
             self.press(self.queue.popleft())

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 import hw2lib.sim
+from hw2lib.camera import intrinsics_from_fov, normalised_to_pixel, pixel_to_normalised
 from hw2lib.sim import gl
 from hw2lib.sim.gl import BACKENDS
 from hw2lib.sim.turtlebot import ROBOT_GROUP
@@ -29,12 +30,6 @@ def _report(message: str) -> None:
     if message not in _REPORTED:
         _REPORTED.add(message)
         print(f"hw2lib.sim: {message}", file=sys.stderr)
-
-
-def intrinsics(width: int, height: int, fovy: float) -> np.ndarray:
-    """3x3 K of a MuJoCo camera with vertical field of view fovy (rad) rendering width x height."""
-    f = (height / 2) / np.tan(fovy / 2)
-    return np.array([[f, 0, (width - 1) / 2], [0, f, (height - 1) / 2], [0, 0, 1.0]])
 
 
 def optical_from_mujoco_camera() -> np.ndarray:
@@ -103,7 +98,7 @@ class Camera:
         if self.camera_id < 0:
             raise ValueError(f"no camera named {camera!r} in the model")
         self.fovy = np.radians(model.cam_fovy[self.camera_id])
-        self.K = intrinsics(width, height, self.fovy)
+        self.K = intrinsics_from_fov(width, height, self.fovy)
         self.backend = choose_backend(backend)
         _report(f"camera renderer: {self.backend} ({gl.SOURCE}; override with HW2_RENDERER=egl|osmesa|raycast)")
         self.visible_groups = np.array([g not in hidden_groups for g in range(6)], np.uint8)
@@ -127,9 +122,8 @@ class Camera:
         """Pixel coordinates (N, 2) of world points, u = fx X/Z + cx, v = fy Y/Z + cy, and their depth Z."""
         optical = self.world_to_optical(data, points)
         z = optical[:, 2]
-        uvw = optical @ self.K.T
         with np.errstate(divide="ignore", invalid="ignore"):
-            return uvw[:, :2] / uvw[:, 2:3], z
+            return np.column_stack(normalised_to_pixel(optical[:, 0] / z, optical[:, 1] / z, self.K)), z
 
     def bounding_box(self, data: mujoco.MjData, points) -> tuple | None:
         """[ymin, xmin, ymax, xmax] (DetectedObject's corner order) of points in front of the camera,
@@ -223,7 +217,7 @@ class RayCastCamera:
     def __init__(self, model, camera_id, K, width, height, visible_groups, texture_maps):
         self.model, self.camera_id = model, camera_id
         u, v = np.meshgrid(np.arange(width), np.arange(height))
-        optical = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u, float)], -1)
+        optical = np.stack([*pixel_to_normalised(u, v, K), np.ones_like(u, float)], -1)
         rays = optical.reshape(-1, 3) @ optical_from_mujoco_camera().T
         self.rays_cam = rays / np.linalg.norm(rays, axis=1, keepdims=True)
         self.shape = (height, width)
@@ -247,6 +241,7 @@ class RayCastCamera:
         self._pool = None
 
     def _textured_geoms(self, texture_maps):
+        """geom id -> (texture image, local xyz -> uv, the box face axis or None, whether uv needs x, y only)."""
         m = self.model
         out = {}
         for g in range(m.ngeom):
@@ -259,11 +254,11 @@ class RayCastCamera:
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)
             image = (texture_image(m, tex).astype(np.float32) / 255 * m.mat_rgba[mat, :3]).astype(np.float32)
             if name in texture_maps:
-                out[g] = (image, texture_maps[name], None)
+                out[g] = (image, texture_maps[name], None, False)
             elif int(m.geom_type[g]) in (int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_BOX)):
                 face_axis = None if int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE) else 2
                 out[g] = (image, plane_texture_map(m.geom_size[g], m.mat_texrepeat[mat], bool(m.mat_texuniform[mat])),
-                          face_axis)
+                          face_axis, True)
         return out
 
     def _cast(self, data, origin):
@@ -296,7 +291,7 @@ class RayCastCamera:
         normal = self.normal.astype(np.float32)
         dist = self.dist.astype(np.float32)
         base = self.colours[gid]  # (n, 3); misses take the last row, replaced by the sky below
-        for g, (image, uv_of, face_axis) in self.textured.items():
+        for g, (image, uv_of, face_axis, planar) in self.textured.items():
             sel = np.flatnonzero(gid == g)
             if not len(sel):
                 continue
@@ -305,7 +300,7 @@ class RayCastCamera:
             if face_axis is not None:  # a box: the texture on its local +-z faces only
                 sel = sel[np.abs(normal[sel] @ R_geom[:, face_axis]) > 0.5]
             mesh = m.geom_dataid[g]
-            if uv_of.__name__ == "plane_uv":  # only local x, y are needed
+            if planar:  # a plane's texture map needs only local x, y
                 local = origin_local[:2] + (rays32[sel] @ R_geom[:, :2]) * dist[sel, None]
             else:
                 local = origin_local + (rays32[sel] @ R_geom) * dist[sel, None]

@@ -83,10 +83,88 @@ def _free_spot(rng, room, placed, radius, margin=0.3, keep_clear=((0.0, 0.0, 0.6
     for _ in range(tries):
         x, y = rng.uniform(-w + radius + margin, w - radius - margin), rng.uniform(-d + radius + margin,
                                                                                    d - radius - margin)
-        if all(np.hypot(x - px, y - py) > r + pr for px, py, pr in placed for r in [radius]) and all(
+        if all(np.hypot(x - px, y - py) > radius + pr for px, py, pr in placed) and all(
                 np.hypot(x - cx, y - cy) > cr + radius for cx, cy, cr in keep_clear):
             return x, y
     return None
+
+
+def _draw_look(rng, room_size):
+    """Room size (w, d, wall height), floor, wall and lights of a scene, in the generator's draw order."""
+    room = (float(rng.uniform(*room_size)), float(rng.uniform(*room_size)), float(rng.uniform(0.5, 1.2)))
+    floor = {"kind": FLOOR_KINDS[rng.integers(len(FLOOR_KINDS))], "colour": _muted_colour(rng, 0.3, 0.8)[:3],
+             "seed": int(rng.integers(1 << 30)), "repeat": float(rng.uniform(0.3, 1.0))}
+    wall = {"kind": WALL_KINDS[rng.integers(len(WALL_KINDS))], "colour": _muted_colour(rng, 0.5, 0.95)[:3],
+            "seed": int(rng.integers(1 << 30))}
+    lights = []
+    for _ in range(int(rng.integers(1, 4))):
+        direction = np.array([rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), -1.0])
+        lights.append({"dir": tuple(np.round(direction, 3)), "diffuse": round(float(rng.uniform(0.3, 0.7)), 3),
+                       "ambient": round(float(rng.uniform(0.05, 0.2)), 3)})
+    return room, floor, wall, lights
+
+
+def _place(rng, room, placed, objects, kind, radius, size, rgba, role, yaw=None):
+    """Put an object of footprint `radius` on a free spot (appended to `placed` and `objects`); None if none."""
+    spot = _free_spot(rng, room, placed, radius)
+    if spot is None:
+        return None
+    placed.append((*spot, radius))
+    obj = SceneObject(kind, *np.round(spot, 4), round(float(rng.uniform(-np.pi, np.pi) if yaw is None else yaw), 4),
+                      tuple(np.round(size, 4)), rgba, role)
+    objects.append(obj)
+    return obj
+
+
+def _place_signs(rng, seed, room, start, n, placed, objects):
+    """Stop signs facing the robot's start, within its camera's view half of the time; ValueError if one
+    does not fit."""
+    for k in range(n):
+        in_view = rng.random() < 0.5
+        for _ in range(SIGN_TRIES):
+            bearing = start[2] + (rng.uniform(-0.5, 0.5) if in_view else rng.uniform(-np.pi, np.pi))
+            dist = rng.uniform(0.8, min(room[:2]) / 2 - 0.4)
+            x, y = dist * np.cos(bearing), dist * np.sin(bearing)
+            if all(np.hypot(x - px, y - py) >= pr + SIGN_CLEARANCE for px, py, pr in placed):
+                break
+        else:
+            raise ValueError(f"scene seed {seed}: no room for stop sign {k + 1} of {n} in a "
+                             f"{room[0]:.1f} x {room[1]:.1f} m room; ask for fewer signs (n_signs)")
+        placed.append((x, y, SIGN_CLEARANCE))
+        # The face normal is R(yaw) (0, -1) = (sin yaw, -cos yaw); yaw = bearing - pi/2 points it at the origin.
+        objects.append(SceneObject("stop_sign", round(float(x), 4), round(float(y), 4),
+                                   round(float(bearing - np.pi / 2), 4), (), (0.8, 0.1, 0.1, 1), "sign"))
+
+
+def _place_distractors(rng, seed, room, n, placed, objects):
+    """Red boxes, spheres and cylinders (what a colour detector mistakes for signs); ValueError if one
+    does not fit."""
+    for k in range(n):
+        kind = ("box", "sphere", "cylinder")[rng.integers(3)]
+        s = rng.uniform(0.1, 0.3)
+        size = {"box": (s, s, s * rng.uniform(0.8, 2.5)), "sphere": (s / 2,), "cylinder": (s / 2, s * 2)}[kind]
+        if _place(rng, room, placed, objects, kind, s, size, _red_colour(rng), "distractor") is None:
+            raise ValueError(f"scene seed {seed}: no room for distractor {k + 1} of {n} in a "
+                             f"{room[0]:.1f} x {room[1]:.1f} m room; ask for fewer (n_distractors)")
+
+
+def _place_furniture_and_clutter(rng, room, n_furniture, n_clutter, placed, objects):
+    """Furniture, then clutter, in what room is left; what does not fit is left out."""
+    for _ in range(n_furniture):
+        kind = ("box", "table", "cylinder")[rng.integers(3)]
+        if kind == "cylinder":
+            r = rng.uniform(0.1, 0.35)
+            _place(rng, room, placed, objects, kind, r, (r, rng.uniform(0.3, 1.0)), _muted_colour(rng), "furniture")
+        else:
+            w, dd = rng.uniform(0.4, 1.4), rng.uniform(0.3, 0.9)
+            h = rng.uniform(0.4, 0.9)
+            _place(rng, room, placed, objects, kind, np.hypot(w, dd) / 2, (w, dd, h), _muted_colour(rng), "furniture")
+    for _ in range(n_clutter):
+        kind = ("box", "sphere", "cylinder")[rng.integers(3)]
+        s = rng.uniform(0.04, 0.15)
+        size = {"box": (s, s * rng.uniform(0.6, 1.5), s * rng.uniform(0.6, 2.0)), "sphere": (s / 2,),
+                "cylinder": (s / 2, s * rng.uniform(0.8, 3.0))}[kind]
+        _place(rng, room, placed, objects, kind, s, size, _muted_colour(rng, 0.1, 0.95), "clutter")
 
 
 def random_scene_spec(seed: int, n_furniture=(3, 7), n_clutter=(3, 10), n_distractors=(0, 3),
@@ -100,73 +178,16 @@ def random_scene_spec(seed: int, n_furniture=(3, 7), n_clutter=(3, 10), n_distra
     (`warn=False`: silently, still counted).
     """
     rng = np.random.default_rng(seed)
-    room = (float(rng.uniform(*room_size)), float(rng.uniform(*room_size)), float(rng.uniform(0.5, 1.2)))
-    floor = {"kind": FLOOR_KINDS[rng.integers(len(FLOOR_KINDS))], "colour": _muted_colour(rng, 0.3, 0.8)[:3],
-             "seed": int(rng.integers(1 << 30)), "repeat": float(rng.uniform(0.3, 1.0))}
-    wall = {"kind": WALL_KINDS[rng.integers(len(WALL_KINDS))], "colour": _muted_colour(rng, 0.5, 0.95)[:3],
-            "seed": int(rng.integers(1 << 30))}
-    lights = []
-    for _ in range(int(rng.integers(1, 4))):
-        direction = np.array([rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), -1.0])
-        lights.append({"dir": tuple(np.round(direction, 3)), "diffuse": round(float(rng.uniform(0.3, 0.7)), 3),
-                       "ambient": round(float(rng.uniform(0.05, 0.2)), 3)})
+    room, floor, wall, lights = _draw_look(rng, room_size)
     start = (0.0, 0.0, float(rng.uniform(-np.pi, np.pi)))
     placed: list = []
     objects: list[SceneObject] = []
     requested = {role: int(rng.integers(lo, hi + 1)) for role, (lo, hi) in
                  [("sign", n_signs), ("distractor", n_distractors), ("furniture", n_furniture),
                   ("clutter", n_clutter)]}
-
-    def place(kind, radius, size, rgba, role, yaw=None):
-        spot = _free_spot(rng, room, placed, radius)
-        if spot is None:
-            return None
-        placed.append((*spot, radius))
-        obj = SceneObject(kind, *np.round(spot, 4), round(float(rng.uniform(-np.pi, np.pi) if yaw is None else yaw), 4),
-                          tuple(np.round(size, 4)), rgba, role)
-        objects.append(obj)
-        return obj
-
-    # Signs first, then distractors (what the detector datasets need), then furniture and clutter in what room is
-    # left; a sign or distractor that cannot be placed is an error, a dropped piece of furniture or clutter is
-    # counted in spec.counts (and warned about).
-    for k in range(requested["sign"]):
-        in_view = rng.random() < 0.5
-        for _ in range(SIGN_TRIES):
-            bearing = start[2] + (rng.uniform(-0.5, 0.5) if in_view else rng.uniform(-np.pi, np.pi))
-            dist = rng.uniform(0.8, min(room[:2]) / 2 - 0.4)
-            x, y = dist * np.cos(bearing), dist * np.sin(bearing)
-            if all(np.hypot(x - px, y - py) >= pr + SIGN_CLEARANCE for px, py, pr in placed):
-                break
-        else:
-            raise ValueError(f"scene seed {seed}: no room for stop sign {k + 1} of {requested['sign']} in a "
-                             f"{room[0]:.1f} x {room[1]:.1f} m room; ask for fewer signs (n_signs)")
-        placed.append((x, y, SIGN_CLEARANCE))
-        # The face normal is R(yaw) (0, -1) = (sin yaw, -cos yaw); yaw = bearing - pi/2 points it at the origin.
-        objects.append(SceneObject("stop_sign", round(float(x), 4), round(float(y), 4),
-                                   round(float(bearing - np.pi / 2), 4), (), (0.8, 0.1, 0.1, 1), "sign"))
-    for k in range(requested["distractor"]):
-        kind = ("box", "sphere", "cylinder")[rng.integers(3)]
-        s = rng.uniform(0.1, 0.3)
-        size = {"box": (s, s, s * rng.uniform(0.8, 2.5)), "sphere": (s / 2,), "cylinder": (s / 2, s * 2)}[kind]
-        if place(kind, s, size, _red_colour(rng), "distractor") is None:
-            raise ValueError(f"scene seed {seed}: no room for distractor {k + 1} of {requested['distractor']} in a "
-                             f"{room[0]:.1f} x {room[1]:.1f} m room; ask for fewer (n_distractors)")
-    for _ in range(requested["furniture"]):
-        kind = ("box", "table", "cylinder")[rng.integers(3)]
-        if kind == "cylinder":
-            r = rng.uniform(0.1, 0.35)
-            place(kind, r, (r, rng.uniform(0.3, 1.0)), _muted_colour(rng), "furniture")
-        else:
-            w, dd = rng.uniform(0.4, 1.4), rng.uniform(0.3, 0.9)
-            h = rng.uniform(0.4, 0.9)
-            place(kind, np.hypot(w, dd) / 2, (w, dd, h), _muted_colour(rng), "furniture")
-    for _ in range(requested["clutter"]):
-        kind = ("box", "sphere", "cylinder")[rng.integers(3)]
-        s = rng.uniform(0.04, 0.15)
-        size = {"box": (s, s * rng.uniform(0.6, 1.5), s * rng.uniform(0.6, 2.0)), "sphere": (s / 2,),
-                "cylinder": (s / 2, s * rng.uniform(0.8, 3.0))}[kind]
-        place(kind, s, size, _muted_colour(rng, 0.1, 0.95), "clutter")
+    _place_signs(rng, seed, room, start, requested["sign"], placed, objects)
+    _place_distractors(rng, seed, room, requested["distractor"], placed, objects)
+    _place_furniture_and_clutter(rng, room, requested["furniture"], requested["clutter"], placed, objects)
     counts = {"requested": requested, "placed": {role: sum(o.role == role for o in objects) for role in requested}}
     dropped = {role: n - counts["placed"][role] for role, n in requested.items() if counts["placed"][role] < n}
     if dropped and warn:

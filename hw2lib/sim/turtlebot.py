@@ -92,9 +92,3 @@ def twist_to_wheel_speeds(v: float, omega: float) -> tuple[float, float]:
     """Differential drive inverse kinematics: wheel rates (rad/s) = (v -+ omega L/2) / r."""
     return ((v - omega * WHEEL_SEPARATION / 2) / WHEEL_RADIUS,
             (v + omega * WHEEL_SEPARATION / 2) / WHEEL_RADIUS)
-
-
-def wheel_speeds_to_twist(left: float, right: float, radius: float = WHEEL_RADIUS,
-                          separation: float = WHEEL_SEPARATION):
-    """Differential drive forward kinematics: v = r (wl + wr)/2, omega = r (wr - wl)/L."""
-    return radius * (left + right) / 2, radius * (right - left) / separation

@@ -8,7 +8,7 @@ import yaml
 from hw2lib import calibration as cal
 from hw2lib import camera
 from hw2lib.calibration import corners as cn
-from hw2lib.calibration import refine, zhang
+from hw2lib.calibration import refine
 from hw2lib.calibration import undistort as und
 from hw2lib.paths import CHESSBOARDS_DIR
 
@@ -74,13 +74,14 @@ def test_radial_distortion_least_squares_is_exact_given_the_rest(truth, grid):
     np.testing.assert_allclose(k, truth["dist_k"], atol=1e-9)
 
 
-def test_rotation_projection_and_rodrigues(truth):
+def test_extrinsics_project_a_noisy_homography_onto_a_rotation_and_rodrigues(truth):
     rng = np.random.default_rng(5)
-    R = truth["views"][0]["R"]
-    Q = R + 0.01 * rng.normal(size=(3, 3))
-    Rq = zhang.closest_rotation(Q)
+    v = truth["views"][0]
+    H = truth["K"] @ np.column_stack([v["R"][:, 0], v["R"][:, 1], v["t"]])
+    H_noisy = H * (1 + 0.01 * rng.normal(size=(3, 3)))  # [r1 r2 r1 x r2] is then not a rotation
+    Rq, _ = cal.getExtrinsics(H_noisy, truth["K"])
     np.testing.assert_allclose(Rq.T @ Rq, np.eye(3), atol=1e-12)
-    assert np.linalg.det(Rq) > 0 and np.linalg.norm(Rq - R) < 0.05
+    assert np.linalg.det(Rq) > 0 and np.linalg.norm(Rq - v["R"]) < 0.05
     for v in truth["views"]:
         w = refine.rotation_vector(v["R"])
         np.testing.assert_allclose(w, cv2.Rodrigues(v["R"])[0].ravel(), atol=1e-9)
@@ -320,3 +321,22 @@ def test_yaml_round_trips(tmp_path, calibration):
     np.testing.assert_array_equal(A, calibration.A)
     np.testing.assert_array_equal(k, calibration.dist_k)
     assert size == (640, 480) and name == "astra"
+
+
+@pytest.mark.parametrize("dist_k", [(0.0, 0.0), (0.12, -0.03)])
+def test_the_handouts_projections_agree_with_the_camera_model(truth, grid, dist_k):
+    """The student's transformWorld2... against hw2lib.camera (itself checked against cv2.projectPoints)."""
+    X, Y = grid
+    A = np.array([[505.0, 1.2, 322.0], [0.0, 470.0, 241.0], [0.0, 0.0, 1.0]])  # with a skew
+    P = np.column_stack([X, Y, np.zeros_like(X)])
+    for v in truth["views"][:5]:
+        R, t = v["R"], v["t"]
+        Pc = camera.to_camera(P, R, t)
+        x, y = cal.transformWorld2NormImageUndist(X, Y, 0.0, R, t)
+        np.testing.assert_allclose(np.column_stack([x, y]), Pc[:, :2] / Pc[:, 2:], atol=1e-12)
+        np.testing.assert_allclose(np.column_stack(cal.transformWorld2NormImageDist(X, Y, 0.0, R, t, dist_k)),
+                                   np.column_stack(camera.distort(x, y, dist_k)), atol=1e-12)
+        np.testing.assert_allclose(np.column_stack(cal.transformWorld2PixImageUndist(X, Y, 0.0, R, t, A)),
+                                   camera.project(P, R, t, A), atol=1e-9)
+        np.testing.assert_allclose(np.column_stack(cal.transformWorld2PixImageDist(X, Y, 0.0, R, t, A, dist_k)),
+                                   camera.project(P, R, t, A, dist_k), atol=1e-9)

@@ -1,5 +1,7 @@
 """hw2lib.lines (split-and-merge) and hw2lib.lines.quality, against the known room."""
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -204,3 +206,75 @@ def test_segments_and_lines_agree_in_the_room_frame():
     for (x1, y1, x2, y2), a, r in zip(lines.segend, lines.alpha, lines.r, strict=True):
         for x, y in ((x1, y1), (x2, y2)):
             assert x * np.cos(a) + y * np.sin(a) == pytest.approx(r, abs=1e-9)
+
+
+def _counting_splitter(monkeypatch):
+    """Wrap SplitLinesRecursive so every (recursive) call is counted with its nesting depth."""
+    from hw2lib.lines import split_merge as sm
+
+    inner = sm.SplitLinesRecursive.__wrapped__
+    state = {"depth": 0, "max_depth": 0, "calls": 0}
+
+    def counted(theta, rho, startIdx, endIdx, params=None, sums=None):
+        state["depth"] += 1
+        state["calls"] += 1
+        state["max_depth"] = max(state["max_depth"], state["depth"])
+        try:
+            return inner(theta, rho, startIdx, endIdx, params, sums)
+        finally:
+            state["depth"] -= 1
+
+    monkeypatch.setattr(sm, "SplitLinesRecursive", sm.deep_recursion(counted))
+    return sm, state
+
+
+def test_split_lines_recursive_recurses_and_survives_a_36000_point_run(monkeypatch):
+    # Points on y = exp(x): the farthest point from each fitted line is near the steep end, so every
+    # split peels a few points off and the recursion goes thousands of calls deep.
+    sm, state = _counting_splitter(monkeypatch)
+    n = 36000
+    x, y = np.linspace(1, 30, n), np.exp(np.linspace(0, 12, n))
+    theta, rho = np.arctan2(y, x), np.hypot(x, y)
+    limit = sys.getrecursionlimit()
+    alpha, r, idx = sm.SplitLinesRecursive(theta, rho, 0, n, {"LINE_POINT_DIST_THRESHOLD": 0.02})
+    assert sys.getrecursionlimit() == limit, "the recursion limit is restored"
+    assert state["max_depth"] > 2 * limit, f"only {state['max_depth']} nested calls: not a deep case"
+    assert state["calls"] == 2 * len(alpha) - 1, "one call per line and one per split: a binary recursion"
+    assert idx[0, 0] == 0 and idx[-1, 1] == n and np.array_equal(idx[1:, 0], idx[:-1, 1]), "pieces tile the run"
+
+
+def test_extract_lines_goes_through_the_handouts_functions(monkeypatch):
+    """ExtractLines calls the student's four functions (so a student's solution changes every figure)."""
+    from hw2lib.lines import split_merge as sm
+
+    calls = {}
+    for name in ("FitLine", "FindSplit", "MergeColinearNeighbors"):
+        original = getattr(sm, name)
+
+        def counted(*args, _original=original, _name=name, **kwargs):
+            calls[_name] = calls.get(_name, 0) + 1
+            return _original(*args, **kwargs)
+
+        monkeypatch.setattr(sm, name, counted)
+    _, state = _counting_splitter(monkeypatch)
+    extract_scan_lines(read_scan_csv(course_scan_paths()[0]))
+    missing = [n for n in ("FitLine", "FindSplit", "MergeColinearNeighbors") if not calls.get(n)]
+    assert state["calls"] > 1 and not missing, f"calls: {calls}, SplitLinesRecursive {state['calls']}"
+
+
+def test_the_fast_paths_give_the_plain_functions_results():
+    """FitLine / FindSplit with precomputed sums and points equal the handout's plain O(n) forms."""
+    from hw2lib.lines.split_merge import PointSums
+
+    scan = read_scan_csv(course_scan_paths()[0])
+    valid = scan.valid()
+    theta, rho = scan.theta[valid], scan.rho[valid]
+    sums = PointSums(theta, rho)
+    for i, j in [(0, 40), (17, 90), (100, 101 + 50)]:
+        fast, plain = FitLine(theta[i:j], rho[i:j], sums.run(i, j)), FitLine(theta[i:j], rho[i:j])
+        np.testing.assert_allclose(fast, plain, rtol=1e-9, atol=1e-9)
+        assert FindSplit(theta[i:j], rho[i:j], *plain, xy=sums.xy(i, j)) == FindSplit(theta[i:j], rho[i:j], *plain)
+    segments = ExtractLines(theta, rho)
+    alpha, r, idx = SplitLinesRecursive(theta, rho, 0, len(rho))  # no sums: computes its own
+    merged = MergeColinearNeighbors(theta, rho, alpha, r, idx)
+    assert len(merged[0]) <= len(alpha) and len(segments[0]) <= len(merged[0])

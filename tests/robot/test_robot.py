@@ -6,7 +6,7 @@ import pytest
 from hw2lib.robot import messages as M
 from hw2lib.robot.bag import bag_topics, read_bag
 from hw2lib.robot.graph import Graph, Node, Scheduler
-from hw2lib.robot.pose_controller import OM_MAX, RHO_STOP, V_MAX, PoseController, parking_law
+from hw2lib.robot.pose_controller import OM_MAX, RHO_STOP, V_MAX, PoseController, get_ctrl_output
 from hw2lib.robot.run import POS_EPS, THETA_EPS, Robot, goal_errors, run_to_goal
 from hw2lib.robot.teleop import Teleop, apply_key, check_script, hold
 
@@ -110,32 +110,32 @@ def test_parking_law_saturates_and_stops():
     for _ in range(500):
         pose = rng.uniform([-5, -5, -np.pi], [5, 5, np.pi])
         goal = rng.uniform([-5, -5, -np.pi], [5, 5, np.pi])
-        V, om = parking_law(pose, goal)
+        V, om = get_ctrl_output(pose, goal)
         assert abs(V) <= V_MAX + 1e-12 and abs(om) <= OM_MAX + 1e-12
-    assert parking_law((1, 1, 0), (1 + RHO_STOP / 2, 1, 2.0)) == (0.0, 0.0)
+    assert get_ctrl_output((1, 1, 0), (1 + RHO_STOP / 2, 1, 2.0)) == (0.0, 0.0)
     # Straight ahead of a goal with the same heading: drive forward, no turn.
-    V, om = parking_law((0, 0, 0), (0.2, 0, 0))
+    V, om = get_ctrl_output((0, 0, 0), (0.2, 0, 0))
     assert V == pytest.approx(0.4 * 0.2) and om == pytest.approx(0.0)
 
 
 def test_parking_law_alpha_zero_with_a_heading_offset():
     # Goal straight ahead (alpha = 0) but turned by +0.5 rad: delta = alpha + th - th_g = -0.5. With
     # sin(a)cos(a)/a -> 1 as a -> 0, om = K2*0 + K1*1*(0 + K3*delta) = K1*K3*delta = 0.4*0.8*(-0.5) = -0.16.
-    V, om = parking_law((0, 0, 0), (0.3, 0, 0.5))
+    V, om = get_ctrl_output((0, 0, 0), (0.3, 0, 0.5))
     assert V == pytest.approx(0.4 * 0.3) and om == pytest.approx(-0.16)
     # The same geometry rotated and moved: the law only sees alpha and delta, so the same om.
-    V, om = parking_law((1.0, 2.0, np.pi / 2), (1.0, 2.3, np.pi / 2 + 0.5))
+    V, om = get_ctrl_output((1.0, 2.0, np.pi / 2), (1.0, 2.3, np.pi / 2 + 0.5))
     assert V == pytest.approx(0.12) and om == pytest.approx(-0.16)
     # And the sign flips with delta.
-    assert parking_law((0, 0, 0), (0.3, 0, -0.5))[1] == pytest.approx(0.16)
+    assert get_ctrl_output((0, 0, 0), (0.3, 0, -0.5))[1] == pytest.approx(0.16)
 
 
 def test_parking_law_turns_left_toward_a_goal_on_the_left():
-    V, om = parking_law((0, 0, 0), (1.0, 1.0, 0.0))  # alpha = delta = pi/4
+    V, om = get_ctrl_output((0, 0, 0), (1.0, 1.0, 0.0))  # alpha = delta = pi/4
     assert om > 0 and V > 0
-    V, om = parking_law((0, 0, 0), (0.0, 0.5, np.pi / 2))  # alpha = pi/2: turn only, V = K1 rho cos = 0
+    V, om = get_ctrl_output((0, 0, 0), (0.0, 0.5, np.pi / 2))  # alpha = pi/2: turn only, V = K1 rho cos = 0
     assert om > 0 and V == pytest.approx(0.0, abs=1e-12)
-    assert parking_law((0, 0, 0), (1.0, -1.0, 0.0))[1] < 0  # and right for a goal on the right
+    assert get_ctrl_output((0, 0, 0), (1.0, -1.0, 0.0))[1] < 0  # and right for a goal on the right
 
 
 def test_parking_law_generic_pose_by_hand():
@@ -146,9 +146,9 @@ def test_parking_law_generic_pose_by_hand():
     V = 0.4 * rho * np.cos(alpha)  # K1 rho cos(alpha) = 0.30021 -> saturated to V_MAX = 0.2
     om = 0.8 * alpha + 0.4 * np.sin(alpha) * np.cos(alpha) / alpha * (alpha + 0.8 * delta)
     assert V == pytest.approx(0.30021, abs=1e-5) and om == pytest.approx(0.87588, abs=1e-5)  # om < OM_MAX
-    assert parking_law((0.5, -0.2, 0.3), (1.1, 0.4, -0.4)) == pytest.approx((0.2, om), abs=1e-9)
+    assert get_ctrl_output((0.5, -0.2, 0.3), (1.1, 0.4, -0.4)) == pytest.approx((0.2, om), abs=1e-9)
     # Unsaturated: gains small enough that neither limit binds, checked term by term.
-    V, om = parking_law((0.5, -0.2, 0.3), (1.1, 0.4, -0.4), k1=0.2, k2=0.3, k3=0.5)
+    V, om = get_ctrl_output((0.5, -0.2, 0.3), (1.1, 0.4, -0.4), k1=0.2, k2=0.3, k3=0.5)
     assert V == pytest.approx(0.2 * rho * np.cos(alpha))
     assert om == pytest.approx(0.3 * alpha + 0.2 * np.sin(alpha) * np.cos(alpha) / alpha * (alpha + 0.5 * delta))
 
