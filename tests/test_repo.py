@@ -172,3 +172,11 @@ def test_solution_regions_are_well_formed_and_stubbable():
     assert not repeated, f"one region per part: {repeated}"
     for part in ("P0 (v) get_ctrl_output", "P1 (ii) estimateHomography", "P2 (i) SplitLinesRecursive"):
         assert part in parts, f"no region for {part}"
+
+
+def test_cli_commands_do_not_import_each_other():
+    """Shared argument checks live in hw2lib.cli itself, below the command modules."""
+    commands = {_module_name(p) for p in (HW2LIB / "cli").glob("*.py") if p.stem not in ("__init__", "__main__")}
+    bad = [f"{_module_name(p)} imports {name}" for p in (HW2LIB / "cli").glob("*.py")
+           for name in _imports(p) if name in commands and name != _module_name(p)]
+    assert not bad, bad
