@@ -156,10 +156,13 @@ def FindSplit(theta, rho, alpha, r, params=None, xy=None) -> int:
 
 
 def deep_recursion(func):
-    """Let a recursive splitter go as deep as its run is long: each split peels at least one point off,
-    so a run of n points needs at most n nested calls. The first (outermost) call raises Python's
-    recursion limit to that for its duration, so a 36000-beam scan cannot hit RecursionError (since
-    Python 3.11 nested Python calls do not use the C stack)."""
+    """Let a recursive splitter go as deep as its run is long, and give its caller arrays.
+
+    Each split peels at least one point off, so a run of n points needs at most n nested calls: the
+    outermost call raises Python's recursion limit to that for its duration (since Python 3.11 nested
+    Python calls do not use the C stack), so a 36000-beam scan cannot hit RecursionError. Inner calls
+    may return lists (cheap to join); the outermost call returns alpha (L,), r (L,) float arrays and
+    pointIdx (L, 2) int."""
     active = [False]
 
     @functools.wraps(func)
@@ -170,10 +173,12 @@ def deep_recursion(func):
         sys.setrecursionlimit(max(old, 2 * int(endIdx - startIdx) + 1000))  # the wrapper doubles the frames
         active[0] = True
         try:
-            return func(theta, rho, startIdx, endIdx, params, sums)
+            alpha, r, pointIdx = func(theta, rho, startIdx, endIdx, params, sums)
         finally:
             active[0] = False
             sys.setrecursionlimit(old)
+        return (np.asarray(alpha, dtype=float), np.asarray(r, dtype=float),
+                np.asarray(pointIdx, dtype=int).reshape(-1, 2))
 
     return wrapper
 
@@ -185,7 +190,8 @@ def SplitLinesRecursive(theta, rho, startIdx, endIdx, params=None, sums=None):
     [startIdx + k, endIdx). Runs shorter than MIN_POINTS_PER_SEGMENT are not split. `sums`, optional,
     is the `PointSums` of the whole scan (for O(1) fits).
 
-    Returns alpha (L,), r (L,) and pointIdx (L, 2) with each line's points [start, end), in order.
+    Returns alpha (L,), r (L,) and pointIdx (L, 2) with each line's points [start, end), in order
+    (arrays or lists: the outermost call hands its caller arrays, see `deep_recursion`).
     """
     ### BEGIN SOLUTION [P2 (i) SplitLinesRecursive] fit the run, find a split, and recurse on both pieces
     params = line_params(params)
@@ -196,10 +202,10 @@ def SplitLinesRecursive(theta, rho, startIdx, endIdx, params=None, sums=None):
     k = FindSplit(theta_run, rho_run, alpha, r, params, sums.xy(i, j)) \
         if j - i >= params["MIN_POINTS_PER_SEGMENT"] else -1
     if k < 0:
-        return np.array([alpha]), np.array([r]), np.array([[i, j]])
+        return [alpha], [r], [(i, j)]
     alpha1, r1, idx1 = SplitLinesRecursive(theta, rho, i, i + k, params, sums)
     alpha2, r2, idx2 = SplitLinesRecursive(theta, rho, i + k, j, params, sums)
-    return np.concatenate([alpha1, alpha2]), np.concatenate([r1, r2]), np.concatenate([idx1, idx2])
+    return alpha1 + alpha2, r1 + r2, idx1 + idx2
     ### END SOLUTION
 
 
