@@ -29,7 +29,8 @@ bench: venv
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 handout: venv
-	.venv/bin/hw2 handout build/handout
+	rm -rf build/handout
+	.venv/bin/hw2 handout build/handout --key build/handout_key.json
 
 clean:
 	rm -rf build data/generated

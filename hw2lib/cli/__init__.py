@@ -21,7 +21,8 @@ COMMANDS = {
     "detect": "hw2lib.cli.later",
     "sim": "hw2lib.cli.sim",
     "teleop": "hw2lib.cli.teleop",
-    "handout": "hw2lib.cli.later",
+    "handout": "hw2lib.cli.handout",
+    "grade": "hw2lib.cli.grade",
 }
 
 
@@ -82,10 +83,12 @@ def main(argv=None) -> int:
     module = args._module
     try:
         result = module.run(args)
-    except CommandError as err:
+    except (CommandError, NotImplementedError) as err:
+        # NotImplementedError: a student part of the handout not written yet ("P2 (i): fit ...").
+        message = str(err) if isinstance(err, CommandError) else f"not written yet: {str(err).splitlines()[0]}"
         if args.json:
-            print(json.dumps({"error": str(err)}))
-        print(f"hw2 {args.command}: error: {err}", file=sys.stderr)
+            print(json.dumps({"error": message}))
+        print(f"hw2 {args.command}: error: {message}", file=sys.stderr)
         return 2
     if args.json:
         print(json.dumps(result, default=float))

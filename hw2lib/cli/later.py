@@ -7,7 +7,6 @@ PLANNED = {
     "retrain": "Problem 4 (transfer learning)",
     "classify": "Problem 4 (transfer learning)",
     "detect": "Problem 4 (sliding-window / convolutional detection, saliency)",
-    "handout": "the student handout builder",
 }
 
 

@@ -1,0 +1,43 @@
+"""`hw2 handout OUTDIR`: the student version of the workbook and its hand-in zips."""
+
+from pathlib import Path
+
+HELP = "build the student version (solutions taken out, answer boxes empty) and hw2_part1/2.zip"
+
+
+def add_arguments(parser):
+    parser.add_argument("outdir", type=Path, help="where to write the student tree (must not exist or be empty)")
+    parser.add_argument("--src", type=Path, default=None,
+                        help="the solution tree (default: the tree of the current folder, else hw2lib's own)")
+    parser.add_argument("--key", type=Path, default=None,
+                        help="also write the regions as JSON here (the instructor's key; keep it private)")
+
+
+def run(args) -> dict:
+    from hw2lib.cli import CommandError
+    from hw2lib.handout import build, grade
+    from hw2lib.handout.markers import MarkerError
+
+    src = grade.find_tree(args.src or Path.cwd()) or (None if args.src else grade.INSTRUCTOR_ROOT)
+    if src is None:
+        raise CommandError(f"{args.src}: not a workbook tree (no hw2lib/handout/ in it or above it)")
+    known, errors = grade.registered_parts(src)
+    if errors:
+        raise CommandError("the checks do not load: " + "; ".join(f"{e['module']}: {e['error']}" for e in errors))
+    try:
+        handout = build.build(src, args.outdir, known_parts=set(known))
+    except MarkerError as err:
+        raise CommandError(str(err)) from None
+    if args.key:
+        build.write_key(handout, args.key)
+    return {"out": str(handout.out), "src": str(src), "files": len(handout.files),
+            "code_parts": handout.parts("solution"), "written_parts": handout.parts("answer"),
+            "hidden_regions": sum(r.kind == "hidden" for r in handout.regions),
+            "zips": {name: members for name, members in handout.zips.items()}}
+
+
+def describe(result: dict) -> str:
+    zips = ", ".join(f"{name} ({len(m)} files)" for name, m in result["zips"].items())
+    return (f"student tree: {result['out']} ({result['files']} files from {result['src']})\n"
+            f"{len(result['code_parts'])} code parts stubbed, {len(result['written_parts'])} answer boxes emptied, "
+            f"{result['hidden_regions']} hidden-test regions removed\nzips: {zips}")

@@ -1,0 +1,212 @@
+"""The student version of the workbook, built from the one solution source (`hw2 handout OUTDIR`).
+
+The student tree is the solution tree's committed files (``git ls-files``) less the instructor's
+material (:data:`INSTRUCTOR_ONLY`), with every marked region (:mod:`hw2lib.handout.markers`) of the
+``.py`` files and notebooks replaced by its stub, hidden tests removed and notebook outputs
+stripped. Beside it, ``hw2_part1.zip`` (P1, P2) and ``hw2_part2.zip`` (P3-P5) hold the files a
+student hands in, as the original course collected them: every file with a student part of those
+problems. :func:`reinsert_tree` is the inverse (the regions put back give the solution files byte for
+byte), and :func:`write_key` keeps the regions for it.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import json
+import shutil
+import subprocess
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hw2lib.handout import markers
+from hw2lib.handout.markers import MarkerError, Region
+
+# Not shipped to students: tests and benchmarks compare against the solutions, CI runs them.
+INSTRUCTOR_ONLY = ("tests/", "benchmarks/", ".ci/")
+NEVER = (".git/", "build/", "data/generated/")
+ZIPS = {"hw2_part1.zip": ("P1", "P2"), "hw2_part2.zip": ("P3", "P4", "P5")}
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+
+@dataclass
+class Handout:
+    """What a build wrote: the student tree, its regions (the key to the inverse) and the zips."""
+
+    out: Path
+    files: list[str]
+    regions: list[Region] = field(default_factory=list)
+    zips: dict[str, list[str]] = field(default_factory=dict)
+
+    def parts(self, kind: str | None = None) -> list[str]:
+        seen = dict.fromkeys(r.part for r in self.regions if r.part and (kind is None or r.kind == kind))
+        return list(seen)
+
+
+def shipped_files(src: Path) -> list[str]:
+    """The solution tree's committed files (working-tree content) that a student receives."""
+    try:
+        listed = subprocess.run(["git", "ls-files", "-z"], cwd=src, capture_output=True, text=True, check=True)
+    except (OSError, subprocess.CalledProcessError) as err:
+        raise MarkerError(f"{src}: not a git working tree (the handout ships its committed files): {err}") from err
+    names = [n for n in listed.stdout.split("\0") if n]
+    return sorted(n for n in names if not n.startswith(INSTRUCTOR_ONLY + NEVER) and (src / n).is_file())
+
+
+def _lines(text: str) -> list[str]:
+    return text.splitlines(keepends=True)
+
+
+def _cell_lines(cell: dict) -> list[str]:
+    source = cell.get("source", "")
+    return _lines("".join(source) if isinstance(source, list) else source)
+
+
+def _set_cell(cell: dict, lines: list[str]) -> None:
+    cell["source"] = lines if isinstance(cell.get("source"), list) else "".join(lines)
+
+
+def dump_notebook(nb: dict) -> str:
+    """Notebook JSON as Jupyter writes it (one-space indent, key order kept): a committed notebook
+    reads and writes back byte for byte."""
+    return json.dumps(nb, indent=1, ensure_ascii=False) + "\n"
+
+
+def _python_ok(text: str, where: str, regions: list[Region]) -> None:
+    code = "".join(line if not line.lstrip().startswith(("%", "!")) else "\n" for line in _lines(text))
+    try:
+        ast.parse(code)
+    except SyntaxError as err:
+        near = ", ".join(r.where() for r in regions)
+        raise MarkerError(f"{where} line {err.lineno}: the student version is not valid Python ({err.msg}); "
+                          f"a region ({near}) must sit where one raise leaves valid code") from None
+
+
+def student_python(text: str, path: str) -> tuple[str, list[Region]]:
+    lines = _lines(text)
+    regions = markers.parse(lines, path)
+    out = "".join(markers.apply(lines, regions))
+    if regions:
+        _python_ok(out, path, regions)
+    return out, regions
+
+
+def student_notebook(text: str, path: str) -> tuple[str, list[Region]]:
+    nb = json.loads(text)
+    found: list[Region] = []
+    for index, cell in enumerate(nb.get("cells", [])):
+        lines = _cell_lines(cell)
+        regions = markers.parse(lines, path, markdown=cell.get("cell_type") == "markdown", cell=index)
+        if regions:
+            student = markers.apply(lines, regions)
+            _set_cell(cell, student)
+            if cell.get("cell_type") == "code":
+                _python_ok("".join(student), f"{path} cell {index}", regions)
+        if cell.get("cell_type") == "code":
+            cell["outputs"], cell["execution_count"] = [], None
+        found += regions
+    return dump_notebook(nb), found
+
+
+def _check_parts(regions: list[Region], known: set[str] | None) -> None:
+    kinds: dict[str, tuple[str, Region]] = {}
+    for r in regions:
+        if r.part is None:
+            continue
+        if r.part in kinds and (kinds[r.part][0] != r.kind or r.kind == "answer"):
+            raise MarkerError(f"{r.where()}: part {r.part!r} is marked again (first at {kinds[r.part][1].where()})")
+        kinds.setdefault(r.part, (r.kind, r))
+        if known is not None and r.kind == "solution" and r.part not in known:
+            raise MarkerError(f"{r.where()}: unknown part {r.part!r} (no check is registered under that name in "
+                              "hw2lib/handout/checks.py's CHECK_MODULES)")
+
+
+def build(src: Path, out: Path, *, known_parts: set[str] | None = None) -> Handout:
+    """Write the student tree of the solution tree ``src`` into ``out`` (which must not exist or be
+    empty) and its zips; raise :class:`MarkerError` on a malformed marker, before writing anything."""
+    src, out = Path(src).resolve(), Path(out).resolve()
+    if out.exists() and any(out.iterdir()):
+        raise MarkerError(f"{out}: exists and is not empty (remove it first)")
+    files = shipped_files(src)
+    texts: dict[str, bytes] = {}
+    regions: list[Region] = []
+    for name in files:
+        data = (src / name).read_bytes()
+        if name.endswith((".py", ".ipynb")):
+            text, found = (student_notebook if name.endswith(".ipynb") else student_python)(data.decode("utf-8"), name)
+            data, regions = text.encode("utf-8"), regions + found
+        texts[name] = data
+    _check_parts(regions, known_parts)
+    for name, data in texts.items():
+        (out / name).parent.mkdir(parents=True, exist_ok=True)
+        (out / name).write_bytes(data)
+        shutil.copymode(src / name, out / name)
+    handout = Handout(out, files, regions)
+    handout.zips = write_zips(out, regions)
+    return handout
+
+
+def zip_members(regions: list[Region]) -> dict[str, list[str]]:
+    """Files of each zip: those holding a student part (code or written) of the zip's problems."""
+    members = {}
+    for zip_name, problems in ZIPS.items():
+        members[zip_name] = sorted({r.path for r in regions if r.part and r.part.split(" ")[0] in problems})
+    return members
+
+
+def write_zips(tree: Path, regions: list[Region]) -> dict[str, list[str]]:
+    """``hw2_part1.zip`` and ``hw2_part2.zip`` of ``tree``'s current files (reproducible bytes)."""
+    members = zip_members(regions)
+    for zip_name, names in members.items():
+        with zipfile.ZipFile(tree / zip_name, "w", zipfile.ZIP_DEFLATED) as zf:
+            for name in names:
+                info = zipfile.ZipInfo(name, ZIP_DATE)
+                info.compress_type, info.external_attr = zipfile.ZIP_DEFLATED, 0o644 << 16
+                zf.writestr(info, (tree / name).read_bytes())
+    return members
+
+
+def reinsert_file(text: str, path: str, regions: list[Region]) -> str:
+    """The solution text of one student file: its regions put back where the build left their stubs."""
+    if not path.endswith(".ipynb"):
+        return "".join(markers.reinsert(_lines(text), regions, path))
+    nb = json.loads(text)
+    for index, cell in enumerate(nb.get("cells", [])):
+        mine = [r for r in regions if r.cell == index]
+        if mine:
+            _set_cell(cell, markers.reinsert(_cell_lines(cell), mine, f"{path} cell {index}"))
+    return dump_notebook(nb)
+
+
+def reinsert_tree(student: Path, regions: list[Region], out: Path) -> list[str]:
+    """Copy the student tree ``student`` into ``out`` with every region put back; return the files
+    (the zips, build artefacts, are left out). Committed notebooks have no outputs, so the result is
+    the solution's shipped files byte for byte."""
+    student, out = Path(student), Path(out)
+    by_path: dict[str, list[Region]] = {}
+    for r in regions:
+        by_path.setdefault(r.path, []).append(r)
+    written = []
+    for path in sorted(p for p in student.rglob("*") if p.is_file()):
+        name = path.relative_to(student).as_posix()
+        if name in ZIPS:
+            continue
+        target = out / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if name in by_path:
+            text = reinsert_file(path.read_bytes().decode("utf-8"), name, by_path[name])
+            target.write_bytes(text.encode("utf-8"))
+        else:
+            shutil.copyfile(path, target)
+        written.append(name)
+    return written
+
+
+def write_key(handout: Handout, path: Path) -> None:
+    """The regions as JSON (the instructor's key: keep it out of the student tree)."""
+    Path(path).write_text(json.dumps([dataclasses.asdict(r) for r in handout.regions], indent=1), encoding="utf-8")
+
+
+def read_key(path: Path) -> list[Region]:
+    return [Region(**r) for r in json.loads(Path(path).read_text(encoding="utf-8"))]
