@@ -90,18 +90,17 @@ def _code_lines(path: Path) -> list[str]:
             for line in "".join(c.get("source", "")).splitlines()]
 
 
-def code_parts(tree: Path) -> dict[str, str]:
-    """Code parts named in the tree (solution markers or student stubs): label -> full name if known."""
-    names: dict[str, str] = {}
+def code_parts(tree: Path) -> list[str]:
+    """Code parts named in the tree: full names from solution markers, labels ("P2 (i)", which
+    several parts may share) from student stubs."""
+    names: dict[str, None] = {}
     for path in sorted((tree / "hw2lib").rglob("*.py")) + sorted((tree / "notebooks").glob("*.ipynb")):
         for line in _code_lines(path):
-            if m := markers.SOLUTION_BEGIN.match(line):
-                part = m.group("part").strip()
-                if pm := PART_RE.match(part):
-                    names[f"{pm.group(1)} ({pm.group(2)})"] = part
+            if (m := markers.SOLUTION_BEGIN.match(line)) and PART_RE.match(m.group("part").strip()):
+                names[m.group("part").strip()] = None
             elif m := markers.STUB_RE.match(line):
-                names.setdefault(m.group("label"), m.group("label"))
-    return names
+                names[m.group("label")] = None
+    return list(names)
 
 
 class _Run:
@@ -227,9 +226,9 @@ def grade(tree: Path, problems=None, *, instructor: Path | None = None, timeout:
         for part in _declared_parts(instructor or tree, error["module"], hidden=instructor is not None):
             if part not in results and (not problems or part.split(" ")[0] in problems):
                 results[part] = Result(part, "wrong", f"its checks did not load ({error['module']}: {error['error']})")
-    labels = {markers.label_of(p): p for p in results}
-    for label, name in code_parts(tree).items():
-        if label in labels or (problems and label.split(" ")[0] not in problems):
+    covered = set(results) | {markers.label_of(p) for p in results}
+    for name in code_parts(tree):
+        if name in covered or (problems and name.split(" ")[0] not in problems):
             continue
         hint = (f"its checks did not load ({broken})" if broken else
                 "no check is registered for this part (instructor: add one to the problem's checks.py)")

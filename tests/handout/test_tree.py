@@ -1,0 +1,251 @@
+"""The real workbook as a handout (issue 8's CI checks), over whatever markers and checks exist:
+
+1. the solution tree: `hw2 grade` reports every part solved;
+2. the student tree builds, imports, and `hw2 grade` there reports every part "not yet";
+3. the regions put back into the student tree give the solution's files byte for byte;
+4. no line of a solution region or a hidden test appears in the student tree or its zips;
+5. a wrong answer planted in one part is "wrong" with a hint, the other parts stay solved.
+
+"A line" in 4: a region's line, whitespace-stripped, that is not trivial (:func:`trivial`) and does
+not also occur outside every region in the solution tree (such a line, e.g. ``import numpy as np``,
+is no evidence of a leak). Lines of a region that do occur elsewhere in the library are counted too:
+a region most of whose lines live on in another file is the solution shipped twice.
+"""
+
+import ast
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from hw2lib.handout import build, grade
+from hw2lib.paths import REPO_ROOT
+
+WORD = re.compile(r"[A-Za-z_][A-Za-z_0-9]*|\d+(?:\.\d*)?")
+
+
+def trivial(line: str) -> bool:
+    """Blank, punctuation, a keyword or two (``return x``, ``else:``, ``pass``, ``)``), or shorter than
+    12 characters: lines any file may hold."""
+    text = line.strip()
+    return len(text) < 12 or len(WORD.findall(text)) < 3
+
+
+@pytest.fixture(scope="module")
+def registered():
+    parts, errors = grade.registered_parts(REPO_ROOT)
+    assert not errors, errors
+    return parts
+
+
+@pytest.fixture(scope="module")
+def handout(registered, tmp_path_factory):
+    return build.build(REPO_ROOT, tmp_path_factory.mktemp("handout") / "hw2", known_parts=set(registered))
+
+
+@pytest.fixture(scope="module")
+def solution_grade():
+    return grade.grade(REPO_ROOT)
+
+
+def test_every_part_has_a_check_and_a_region(handout, registered):
+    code = set(handout.parts("solution"))
+    assert code == set(registered), ("parts with checks but no region: "
+                                     f"{sorted(set(registered) - code)}; regions without checks: "
+                                     f"{sorted(code - set(registered))}")
+
+
+def test_solution_tree_every_part_solved(solution_grade, handout):
+    print("\n" + grade.table(solution_grade))
+    assert [r.part for r in solution_grade if r.status != "solved"] == []
+    assert {r.part for r in solution_grade} == set(handout.parts())
+    assert all(r.verified for r in solution_grade)
+
+
+def test_student_tree_imports_its_own_hw2lib(handout):
+    code = (f"import importlib, pkgutil, hw2lib; assert hw2lib.__file__.startswith({str(handout.out)!r}), "
+            "hw2lib.__file__; "
+            "[importlib.import_module(m.name) for m in pkgutil.walk_packages(hw2lib.__path__, 'hw2lib.') "
+            "if not m.name.endswith('__main__')]")
+    env = dict(os.environ, PYTHONPATH=str(handout.out), MPLBACKEND="Agg")
+    result = subprocess.run([sys.executable, "-P", "-c", code], cwd=handout.out, env=env, capture_output=True,
+                            text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+
+
+def test_student_tree_every_part_not_yet(handout):
+    results = grade.grade(handout.out)
+    print("\n" + grade.table(results))
+    assert {r.part: r.status for r in results} == dict.fromkeys(handout.parts(), "not yet")
+    assert all(r.hint for r in results)
+
+
+def test_regions_put_back_give_the_solution_byte_for_byte(handout, tmp_path):
+    written = build.reinsert_tree(handout.out, handout.regions, tmp_path)
+    assert written == handout.files
+    differ = [name for name in written if (tmp_path / name).read_bytes() != (REPO_ROOT / name).read_bytes()]
+    assert differ == []
+
+
+def _region_lines(handout):
+    inside: dict[str, str] = {}   # stripped line -> where
+    for r in handout.regions:
+        body = r.lines if r.kind == "hidden" else r.lines[1:-1]
+        for line in body:
+            if not trivial(line):
+                inside.setdefault(line.strip(), r.where())
+    return inside
+
+
+def _text_lines(name: str, data: bytes) -> list[str]:
+    """Lines of a shipped file; a notebook's cell sources line by line."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        return []
+    if name.endswith(".ipynb"):
+        cells = json.loads(text)["cells"]
+        return [ln for c in cells for ln in "".join(c["source"]).splitlines()]
+    return text.splitlines()
+
+
+def _outside_lines(handout) -> dict[str, set[str]]:
+    """Stripped lines of the solution tree outside every region -> the files holding them."""
+    by_path: dict[str, list] = {}
+    for r in handout.regions:
+        by_path.setdefault((r.path, r.cell), []).append(r)
+    seen: dict[str, set[str]] = {}
+    for name in handout.files:
+        data = (REPO_ROOT / name).read_bytes()
+        if name.endswith(".ipynb"):
+            cells = json.loads(data.decode("utf-8"))["cells"]
+            chunks = [("".join(c["source"]).splitlines(True), by_path.get((name, i), [])) for i, c in enumerate(cells)]
+        else:
+            chunks = [(_text_lines(name, data), by_path.get((name, None), []))]
+        for lines, regions in chunks:
+            masked = set()
+            for r in regions:
+                masked.update(range(r.start, r.start + len(r.lines)))
+            for i, line in enumerate(lines):
+                if i not in masked:
+                    seen.setdefault(line.strip(), set()).add(name)
+    return seen
+
+
+def test_no_solution_line_in_the_student_tree_or_zips(handout):
+    inside, outside = _region_lines(handout), _outside_lines(handout)
+    private = {line: where for line, where in inside.items() if line not in outside}
+    leaks = []
+    for path in sorted(p for p in handout.out.rglob("*") if p.is_file()):
+        name = path.relative_to(handout.out).as_posix()
+        members = ([(f"{name}:{m}", zipfile.ZipFile(path).read(m)) for m in zipfile.ZipFile(path).namelist()]
+                   if name.endswith(".zip") else [(name, path.read_bytes())])
+        for member, data in members:
+            leaks += [(member, line.strip(), private[line.strip()]) for line in _text_lines(member, data)
+                      if line.strip() in private]
+    assert leaks == []
+
+
+def test_no_region_is_shipped_twice(handout):
+    """A region whose non-trivial lines mostly occur outside the regions too is a second copy of the
+    solution somewhere in the student tree."""
+    outside = _outside_lines(handout)
+    twice = []
+    for r in handout.regions:
+        lines = [ln.strip() for ln in r.lines[1:-1] if not trivial(ln)]
+        elsewhere = [ln for ln in lines if ln in outside]
+        if len(lines) >= 3 and len(elsewhere) > len(lines) / 2:
+            files = sorted(set().union(*(outside[ln] for ln in elsewhere)))
+            twice.append((r.part, r.where(), f"{len(elsewhere)}/{len(lines)} lines also in {files}"))
+    assert twice == []
+
+
+# -- 5. planted wrong answers -------------------------------------------------------------------
+
+PERTURB = '''"""Planted by tests/handout/test_tree.py: a deliberately wrong answer."""
+
+import numpy as np
+
+
+def perturb(value):
+    if isinstance(value, bool | np.bool_):
+        return not value
+    if isinstance(value, int | np.integer):
+        return value + 1
+    if isinstance(value, float | np.floating):
+        return value + 0.37 * (1 + abs(value))
+    if isinstance(value, np.ndarray) and value.dtype.kind in "fiu":
+        return value + (0.37 * (1 + np.abs(value)) if value.dtype.kind == "f" else 1)
+    if isinstance(value, tuple | list):
+        return type(value)(perturb(v) for v in value)
+    if isinstance(value, dict):
+        return {k: perturb(v) for k, v in value.items()}
+    if isinstance(value, str):
+        return value + "\\nwrong: 1\\n"
+    return value
+'''
+
+
+def _plant(handout, part: str, tree: Path) -> bool:
+    """Perturb the value the last one-line ``return`` of ``part``'s first code region returns."""
+    region = next(r for r in handout.regions if r.part == part and r.kind == "solution" and r.cell is None)
+    indent = len(region.lines[0]) - len(region.lines[0].lstrip())
+    for k in range(len(region.lines) - 2, 0, -1):
+        line = region.lines[k]
+        if line.strip().startswith("return ") and len(line) - len(line.lstrip()) == indent:
+            expr = line.strip()[len("return "):]
+            try:
+                ast.parse(expr, mode="eval")
+            except SyntaxError:
+                return False
+            path = tree / region.path
+            lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+            at = region.start + k
+            assert lines[at] == line
+            lines[at] = f"{line[:indent]}return __import__('hw2lib._plant', fromlist=['p']).perturb({expr})\n"
+            path.write_text("".join(lines), encoding="utf-8")
+            (tree / "hw2lib" / "_plant.py").write_text(PERTURB)
+            return True
+    return False
+
+
+def _plantable(handout):
+    """One code part per problem whose region ends in a one-line return (the first such part)."""
+    chosen = {}
+    for r in handout.regions:
+        if r.kind == "solution" and r.cell is None and r.part.split(" ")[0] not in chosen:
+            body = [ln for ln in r.lines[1:-1] if ln.strip()]
+            if body and body[-1].strip().startswith("return "):
+                chosen[r.part.split(" ")[0]] = r.part
+    return sorted(chosen.values())
+
+
+def pytest_generate_tests(metafunc):
+    if "planted" in metafunc.fixturenames:
+        # The parts are known only from the tree: parse the regions here, cheaply, without a build.
+        regions = []
+        for name in build.shipped_files(REPO_ROOT):
+            if name.endswith(".py") and name.startswith("hw2lib/"):
+                regions += build.student_python((REPO_ROOT / name).read_text(encoding="utf-8"), name)[1]
+        parts = _plantable(build.Handout(REPO_ROOT, [], regions))
+        metafunc.parametrize("planted", parts or [pytest.param(None, marks=pytest.mark.skip("no code part yet"))])
+
+
+def test_planted_wrong_answer_is_wrong_with_a_hint(handout, solution_grade, planted, tmp_path):
+    tree = tmp_path / "tree"
+    for name in handout.files:
+        (tree / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(REPO_ROOT / name, tree / name)
+    assert _plant(handout, planted, tree)
+    problem = planted.split(" ")[0]
+    results = {r.part: r for r in grade.grade(tree, [problem])}
+    assert results[planted].status == "wrong" and results[planted].hint, results[planted]
+    print(f"\n{planted}: wrong, hint: {results[planted].hint}")
+    expected = {r.part: r.status for r in solution_grade if r.part.startswith(problem + " ") and r.part != planted}
+    assert {p: r.status for p, r in results.items() if p != planted} == expected
