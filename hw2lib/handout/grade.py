@@ -51,11 +51,12 @@ def find_tree(start: Path) -> Path | None:
 
 
 def part_key(part: str):
+    """Handout order: problem, then roman numeral (parts sharing one keep their own order)."""
     m = PART_RE.match(part)
     if not m:
-        return (part, 99, part)
+        return (part, 99)
     n = m.group(2)
-    return (m.group(1), ROMAN.index(n) if n in ROMAN else 50 + ord(n[0]), part)
+    return (m.group(1), ROMAN.index(n) if n in ROMAN else 50 + ord(n[0]))
 
 
 def written_parts(tree: Path) -> dict[str, Result]:
