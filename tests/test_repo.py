@@ -38,7 +38,7 @@ def _sections(path):
 def test_every_part_of_a_notebook_ends_with_a_check(path):
     sections = [(title, code) for title, code in _sections(path) if code and title != "Key figures"]
     assert sections, f"{path.name} has no '## ' sections with code"
-    unchecked = [title for title, code in sections if not any("assert" in src for src in code)]
+    unchecked = [title for title, code in sections if not any("assert" in src or "verify(" in src for src in code)]
     assert not unchecked, f"{path.name}: sections without a check cell: {unchecked}"
 
 
@@ -135,7 +135,9 @@ def test_imports_run_downward():
         if top in base or top == "hw2lib.sim":
             forbidden = upper
         elif top.split(".")[-1] in PROBLEM_PACKAGES:
-            forbidden = {"hw2lib.robot", "hw2lib.sim", "hw2lib.cli", "hw2lib.build", "hw2lib.handout"}
+            forbidden = {"hw2lib.robot", "hw2lib.sim", "hw2lib.cli", "hw2lib.build"}
+            if not module.endswith(".checks"):   # a problem's checks register with the handout's registry
+                forbidden.add("hw2lib.handout")
         else:
             continue
         bad += [f"{module} imports {name}" for name in _imports(path)
@@ -151,17 +153,17 @@ def test_solution_regions_are_well_formed_and_stubbable():
     parts = {}
     for path in sorted(HW2LIB.rglob("*.py")):
         lines = path.read_text().splitlines()
-        if not any("### BEGIN SOLUTION" in line for line in lines):
+        if not any(line.lstrip().startswith("### BEGIN SOLUTION") for line in lines):
             continue
         out, inside = [], None
         for n, line in enumerate(lines, 1):
             begin = BEGIN.match(line)
-            if "### BEGIN SOLUTION" in line:
+            if line.lstrip().startswith("### BEGIN SOLUTION"):
                 assert begin and inside is None, f"{path.name}:{n}: malformed or nested BEGIN SOLUTION"
                 inside = begin
                 parts.setdefault(begin.group(2), []).append(f"{path.name}:{n}")
                 out.append(f'{begin.group(1)}raise NotImplementedError("{begin.group(2)}: {begin.group(3)}")')
-            elif "### END SOLUTION" in line:
+            elif line.lstrip().startswith("### END SOLUTION"):
                 assert inside is not None and line.strip() == "### END SOLUTION", f"{path.name}:{n}: stray END"
                 inside = None
             elif inside is None:

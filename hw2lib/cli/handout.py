@@ -1,5 +1,6 @@
 """`hw2 handout OUTDIR`: the student version of the workbook and its hand-in zips."""
 
+import sys
 from pathlib import Path
 
 HELP = "build the student version (solutions taken out, answer boxes empty) and hw2_part1/2.zip"
@@ -28,6 +29,9 @@ def run(args) -> dict:
         handout = build.build(src, args.outdir, known_parts=set(known))
     except MarkerError as err:
         raise CommandError(str(err)) from None
+    untracked = build.untracked_files(src)
+    if untracked:
+        print(f"hw2 handout: warning: not shipped, git does not know them: {', '.join(untracked)}", file=sys.stderr)
     if args.key:
         build.write_key(handout, args.key)
     return {"out": str(handout.out), "src": str(src), "files": len(handout.files),

@@ -44,6 +44,13 @@ class Handout:
         return list(seen)
 
 
+def untracked_files(src: Path) -> list[str]:
+    """Files of the library and notebooks that git does not know (so a build would not ship them)."""
+    listed = subprocess.run(["git", "ls-files", "-z", "--others", "--exclude-standard", "hw2lib", "notebooks"],
+                            cwd=src, capture_output=True, text=True)
+    return sorted(n for n in listed.stdout.split("\0") if n)
+
+
 def shipped_files(src: Path) -> list[str]:
     """The solution tree's committed files (working-tree content) that a student receives."""
     try:

@@ -23,7 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 # Import paths of the modules that register checks, in problem order (the grader imports them all).
-CHECK_MODULES: list[str] = []
+CHECK_MODULES: list[str] = ["hw2lib.robot.checks", "hw2lib.calibration.checks", "hw2lib.lines.checks"]
 
 PART_RE = re.compile(r"^(P[0-5]) \(([ivx]+|[a-z])\)( .+)?$")
 
@@ -72,6 +72,10 @@ def verify(part: str, **results) -> None:
     A wrong answer raises ``AssertionError`` with the hint (so nbval fails on a wrong result); a
     stub's ``NotImplementedError`` propagates with the part's own message.
     """
+    for name in CHECK_MODULES:   # the check modules register on import: load them until the part is found
+        if part in REGISTRY:
+            break
+        importlib.import_module(name)
     checks = [c for c in REGISTRY.get(part, []) if not c.hidden]
     if not checks:
         raise KeyError(f"no checks registered for part {part!r}")

@@ -222,7 +222,8 @@ def grade(tree: Path, problems=None, *, instructor: Path | None = None, timeout:
     problems = list(problems or [])
     done, errors, _ = run_checks(tree, problems, instructor=instructor, timeout=timeout)
     results = dict(done)
-    broken = "; ".join(f"{e['module']}: {e['error']}" for e in errors)
+    broken = (f"{errors[0]['module']}: {errors[0]['error']}" + (f"; {len(errors) - 1} more" if len(errors) > 1 else "")
+              if errors else "")
     for error in errors:
         for part in _declared_parts(instructor or tree, error["module"], hidden=instructor is not None):
             if part not in results and (not problems or part.split(" ")[0] in problems):

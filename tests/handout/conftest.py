@@ -1,7 +1,13 @@
 """Fixtures: the synthetic workbook tree of toy_tree.py and its handout."""
 
+import sys
+from pathlib import Path
+
 import pytest
-from toy_tree import write_tree
+
+sys.path.insert(0, str(Path(__file__).parent))   # --import-mode=importlib: make toy_tree importable
+
+from toy_tree import write_tree  # noqa: E402
 
 
 @pytest.fixture(scope="session")

@@ -208,22 +208,80 @@ def _plant(handout, part: str, tree: Path) -> bool:
             lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
             at = region.start + k
             assert lines[at] == line
-            lines[at] = f"{line[:indent]}return __import__('hw2lib._plant', fromlist=['p']).perturb({expr})\n"
+            lines[at] = f"{line[:indent]}return __import__('hw2lib._plant', fromlist=['p']).perturb(({expr}))\n"
             path.write_text("".join(lines), encoding="utf-8")
             (tree / "hw2lib" / "_plant.py").write_text(PERTURB)
             return True
     return False
 
 
+def _enclosing_function(region) -> str:
+    lines = (REPO_ROOT / region.path).read_text(encoding="utf-8").splitlines()
+    indent = len(lines[region.start]) - len(lines[region.start].lstrip())
+    for line in reversed(lines[:region.start]):
+        stripped = line.lstrip()
+        if stripped.startswith("def ") and len(line) - len(stripped) < indent:
+            return stripped[4:].split("(")[0]
+    return ""
+
+
+def _references() -> dict[str, set[str]]:
+    """Every function of hw2lib by (simple) name -> the names its body uses."""
+    refs: dict[str, set[str]] = {}
+    for path in (REPO_ROOT / "hw2lib").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef):
+                used = {n.id for n in ast.walk(node) if isinstance(n, ast.Name)}
+                used |= {n.attr for n in ast.walk(node) if isinstance(n, ast.Attribute)}
+                refs.setdefault(node.name, set()).update(used)
+    return refs
+
+
+def _check_functions() -> dict[str, set[str]]:
+    """part -> names of its check functions (read from the check modules' decorators)."""
+    found: dict[str, set[str]] = {}
+    for path in (REPO_ROOT / "hw2lib").rglob("checks.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef):
+                for d in node.decorator_list:
+                    if isinstance(d, ast.Call) and getattr(d.func, "id", "") == "check" and d.args \
+                            and isinstance(d.args[0], ast.Constant):
+                        found.setdefault(d.args[0].value, set()).add(node.name)
+    return found
+
+
+def dependants(part: str, function: str, parts: list[str]) -> set[str]:
+    """Parts whose checks may run ``function`` (a static over-approximation: names, transitively)."""
+    refs, checks = _references(), _check_functions()
+    out = set()
+    for other in parts:
+        seen, stack = set(), list(checks.get(other, ()))
+        while stack:
+            name = stack.pop()
+            if name not in seen:
+                seen.add(name)
+                stack.extend(refs.get(name, ()))
+        if other != part and other.split(" ")[0] == part.split(" ")[0] and function in seen:
+            out.add(other)
+    return out
+
+
 def _plantable(handout):
-    """One code part per problem whose region ends in a one-line return (the first such part)."""
-    chosen = {}
+    """Per problem, the code part (of a library file, ending in a one-line return) whose function
+    the fewest other parts' checks may run: a wrong answer there must leave the most parts solved."""
+    parts = handout.parts()
+    best: dict[str, tuple] = {}
     for r in handout.regions:
-        if r.kind == "solution" and r.cell is None and r.part.split(" ")[0] not in chosen:
-            body = [ln for ln in r.lines[1:-1] if ln.strip()]
-            if body and body[-1].strip().startswith("return "):
-                chosen[r.part.split(" ")[0]] = r.part
-    return sorted(chosen.values())
+        if r.kind != "solution" or r.cell is not None:
+            continue
+        body = [ln for ln in r.lines[1:-1] if ln.strip()]
+        if not (body and body[-1].strip().startswith("return ")):
+            continue
+        problem = r.part.split(" ")[0]
+        n = len(dependants(r.part, _enclosing_function(r), parts))
+        if problem not in best or n < best[problem][0]:
+            best[problem] = (n, r.part)
+    return sorted(part for _, part in best.values())
 
 
 def pytest_generate_tests(metafunc):
@@ -247,5 +305,54 @@ def test_planted_wrong_answer_is_wrong_with_a_hint(handout, solution_grade, plan
     results = {r.part: r for r in grade.grade(tree, [problem])}
     assert results[planted].status == "wrong" and results[planted].hint, results[planted]
     print(f"\n{planted}: wrong, hint: {results[planted].hint}")
-    expected = {r.part: r.status for r in solution_grade if r.part.startswith(problem + " ") and r.part != planted}
-    assert {p: r.status for p, r in results.items() if p != planted} == expected
+    region = next(r for r in handout.regions if r.part == planted and r.kind == "solution")
+    may_fail = dependants(planted, _enclosing_function(region), handout.parts())
+    expected = {r.part: r.status for r in solution_grade
+                if r.part.startswith(problem + " ") and r.part != planted and r.part not in may_fail}
+    assert expected, f"no part of {problem} is independent of {planted}"
+    assert {p: r.status for p, r in results.items() if p in expected} == expected
+    print(f"{len(expected)} other parts stay solved; {sorted(may_fail)} may run the planted function")
+
+
+# -- the student tree runs until its first unsolved part ---------------------------------------
+
+def _stubs(handout, problem: str) -> list[str]:
+    """The NotImplementedError messages of a problem's code parts, in file order."""
+    found = []
+    for r in handout.regions:
+        if r.kind == "solution" and r.part.startswith(problem + " "):
+            found.append(r.stub[0].strip()[len('raise NotImplementedError("'):-2].replace('\\"', '"'))
+    return found
+
+
+@pytest.mark.parametrize("command, problem", [(["lines"], "P2"), (["calibrate"], "P1")])
+def test_student_cli_stops_at_the_part_it_needs(handout, command, problem):
+    if not _stubs(handout, problem):
+        pytest.skip(f"{problem} has no code parts yet")
+    env = dict(os.environ, PYTHONPATH=str(handout.out), MPLBACKEND="Agg")
+    result = subprocess.run([sys.executable, "-P", "-m", "hw2lib.cli", *command], cwd=handout.out, env=env,
+                            capture_output=True, text=True, timeout=300)
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1, result.stderr[-2000:]
+    assert any(message in lines[0] for message in _stubs(handout, problem)), lines[0]
+
+
+@pytest.mark.parametrize("notebook, problem", [("P2_line_extraction.ipynb", "P2")])
+def test_student_notebook_stops_at_its_first_unsolved_part(handout, notebook, problem, monkeypatch):
+    import nbformat
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError
+
+    stubs = _stubs(handout, problem)
+    if not stubs:
+        pytest.skip(f"{problem} has no code parts yet")
+    path = handout.out / "notebooks" / notebook
+    nb = nbformat.read(path, as_version=4)
+    monkeypatch.setenv("PYTHONPATH", str(handout.out))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    client = NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}})
+    with pytest.raises(CellExecutionError) as info:
+        client.execute()
+    assert info.value.ename == "NotImplementedError", (info.value.ename, info.value.evalue)
+    first = min(stubs, key=lambda m: grade.part_key(m.split(":")[0] + " x"))
+    assert info.value.evalue.split(":")[0] == first.split(":")[0] and info.value.evalue in stubs, info.value.evalue
