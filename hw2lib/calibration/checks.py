@@ -251,3 +251,18 @@ def check_yaml() -> str:
     if "camera_name" not in d:
         raise CheckFailed("ROS camera_calibration's YAML has a field 'camera_name'; it is missing")
     return "the ROS camera_calibration fields (sizes, A, plumb_bob [k1 k2 0 0 0], I, [A | 0]) read back from the YAML"
+
+
+### BEGIN HIDDEN TESTS
+@check("P1 (ii) estimateHomography", hidden=True)
+def hidden_homography_any_order() -> str:
+    """The correspondences in another order give the same H."""
+    X, Y = _board()
+    R, t = _poses(1, seed=5)[0]
+    uv = camera.project(boards.board_corners_world(), R, t, K)
+    order = np.random.default_rng(6).permutation(len(X))
+    H = np.asarray(z.estimateHomography(uv[order, 0], uv[order, 1], X[order], Y[order]), float)
+    if np.abs(H - _true_H(R, t)).max() > 1e-8 * np.abs(_true_H(R, t)).max():
+        raise CheckFailed("the correspondences in another order should give the same H (hidden test)")
+    return "the same H from shuffled correspondences (hidden)"
+### END HIDDEN TESTS

@@ -241,3 +241,16 @@ def check_parameters(tuned=None) -> str:
                               f"{q.on_boundary:.0%} on a true boundary, {q.n_bridging} bridging, {q.coverage:.0%} "
                               f"of the boundary covered; expected {CRITERIA}")
     return f"on all {len(paths)} scans: {CRITERIA}"
+
+
+### BEGIN HIDDEN TESTS
+@check("P2 (i) FitLine", hidden=True)
+def hidden_fitline_two_points() -> str:
+    """Two points: the least-squares line is the line through them (its chord)."""
+    p = np.array([[3.0, -1.0], [2.0, 4.0]])
+    alpha, r = _fit(*_polar(p))
+    a_true, r_true = _chord(p[0], p[1])
+    if abs(float(wrap_angle(alpha - a_true))) > 1e-9 or abs(r - r_true) > 1e-9:
+        raise CheckFailed("two points: the fitted line should pass through both (hidden test)")
+    return "two points give the line through them (hidden)"
+### END HIDDEN TESTS

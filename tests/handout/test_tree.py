@@ -337,7 +337,8 @@ def test_student_cli_stops_at_the_part_it_needs(handout, command, problem):
     assert any(message in lines[0] for message in _stubs(handout, problem)), lines[0]
 
 
-@pytest.mark.parametrize("notebook, problem", [("P2_line_extraction.ipynb", "P2")])
+@pytest.mark.parametrize("notebook, problem", [("P2_line_extraction.ipynb", "P2"),
+                                               ("P1_camera_calibration.ipynb", "P1")])
 def test_student_notebook_stops_at_its_first_unsolved_part(handout, notebook, problem, monkeypatch):
     import nbformat
     from nbclient import NotebookClient
@@ -356,3 +357,15 @@ def test_student_notebook_stops_at_its_first_unsolved_part(handout, notebook, pr
     assert info.value.ename == "NotImplementedError", (info.value.ename, info.value.evalue)
     first = min(stubs, key=lambda m: grade.part_key(m.split(":")[0] + " x"))
     assert info.value.evalue.split(":")[0] == first.split(":")[0] and info.value.evalue in stubs, info.value.evalue
+
+
+def test_hidden_tests_run_from_the_instructors_tree_on_a_submission(handout, tmp_path):
+    hidden = {r.path for r in handout.regions if r.kind == "hidden"}
+    if not hidden:
+        pytest.skip("no hidden tests yet")
+    submission = tmp_path / "submission"
+    build.reinsert_tree(handout.out, [r for r in handout.regions if r.kind != "hidden"], submission)
+    assert "HIDDEN" not in "".join((submission / p).read_text() for p in hidden)
+    results = grade.grade(submission, ["P1", "P2"], instructor=REPO_ROOT)
+    assert {r.status for r in results} == {"solved"}, grade.table(results)
+    assert any("(hidden)" in r.verified for r in results), grade.table(results)
