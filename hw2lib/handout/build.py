@@ -5,7 +5,7 @@ material (:data:`INSTRUCTOR_ONLY`), with every marked region (:mod:`hw2lib.hando
 ``.py`` files and notebooks replaced by its stub, hidden tests removed and notebook outputs
 stripped. Beside it, ``hw2_part1.zip`` (P1, P2) and ``hw2_part2.zip`` (P3-P5) hold the files a
 student hands in, as the original course collected them: every file with a student part of those
-problems. :func:`reinsert_tree` is the inverse (the regions put back give the solution files byte for
+problems and their notebooks. :func:`reinsert_tree` is the inverse (the regions put back give the solution files byte for
 byte), and :func:`write_key` keeps the regions for it.
 """
 
@@ -154,17 +154,20 @@ def build(src: Path, out: Path, *, known_parts: set[str] | None = None) -> Hando
     return handout
 
 
-def zip_members(regions: list[Region]) -> dict[str, list[str]]:
-    """Files of each zip: those holding a student part (code or written) of the zip's problems."""
+def zip_members(tree: Path, regions: list[Region]) -> dict[str, list[str]]:
+    """Files of each zip: those holding a student part (code or written) of the zip's problems, and
+    the problems' notebooks (``notebooks/P1_*.ipynb``)."""
     members = {}
     for zip_name, problems in ZIPS.items():
-        members[zip_name] = sorted({r.path for r in regions if r.part and r.part.split(" ")[0] in problems})
+        names = {r.path for r in regions if r.part and r.part.split(" ")[0] in problems}
+        names |= {f"notebooks/{p.name}" for n in problems for p in (Path(tree) / "notebooks").glob(f"{n}_*.ipynb")}
+        members[zip_name] = sorted(names)
     return members
 
 
 def write_zips(tree: Path, regions: list[Region]) -> dict[str, list[str]]:
     """``hw2_part1.zip`` and ``hw2_part2.zip`` of ``tree``'s current files (reproducible bytes)."""
-    members = zip_members(regions)
+    members = zip_members(tree, regions)
     for zip_name, names in members.items():
         with zipfile.ZipFile(tree / zip_name, "w", zipfile.ZIP_DEFLATED) as zf:
             for name in names:
