@@ -5,8 +5,8 @@ material (:data:`INSTRUCTOR_ONLY`), with every marked region (:mod:`hw2lib.hando
 ``.py`` files and notebooks replaced by its stub, hidden tests removed and notebook outputs
 stripped. Beside it, ``hw2_part1.zip`` (P1, P2) and ``hw2_part2.zip`` (P3-P5) hold the files a
 student hands in, as the original course collected them: every file with a student part of those
-problems and their notebooks. :func:`reinsert_tree` is the inverse (the regions put back give the solution files byte for
-byte), and :func:`write_key` keeps the regions for it.
+problems and their notebooks. :func:`reinsert_tree` is the inverse (the regions put back give the
+solution files byte for byte), and :func:`write_key` keeps the regions for it.
 """
 
 from __future__ import annotations
