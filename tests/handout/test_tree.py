@@ -49,9 +49,17 @@ def handout(registered, tmp_path_factory):
     return build.build(REPO_ROOT, tmp_path_factory.mktemp("handout") / "hw2", known_parts=set(registered))
 
 
+# Problems to grade (all by default; HW2_HANDOUT_PROBLEMS="P0 P1 P2" restricts a slow full grade).
+PROBLEMS = os.environ.get("HW2_HANDOUT_PROBLEMS", "").split() or None
+
+
+def in_scope(part: str) -> bool:
+    return PROBLEMS is None or part.split(" ")[0] in PROBLEMS
+
+
 @pytest.fixture(scope="module")
 def solution_grade():
-    return grade.grade(REPO_ROOT)
+    return grade.grade(REPO_ROOT, PROBLEMS)
 
 
 def test_every_part_has_a_check_and_a_region(handout, registered):
@@ -64,7 +72,7 @@ def test_every_part_has_a_check_and_a_region(handout, registered):
 def test_solution_tree_every_part_solved(solution_grade, handout):
     print("\n" + grade.table(solution_grade))
     assert [r.part for r in solution_grade if r.status != "solved"] == []
-    assert {r.part for r in solution_grade} == set(handout.parts())
+    assert {r.part for r in solution_grade} == {p for p in handout.parts() if in_scope(p)}
     assert all(r.verified for r in solution_grade)
 
 
@@ -80,9 +88,9 @@ def test_student_tree_imports_its_own_hw2lib(handout):
 
 
 def test_student_tree_every_part_not_yet(handout):
-    results = grade.grade(handout.out)
+    results = grade.grade(handout.out, PROBLEMS)
     print("\n" + grade.table(results))
-    assert {r.part: r.status for r in results} == dict.fromkeys(handout.parts(), "not yet")
+    assert {r.part: r.status for r in results} == dict.fromkeys(filter(in_scope, handout.parts()), "not yet")
     assert all(r.hint for r in results)
 
 
@@ -152,15 +160,23 @@ def test_no_solution_line_in_the_student_tree_or_zips(handout):
     assert leaks == []
 
 
+# Regions whose lines the shared base holds too, by design (hw2lib/camera.py is the workbook's one camera
+# model, used by the chessboard renderer): a student who reads camera.py finds these answers.
+KNOWN_ELSEWHERE = {
+    "P1 (i) genCornerCoordinates": "camera.corner_grid, the renderer's world grid",
+    "P1 (vi) transformWorld2NormImageDist": "camera.distort / radial_factor, eq. 11",
+}
+
+
 def test_no_region_is_shipped_twice(handout):
-    """A region whose non-trivial lines mostly occur outside the regions too is a second copy of the
-    solution somewhere in the student tree."""
+    """A region at least half of whose non-trivial lines occur outside the regions too is a second copy
+    of the solution somewhere in the student tree (KNOWN_ELSEWHERE lists the accepted ones)."""
     outside = _outside_lines(handout)
     twice = []
     for r in handout.regions:
         lines = [ln.strip() for ln in r.lines[1:-1] if not trivial(ln)]
         elsewhere = [ln for ln in lines if ln in outside]
-        if len(lines) >= 3 and len(elsewhere) > len(lines) / 2:
+        if len(lines) >= 2 and len(elsewhere) >= len(lines) / 2 and r.part not in KNOWN_ELSEWHERE:
             files = sorted(set().union(*(outside[ln] for ln in elsewhere)))
             twice.append((r.part, r.where(), f"{len(elsewhere)}/{len(lines)} lines also in {files}"))
     assert twice == []
@@ -291,7 +307,7 @@ def pytest_generate_tests(metafunc):
         for name in build.shipped_files(REPO_ROOT):
             if name.endswith(".py") and name.startswith("hw2lib/"):
                 regions += build.student_python((REPO_ROOT / name).read_text(encoding="utf-8"), name)[1]
-        parts = _plantable(build.Handout(REPO_ROOT, [], regions))
+        parts = [p for p in _plantable(build.Handout(REPO_ROOT, [], regions)) if in_scope(p)]
         metafunc.parametrize("planted", parts or [pytest.param(None, marks=pytest.mark.skip("no code part yet"))])
 
 
