@@ -353,8 +353,8 @@ def test_student_cli_stops_at_the_part_it_needs(handout, command, problem):
     assert any(message in lines[0] for message in _stubs(handout, problem)), lines[0]
 
 
-@pytest.mark.parametrize("notebook, problem", [("P2_line_extraction.ipynb", "P2"),
-                                               ("P1_camera_calibration.ipynb", "P1")])
+@pytest.mark.parametrize("notebook, problem", [("P0_turtlebot_lab.ipynb", "P0"), ("P1_camera_calibration.ipynb", "P1"),
+                                               ("P2_line_extraction.ipynb", "P2")])
 def test_student_notebook_stops_at_its_first_unsolved_part(handout, notebook, problem, monkeypatch):
     import nbformat
     from nbclient import NotebookClient
