@@ -122,7 +122,7 @@ def sample_board_poses(rng: np.random.Generator, n_views: int = N_VIEWS, K=K_TRU
         z = rng.uniform(0.22, 0.42)
         u0, v0 = rng.uniform(0.25 * w, 0.75 * w), rng.uniform(0.25 * h, 0.75 * h)
         R = _rot([np.cos(phi), np.sin(phi), 0], tilt) @ _rot([0, 0, 1], psi)
-        ray = np.linalg.solve(K, [u0, v0, 1.0])
+        ray = np.array([*camera.pixel_to_normalised(u0, v0, K), 1.0])  # K^-1 [u0 v0 1]
         t = z * ray - R @ c_world
         uv = camera.project(sheet, R, t, K, dist_k)
         inside = (uv[:, 0] > 6) & (uv[:, 0] < w - 7) & (uv[:, 1] > 6) & (uv[:, 1] < h - 7)

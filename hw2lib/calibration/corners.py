@@ -111,11 +111,11 @@ def grid_misfit(corners: np.ndarray, n_cols: int, n_rows: int) -> float:
     or more.
     """
     c = np.asarray(corners, float).reshape(-1, 2)
-    X, Y = np.meshgrid(np.arange(n_cols, dtype=float), np.arange(n_rows, dtype=float))
-    H, _ = cv2.findHomography(np.column_stack([X.ravel(), Y.ravel()]), c, 0)
+    grid = np.column_stack(camera.corner_grid(n_cols, n_rows, 1.0))  # in units of a square
+    H, _ = cv2.findHomography(grid, c, 0)
     if H is None:
         return float("inf")
-    p = cv2.perspectiveTransform(np.column_stack([X.ravel(), Y.ravel()]).reshape(-1, 1, 2), H).reshape(-1, 2)
+    p = cv2.perspectiveTransform(grid.reshape(-1, 1, 2), H).reshape(-1, 2)
     g = c.reshape(n_rows, n_cols, 2)
     steps = np.r_[np.linalg.norm(np.diff(g, axis=0), axis=2).ravel(),
                   np.linalg.norm(np.diff(g, axis=1), axis=2).ravel()]

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 import hw2lib.sim
-from hw2lib.camera import intrinsics_from_fov, normalised_to_pixel, pixel_to_normalised
+from hw2lib.camera import intrinsics_from_fov, normalised_to_pixel, pixel_to_ray
 from hw2lib.sim import gl
 from hw2lib.sim.gl import BACKENDS
 from hw2lib.sim.turtlebot import ROBOT_GROUP
@@ -217,9 +217,7 @@ class RayCastCamera:
     def __init__(self, model, camera_id, K, width, height, visible_groups, texture_maps):
         self.model, self.camera_id = model, camera_id
         u, v = np.meshgrid(np.arange(width), np.arange(height))
-        optical = np.stack([*pixel_to_normalised(u, v, K), np.ones_like(u, float)], -1)
-        rays = optical.reshape(-1, 3) @ optical_from_mujoco_camera().T
-        self.rays_cam = rays / np.linalg.norm(rays, axis=1, keepdims=True)
+        self.rays_cam = pixel_to_ray(u, v, K).reshape(-1, 3) @ optical_from_mujoco_camera().T
         self.shape = (height, width)
         self.geomgroup = visible_groups
         self.colours = np.vstack([_geom_colours(model), np.zeros(3)]).astype(np.float32)  # row -1: misses

@@ -240,6 +240,23 @@ def test_raycast_camera_sees_the_stop_sign():
     assert white_inside > 0.1  # the STOP lettering and border are drawn from the texture
 
 
+def test_raycast_rays_go_through_their_pixels():
+    """The ray-cast camera's ray of pixel (u, v), followed into the world, projects back onto (u, v)
+    through the camera's K (`world_to_pixel`): one camera model for rays and projections."""
+    sim = TurtleBotSim(signs_world(), renderer="raycast")
+    sim.reset((0.3, -0.2, 0.7))
+    cam = sim.camera
+    rays = cam._impl.rays_cam  # MuJoCo camera axes, one per pixel, row by row
+    R = sim.data.cam_xmat[cam.camera_id].reshape(3, 3)
+    points = sim.data.cam_xpos[cam.camera_id] + 2.5 * rays @ R.T
+    uv, z = cam.world_to_pixel(sim.data, points)
+    v, u = np.mgrid[0:cam.height, 0:cam.width]
+    sim.close()
+    np.testing.assert_allclose(np.linalg.norm(rays, axis=1), 1.0, atol=1e-12)
+    assert np.all(z > 0)
+    np.testing.assert_allclose(uv, np.column_stack([u.ravel(), v.ravel()]), atol=1e-9)
+
+
 @pytest.mark.parametrize("pose", [(0.15, -1.0, -np.pi / 2), (0.0, 0.0, -1.3), (0.6, -1.2, -2.2)])
 def test_stop_sign_label_box_matches_its_red_pixels(pose):
     from hw2lib.sim.worlds import STOP_SIGN_POSE, stop_sign_outline
