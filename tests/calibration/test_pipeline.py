@@ -95,3 +95,57 @@ def test_astra_set_matches_opencv(shared_data):
     # the handout's sanity checks on the closed form (the refined A has zero skew by construction)
     assert abs(ours.A_closed[0, 1]) < 0.02 * ours.A_closed[0, 0]
     assert np.hypot(ours.A_closed[0, 2] - 319.5, ours.A_closed[1, 2] - 239.5) < 40
+
+
+def _handout_functions_called(run) -> set:
+    """The names of zhang.py's functions (the student file) that `run()` calls, recognised by their
+    code objects, so whichever way a module imported them counts."""
+    import sys
+
+    from hw2lib.calibration import zhang
+
+    codes = {f.__code__: name for name, f in vars(zhang).items()
+             if getattr(f, "__module__", None) == zhang.__name__ and hasattr(f, "__code__")}
+    seen = set()
+
+    def profile(frame, event, arg):
+        if event == "call" and frame.f_code in codes:
+            seen.add(codes[frame.f_code])
+
+    sys.setprofile(profile)
+    try:
+        run()
+    finally:
+        sys.setprofile(None)
+    return seen
+
+
+def test_the_cli_pipeline_and_figures_go_through_the_handouts_functions(tmp_path, capsys, truth):
+    """`hw2 calibrate` (detection, `calibrate`, the YAML) and Figures 2-3 call the student's functions,
+    so a student's solution changes them all (and the handout's stubs stop them)."""
+    import shutil
+
+    import matplotlib.pyplot as plt
+
+    from hw2lib.calibration import plots as cp
+    from hw2lib.cli import main
+    from hw2lib.paths import CHESSBOARDS_DIR
+
+    for view in truth["views"][:5]:
+        shutil.copy(CHESSBOARDS_DIR / view["file"], tmp_path)
+    cli = _handout_functions_called(lambda: main(["calibrate", "--images", str(tmp_path), "--json",
+                                                  "--yaml", str(tmp_path / "cam.yaml")]))
+    capsys.readouterr()
+    assert (tmp_path / "cam.yaml").exists()
+    assert cli >= {"genCornerCoordinates", "estimateHomography", "getCameraIntrinsics", "getExtrinsics",
+                   "transformWorld2NormImageUndist", "transformWorld2PixImageDist", "writeCalibrationYaml"}, cli
+    X, Y = cal.genCornerCoordinates(N_COLS, N_ROWS, SQUARE)
+    v = truth["views"][0]
+    uv = v["corners_px"]
+
+    def figures():
+        plt.close(cp.plotBoardPixImages([uv[:, 0]], [uv[:, 1]], X, Y, [v["R"]], [v["t"]], truth["K"], truth["dist_k"]))
+        plt.close(cp.plotBoardLocations([v["R"]], [v["t"]], N_COLS, N_ROWS, SQUARE))
+
+    assert _handout_functions_called(figures) >= {"transformWorld2PixImageUndist", "transformWorld2PixImageDist",
+                                                  "genCornerCoordinates"}
