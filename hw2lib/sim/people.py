@@ -143,8 +143,8 @@ def random_person(rng: np.random.Generator, kind: str | None = None, height=(1.5
     skin = _pick(rng, SKIN_TONES)
     bottom_kind = str(rng.choice(["trousers", "shorts", "skirt"], p=[0.75, 0.12, 0.13]))
     return PersonSpec(
-        height=round(H, 3), build=round(float(rng.uniform(0.85, 1.2)), 3),
-        girth=round(float(rng.uniform(0.85, 1.3)), 3),
+        height=round(H, 3), build=round(float(rng.uniform(0.9, 1.2)), 3),
+        girth=round(float(rng.uniform(0.9, 1.3)), 3),
         skin=skin, hair=_pick(rng, HAIR_COLOURS),
         hair_style=str(rng.choice(["short", "long", "bald", "cap"], p=[0.5, 0.3, 0.08, 0.12])),
         top=_pick(rng, CLOTH_COLOURS, CLOTH_WEIGHTS), top_pattern=str(rng.choice(PATTERNS, p=[0.4, 0.3, 0.2, 0.1])),
@@ -222,22 +222,24 @@ def _leg_drop(H, hip, knee):
     return T * (1 - np.cos(hip)) + S * (1 - np.cos(hip - knee))
 
 
-def person_parts(p: PersonSpec, pose=(0.0, 0.0, 0.0), name: str = "person0", scale: float = 1.0) -> PersonParts:
-    """MJCF of person `p` standing on the floor at pose (x, y, yaw), every name prefixed with `name`."""
+def person_parts(p: PersonSpec, pose=(0.0, 0.0, 0.0), name: str = "person0", scale: float = 1.0,
+                 group: int = 0) -> PersonParts:
+    """MJCF of person `p` standing on the floor at pose (x, y, yaw), every name prefixed with `name`,
+    its geoms in geom `group` (0: seen by cameras and lidar; another group lets a renderer hide people)."""
     H = p.height * scale
     bw, g = p.build, p.girth
     x, y, yaw = map(float, pose)
-    geoms = _GeomWriter(name)
+    geoms = _GeomWriter(name, group)
     # Grounding: the lowest foot touches the floor.
     drop = min(_leg_drop(H, p.hip[i], p.knee[i]) for i in range(2))
     hip_z = 0.53 * H - drop
-    pelvis_w = 0.085 * H * bw
+    pelvis_w = 0.095 * H * bw
     out = [f'<body name="{name}" pos="{x:.5f} {y:.5f} 0" quat="{_q(0, 0, yaw)}">',
            f'<body name="{name}_pelvis" pos="0 0 {hip_z:.5f}" quat="{_q(0, p.lean, 0)}">']
     bottom = "bottom"
-    out.append(geoms.ellipsoid("hips", (0, 0, 0.01 * H), (0.06 * H * g, pelvis_w, 0.06 * H), bottom))
+    out.append(geoms.ellipsoid("hips", (0, 0, 0.01 * H), (0.065 * H * g, pelvis_w, 0.07 * H), bottom))
     for i, side in enumerate((1, -1)):
-        thigh_r, shank_r = 0.034 * H * g, 0.026 * H * g
+        thigh_r, shank_r = 0.044 * H * g, 0.033 * H * g
         T, S = 0.245 * H, 0.246 * H
         leg_cloth = "bottom" if p.bottom_kind == "trousers" else "skin"
         thigh_cloth = "bottom" if p.bottom_kind != "skirt" else "skin"
@@ -249,7 +251,7 @@ def person_parts(p: PersonSpec, pose=(0.0, 0.0, 0.0), name: str = "person0", sca
         foot_pitch = p.hip[i] - p.knee[i] - p.lean
         out.append(f'<body name="{name}_foot{i}" pos="0 0 {-S:.5f}" quat="{_q(0, foot_pitch, 0)}">')
         out.append(geoms.ellipsoid(f"foot{i}", (0.035 * H, 0, -0.017 * H),
-                                   (0.07 * H, 0.028 * H * g, 0.022 * H), "shoes"))
+                                   (0.07 * H, 0.03 * H * g, 0.022 * H), "shoes"))
         out.append("</body></body></body>")
     if p.bottom_kind == "skirt":
         out.append(geoms.ellipsoid("skirt", (0, 0, -0.1 * H), (0.075 * H * g, pelvis_w * 1.1, 0.14 * H), bottom))
@@ -264,13 +266,13 @@ def _upper_body(p: PersonSpec, H: float, geoms, name: str) -> list[str]:
     top = "top"
     out = [f'<body name="{name}_torso" pos="0 0 {0.03 * H:.5f}" quat="{_q(0, 0, p.twist)}">']
     chest_z = 0.19 * H
-    out.append(geoms.ellipsoid("abdomen", (0, 0, 0.07 * H), (0.065 * H * g, 0.088 * H * bw, 0.09 * H), top))
-    out.append(geoms.ellipsoid("chest", (0, 0, chest_z), (0.07 * H * g, 0.1 * H * bw, 0.1 * H), top))
-    shoulder_z, shoulder_y = 0.288 * H - 0.03 * H, 0.115 * H * bw
+    out.append(geoms.ellipsoid("abdomen", (0, 0, 0.07 * H), (0.07 * H * g, 0.095 * H * bw, 0.1 * H), top))
+    out.append(geoms.ellipsoid("chest", (0, 0, chest_z), (0.075 * H * g, 0.108 * H * bw, 0.105 * H), top))
+    shoulder_z, shoulder_y = 0.288 * H - 0.03 * H, 0.12 * H * bw
     out.append(geoms.capsule("shoulders", (0, -shoulder_y + 0.03 * H, shoulder_z - 0.02 * H),
                              (0, shoulder_y - 0.03 * H, shoulder_z - 0.02 * H), 0.04 * H * g, top))
     if p.coat:
-        out.append(geoms.ellipsoid("coat", (0, 0, 0.02 * H), (0.078 * H * g, 0.105 * H * bw, 0.2 * H), top))
+        out.append(geoms.ellipsoid("coat", (0, 0, 0.02 * H), (0.082 * H * g, 0.112 * H * bw, 0.2 * H), top))
     if p.bag == "backpack":
         out.append(geoms.box("bag", (-0.1 * H * g, 0, chest_z - 0.02 * H), (0.035 * H, 0.07 * H, 0.09 * H), "bag"))
     elif p.bag == "shoulder":
@@ -282,13 +284,13 @@ def _upper_body(p: PersonSpec, H: float, geoms, name: str) -> list[str]:
         sleeve = "top" if p.sleeves == "long" else "skin"
         out.append(f'<body name="{name}_upperarm{i}" pos="0 {side * shoulder_y:.5f} {shoulder_z:.5f}" '
                    f'quat="{_q(side * p.abduction[i], -p.shoulder[i], 0)}">')
-        out.append(geoms.capsule(f"upperarm{i}", (0, 0, 0), (0, 0, -U), 0.026 * H * g, top))
+        out.append(geoms.capsule(f"upperarm{i}", (0, 0, 0), (0, 0, -U), 0.032 * H * g, top))
         out.append(f'<body name="{name}_forearm{i}" pos="0 0 {-U:.5f}" quat="{_q(0, -p.elbow[i], 0)}">')
-        out.append(geoms.capsule(f"forearm{i}", (0, 0, 0), (0, 0, -F), 0.021 * H * g, sleeve))
-        out.append(geoms.ellipsoid(f"hand{i}", (0, 0, -F - 0.045 * H), (0.018 * H, 0.012 * H, 0.045 * H), "skin"))
+        out.append(geoms.capsule(f"forearm{i}", (0, 0, 0), (0, 0, -F), 0.026 * H * g, sleeve))
+        out.append(geoms.ellipsoid(f"hand{i}", (0, 0, -F - 0.045 * H), (0.02 * H, 0.014 * H, 0.045 * H), "skin"))
         out.append("</body></body>")
     neck_z = 0.3 * H
-    out.append(geoms.capsule("neck", (0, 0, neck_z - 0.03 * H), (0, 0, neck_z + 0.03 * H), 0.026 * H, "skin"))
+    out.append(geoms.capsule("neck", (0, 0, neck_z - 0.03 * H), (0, 0, neck_z + 0.03 * H), 0.03 * H, "skin"))
     out.append(f'<body name="{name}_head" pos="0 0 {neck_z + 0.035 * H:.5f}" '
                f'quat="{_q(0, p.head_pitch, p.head_yaw)}">')
     head = (0.055 * H, 0.045 * H, 0.065 * H)
@@ -306,13 +308,14 @@ def _upper_body(p: PersonSpec, H: float, geoms, name: str) -> list[str]:
 
 
 class _GeomWriter:
-    """MJCF geom lines, named <person>_<part>, with the person's materials, in group 0."""
+    """MJCF geom lines, named <person>_<part>, with the person's materials, in one geom group."""
 
-    def __init__(self, name: str):
-        self.name = name
+    def __init__(self, name: str, group: int = 0):
+        self.name, self.group = name, group
 
     def _tail(self, part, material):
-        return f'name="{self.name}_{part}" material="{self.name}_{material}" group="0" contype="0" conaffinity="0"'
+        return (f'name="{self.name}_{part}" material="{self.name}_{material}" group="{self.group}" contype="0" '
+                f'conaffinity="0"')
 
     def capsule(self, part, a, b, radius, material):
         return f'<geom type="capsule" fromto="{_f(a)} {_f(b)}" size="{radius:.5f}" {self._tail(part, material)}/>'

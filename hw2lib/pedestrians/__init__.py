@@ -1,0 +1,1 @@
+"""Problem 3: HOG + linear SVM pedestrian detection (data.py: the rendered dataset and its loaders)."""
