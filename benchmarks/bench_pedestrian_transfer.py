@@ -98,7 +98,8 @@ def run(seed, val_seed, n_scale, hog_names, real_path):
         C_real, model_real, thr_real = select(RT, RV, "train")
         rp, rn = model_real.decision_function(T["pos"]), model_real.decision_function(T["neg"])
         rows.append({"hog": name, "C": C, "threshold": thr,
-                     "rendered_all_bacc": balanced_accuracy(sp, sn), "rendered_all_bacc_thr": balanced_accuracy(sp, sn, thr),
+                     "rendered_all_bacc": balanced_accuracy(sp, sn),
+                     "rendered_all_bacc_thr": balanced_accuracy(sp, sn, thr),
                      "rendered_all_auc": auc(sp, sn), "rendered_test_bacc": balanced_accuracy(tp, tn),
                      "rendered_test_auc": auc(tp, tn),
                      "recall_people": float(np.mean(sp > 0)), "recall_background": float(np.mean(sn <= 0)),

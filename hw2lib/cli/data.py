@@ -3,6 +3,8 @@
 import importlib
 import time
 
+from hw2lib.cli import CommandError
+
 HELP = "generate the workbook's datasets (committed scans and chessboards, rendered caches)"
 
 # target -> (module, function), or None while its problem is not built. Each function takes
@@ -10,7 +12,7 @@ HELP = "generate the workbook's datasets (committed scans and chessboards, rende
 TARGETS = {
     "scans": ("hw2lib.lines.scans", "write_course_scans"),
     "chessboards": ("hw2lib.calibration.boards", "write_dataset"),
-    "pedestrians": None,  # Problem 3 (not yet built)
+    "pedestrians": ("hw2lib.pedestrians.data", "write_pedestrians"),
     "signs": None,  # Problem 4 (not yet built)
 }
 
@@ -19,6 +21,8 @@ def add_arguments(parser):
     parser.add_argument("target", nargs="?", default="all", choices=["all", *TARGETS],
                         help="which dataset to build")
     parser.add_argument("--seed", type=int, default=0, help="random seed (same seed, same bytes)")
+    parser.add_argument("--from-inria", metavar="DIR", help="pedestrians: convert an INRIA-style folder (pos/, neg/)")
+    parser.add_argument("--out", metavar="NPZ", help="pedestrians: where to write the npz")
 
 
 def _generator(target):
@@ -27,6 +31,17 @@ def _generator(target):
         return None
     module_name, func_name = TARGETS[target]
     return getattr(importlib.import_module(module_name), func_name)
+
+
+def _options(target, args) -> dict:
+    """Target-specific options (pedestrians: --from-inria, --out); errors in them exit with status 2."""
+    if target != "pedestrians":
+        if getattr(args, "from_inria", None) or getattr(args, "out", None):
+            raise CommandError(f"--from-inria and --out are options of the pedestrians target, not {target}")
+        return {}
+    if args.from_inria and not args.out:
+        raise CommandError("--from-inria DIR needs --out NPZ (where to write the dataset)")
+    return {"from_inria": args.from_inria, "out": args.out}
 
 
 def run(args) -> dict:
@@ -38,7 +53,13 @@ def run(args) -> dict:
             results[target] = {"status": "not yet built"}
             continue
         start = time.perf_counter()
-        figures = generate(seed=args.seed)
+        options = _options(target, args)
+        try:
+            figures = generate(seed=args.seed, **options)
+        except ValueError as err:  # bad seed, folder or file (DatasetError is a ValueError): one line, status 2
+            if target != "pedestrians":
+                raise
+            raise CommandError(str(err)) from None
         figures["seconds"] = round(time.perf_counter() - start, 3)
         results[target] = figures
     return {"seed": args.seed, "targets": results}

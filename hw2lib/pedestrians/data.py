@@ -40,8 +40,10 @@ SPLITS = ("train", "eval", "test")
 SIZES = {"train": (2000, 4000), "eval": (400, 800), "test": (400, 800)}  # (positives, negatives)
 VERSION = 1  # bump when the renderer or post-processing changes (invalidates caches)
 POS_PER_SCENE, NEG_PER_SCENE = 12, 24
-FRAME = (308, 154)  # px of the rendered view around a window (the window, 256 x 128 at twice its size, is 1/1.2 of it)
-FRAME_MARGIN = 1.2  # frame height / window height
+RENDER_SCALE = 1.5  # a window is rendered at 1.5 x its size (192 x 96 px), then reduced by area averaging
+FRAME_MARGIN = 1.2  # frame height / window height (room for the crop's scale, shift and rotation)
+FRAME = (int(WINDOW[0] * RENDER_SCALE * FRAME_MARGIN), int(WINDOW[1] * RENDER_SCALE * FRAME_MARGIN))  # 230 x 115
+NEG_FRAME = (FRAME[0], FRAME[0])  # a negative view holds two windows side by side
 QUICK_SCALE = 0.05  # HW2_QUICK=1: 5 % of the sizes (100 / 200 train windows)
 
 
@@ -121,8 +123,8 @@ def _eye_ok(scene, eye, margin=0.3):
         np.hypot(*eye[:2]) < scene.open_radius + 6
 
 
-def _visible(model, data, eye, points, target_geoms) -> bool:
-    """Whether at least 2 of the points (head, chest, knees) are seen from `eye` on the target's own geoms."""
+def _visible(model, data, eye, points, target_geoms, need: int) -> bool:
+    """Whether at least `need` of the points are seen from `eye` on the target's own geoms."""
     import mujoco
 
     hits = 0
@@ -131,7 +133,7 @@ def _visible(model, data, eye, points, target_geoms) -> bool:
         vec = np.asarray(p, float) - eye
         mujoco.mj_ray(model, data, eye, vec, None, 1, -1, geomid)
         hits += int(geomid[0] in target_geoms)
-    return hits >= 2
+    return hits >= need
 
 
 def _positive(scene, model, data, cam, parts, rng):
@@ -146,9 +148,11 @@ def _positive(scene, model, data, cam, parts, rng):
         eye = np.array([px + d * np.cos(bearing), py + d * np.sin(bearing), rng.uniform(0.9, 2.1)])
         if not _eye_ok(scene, eye):
             continue
-        if not _visible(model, data, eye, [(px, py, 0.92 * H), (px, py, 0.7 * H), (px, py, 0.3 * H)], geoms):
+        body = [(px, py, f * H) for f in (0.92, 0.7, 0.5, 0.25)]  # head, chest, hips, knees: 3 of 4 in sight
+        if not _visible(model, data, eye, body, geoms, need=3):
             continue
         fov = 2 * np.arctan(np.tan(np.arctan(H * WINDOW[0] / PERSON_HEIGHT / 2 / d)) * FRAME_MARGIN)
+        cam.resize(FRAME[1], FRAME[0])
         cam.look_at(data, eye, (px, py, H * rng.uniform(0.45, 0.55)), fov)
         uv, z = cam.project(people.person_points(model, data, parts.name))
         if (z <= 0).any():
@@ -161,9 +165,10 @@ def _positive(scene, model, data, cam, parts, rng):
     return None
 
 
-def _negative(scene, data, cam, rng):
-    """One person-free window, framed like a person's: a third aimed at a person-like object (pole, post,
-    leg, trunk, door frame), half at an empty spot where a person could stand, the rest anywhere at any scale."""
+def _negatives(scene, data, cam, rng):
+    """Two person-free windows (the left and right half of one view), framed like a person's: a third
+    aimed at a person-like object (pole, post, leg, trunk, door frame), half at an empty spot where a
+    person could stand, the rest anywhere at any scale."""
     for _ in range(6):
         u = rng.random()
         if scene.hard_targets and u < 0.35:
@@ -191,12 +196,21 @@ def _negative(scene, data, cam, rng):
             continue
         d = np.linalg.norm(target - eye)
         fov = 2 * np.arctan(metres / 2 / d * FRAME_MARGIN)
+        cam.resize(NEG_FRAME[1], NEG_FRAME[0])
         cam.look_at(data, eye, target, min(fov, np.radians(120)))
-        scale, shift, angle = _jitter(rng)
-        h = FRAME[0] / FRAME_MARGIN * scale
-        centre = np.array([(FRAME[1] - 1) / 2, (FRAME[0] - 1) / 2]) + shift * h
-        return crop_window(cam.render(data, with_people=False), centre, h, angle)
-    return None
+        # Turn so that the target sits at the centre of the left window, then cut the left and right halves.
+        side = cam.R[:, 0] * (NEG_FRAME[1] / 4) / cam.f * d
+        cam.look_at(data, eye, target + side, min(fov, np.radians(120)))
+        u_target = cam.project(target)[0][0, 0]
+        image = cam.render(data, with_people=False)
+        windows = []
+        for u in (u_target, u_target + NEG_FRAME[1] / 2):
+            scale, shift, angle = _jitter(rng)
+            h = NEG_FRAME[0] / FRAME_MARGIN * scale
+            centre = np.array([u - 0.5, (NEG_FRAME[0] - 1) / 2]) + shift * h
+            windows.append(crop_window(image, centre, h, angle))
+        return windows
+    return []
 
 
 def render_scene_windows(scene_seed, bank, n_pos: int, n_neg: int):
@@ -210,7 +224,7 @@ def render_scene_windows(scene_seed, bank, n_pos: int, n_neg: int):
     model = scene.model()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    cam = streets.ViewCamera(model, FRAME[1], FRAME[0])
+    cam = streets.ViewCamera(model, NEG_FRAME[1], NEG_FRAME[0])
     pos, neg = [], []
     try:
         for k in range(3 * n_pos):
@@ -219,12 +233,11 @@ def render_scene_windows(scene_seed, bank, n_pos: int, n_neg: int):
             window = _positive(scene, model, data, cam, scene.people[k % len(scene.people)], rng)
             if window is not None:
                 pos.append(postprocess(window, rng))
-        for _ in range(2 * n_neg):
-            if len(neg) == n_neg:
+        for _ in range(n_neg):
+            if len(neg) >= n_neg:
                 break
-            window = _negative(scene, data, cam, rng)
-            if window is not None:
-                neg.append(postprocess(window, rng))
+            neg += [postprocess(window, rng) for window in _negatives(scene, data, cam, rng)]
+        neg = neg[:n_neg]
     finally:
         cam.close()
     return pos, neg

@@ -306,7 +306,7 @@ def _furniture(b: _Builder, x, y, indoor):
         if kind == "bench":
             b.geom("box", (x - s * d / 2, y + c * d / 2, h + 0.3), (w / 2, 0.02, 0.2), colour, e)
         else:
-            for k in range(int(rng.integers(0, 3))):  # chairs
+            for _ in range(int(rng.integers(0, 3))):  # chairs
                 cx, cy = x + rng.normal(0, 0.8), y + rng.normal(0, 0.8)
                 b.geom("box", (cx, cy, 0.45), (0.22, 0.22, 0.02), colour)
                 b.geom("box", (cx + 0.21, cy, 0.7), (0.02, 0.22, 0.25), colour)
@@ -499,7 +499,8 @@ def random_street(rng: np.random.Generator, bank: TextureBank, n_people: int = 5
     sky = np.round(rng.uniform(0.55, 0.95) * np.array([rng.uniform(0.75, 0.95), rng.uniform(0.85, 1.0), 1.0]), 3)
     xml = f"""<mujoco model="street">
   <compiler angle="radian"/>
-  <visual><quality shadowsize="0" offsamples="0" numslices="14" numstacks="8" numquads="1"/><global offwidth="320" offheight="320" fovy="30"/>
+  <visual><quality shadowsize="0" offsamples="0" numslices="14" numstacks="8" numquads="1"/>
+    <global offwidth="320" offheight="320" fovy="30"/>
     <headlight ambient="0.05 0.05 0.05" diffuse="{_f(rng.uniform(0.1, 0.3) * np.ones(3))}" specular="0 0 0"/>
     <map znear="0.05" zfar="200"/></visual>
   <asset><texture name="sky" type="skybox" builtin="gradient" rgb1="{_f(sky * 0.8)}" rgb2="{_f(sky)}"
@@ -551,6 +552,7 @@ class ViewCamera:
         self.context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50.value)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self.context)
         self.rect = mujoco.MjrRect(0, 0, width, height)
+        self.max_size = (width, height)
         self.vcam = mujoco.MjvCamera()
         self.vcam.type = mujoco.mjtCamera.mjCAMERA_FIXED
         self.vcam.fixedcamid = self.cam
@@ -563,6 +565,13 @@ class ViewCamera:
             self.options[with_people] = opt
         self.pos, self.R = np.zeros(3), np.eye(3)  # R: optical axes (x right, y down, z forward) as columns
         self.f = 1.0
+
+    def resize(self, width, height):
+        """Render width x height from now on (at most the size the camera was made with)."""
+        if width > self.max_size[0] or height > self.max_size[1]:
+            raise ValueError(f"view {width}x{height} px is larger than {self.max_size[0]}x{self.max_size[1]}")
+        self.width, self.height = width, height
+        self.rect = mujoco.MjrRect(0, 0, width, height)
 
     def look_at(self, data, eye, target, fovy, roll=0.0):
         forward = np.asarray(target, float) - eye

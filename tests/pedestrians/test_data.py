@@ -1,0 +1,197 @@
+"""Problem 3's pedestrian dataset: rendered windows, the npz cache, and the npz / INRIA-folder loaders."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from hw2lib.cli import main
+from hw2lib.pedestrians import data
+
+TINY = 0.01  # 20 / 40 train, 4 / 8 eval and test windows
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    path = tmp_path_factory.mktemp("ped") / "pedestrian_dataset.npz"
+    figures = data.write_pedestrians(seed=3, out=path, n_scale=TINY, show_progress=False)
+    return path, figures
+
+
+def test_rendered_set_has_the_original_keys_shapes_and_sizes(tiny):
+    path, figures = tiny
+    with np.load(path) as z:
+        assert sorted(z.files) == sorted(data.KEYS)  # exactly the six arrays
+        for split, (n_pos, n_neg) in data.sizes(TINY).items():
+            assert z[f"{split}_pos"].shape == (n_pos, 128, 64, 3) and z[f"{split}_neg"].shape == (n_neg, 128, 64, 3)
+            assert z[f"{split}_pos"].dtype == np.uint8
+    assert data.read_meta(path) == {"generator": "hw2lib.pedestrians.data", "version": data.VERSION, "seed": 3,
+                                    "n_scale": TINY}
+    assert not figures["cached"] and not list(path.parent.glob("*.tmp"))
+    assert data.sizes(1.0) == {"train": (2000, 4000), "eval": (400, 800), "test": (400, 800)}
+
+
+def test_same_seed_same_arrays_and_the_cache_is_reused(tiny, tmp_path):
+    path, _ = tiny
+    again = tmp_path / "again.npz"
+    data.write_pedestrians(seed=3, out=again, n_scale=TINY, show_progress=False)
+    a, b = data.load_npz(path), data.load_npz(again)
+    assert all(np.array_equal(a[k], b[k]) for k in data.KEYS)
+    stamp = again.stat().st_mtime_ns
+    assert data.write_pedestrians(seed=3, out=again, n_scale=TINY, show_progress=False)["cached"]
+    assert again.stat().st_mtime_ns == stamp
+    other = data.render_split(4, "eval", 4, 8)
+    assert not np.array_equal(other[0], a["eval_pos"])
+
+
+def test_windows_differ_and_look_like_photos(tiny):
+    arrays = data.load_npz(tiny[0])
+    pos, neg = arrays["train_pos"].astype(float), arrays["train_neg"].astype(float)
+    assert len({w.tobytes() for w in arrays["train_neg"]}) == len(neg)  # no duplicates
+    assert 40 < pos.mean() < 215 and 40 < neg.mean() < 215
+    assert pos.std(axis=(1, 2, 3)).min() > 5  # never a blank window
+
+
+def test_positives_have_the_person_centred_and_upright():
+    """Render one scene's positives and check, with MuJoCo's own segmentation of the same views, that the
+    figure's pixels span about 96 of 128 rows and are centred (independent of the crop arithmetic)."""
+    from hw2lib.sim import people, streets
+
+    rng = np.random.default_rng(0)
+    bank = streets.TextureBank(0, n=2)
+    scene = streets.random_street(rng, bank, n_people=3, kind="plaza")
+    import mujoco
+
+    model = scene.model()
+    d = mujoco.MjData(model)
+    mujoco.mj_forward(model, d)
+    cam = streets.ViewCamera(model, data.FRAME[1], data.FRAME[0])
+    renderer = mujoco.Renderer(model, data.FRAME[0], data.FRAME[1])
+    renderer.enable_segmentation_rendering()
+    checked = 0
+    for parts in scene.people:
+        if data._positive(scene, model, d, cam, parts, np.random.default_rng(1)) is None:
+            continue
+        renderer.update_scene(d, "view")
+        seg = renderer.render()
+        mask = np.isin(seg[..., 0], people.person_geom_ids(model, parts.name)) & (seg[..., 1] == 5)
+        rows = np.flatnonzero(mask.any(axis=1))
+        window_rows = data.FRAME[0] / data.FRAME_MARGIN
+        height = (rows[-1] - rows[0] + 1) / window_rows * 128
+        assert 0.85 * 96 < height < 1.15 * 96, f"{parts.name}: {height:.0f} px of 128"
+        assert abs((rows[-1] + rows[0]) / 2 - (data.FRAME[0] - 1) / 2) < 0.05 * window_rows
+        checked += 1
+    renderer.close()
+    cam.close()
+    assert checked >= 2
+
+
+def test_crop_window_places_a_known_rectangle():
+    image = np.zeros((400, 300, 3), np.uint8)
+    image[150:250, 125:175] = 255  # the middle half (rows and columns) of a 200 x 100 px window at (149.5, 199.5)
+    window = data.crop_window(image, (149.5, 199.5), 200.0)
+    assert window.shape == (128, 64, 3)
+    cols, rows = np.flatnonzero(window[64, :, 0] > 127), np.flatnonzero(window[:, 32, 0] > 127)
+    assert (cols[0], cols[-1], rows[0], rows[-1]) == (16, 47, 32, 95)
+    turned = data.crop_window(image, (149.5, 199.5), 200.0, angle=np.pi / 2)  # a quarter turn: 100 x 50 -> 50 x 100
+    rows = np.flatnonzero(turned[:, 32, 0] > 127)
+    assert abs(rows[-1] - rows[0] + 1 - 32) <= 1
+
+
+def test_arguments_are_checked_before_anything_is_written(tmp_path):
+    out = tmp_path / "sub" / "x.npz"
+    with pytest.raises(ValueError, match="seed"):
+        data.write_pedestrians(seed=-1, out=out)
+    with pytest.raises(ValueError, match="n_scale"):
+        data.write_pedestrians(seed=0, out=out, n_scale=0)
+    assert not (tmp_path / "sub").exists()
+
+
+def test_npz_loader_ignores_extra_keys_and_names_what_is_wrong(tiny, tmp_path):
+    arrays = data.load_npz(tiny[0])
+    extra = tmp_path / "extra.npz"
+    np.savez(extra, **arrays, train_pos_source=np.array(["a"] * len(arrays["train_pos"])))
+    loaded = data.load_npz(extra)
+    assert sorted(loaded) == sorted(data.KEYS) and np.array_equal(loaded["test_neg"], arrays["test_neg"])
+    for change, message in [(lambda a: a.pop("eval_neg"), "missing key.*eval_neg"),
+                            (lambda a: a.__setitem__("test_pos", a["test_pos"][:, :64]), "test_pos has shape"),
+                            (lambda a: a.__setitem__("train_neg", a["train_neg"].astype(np.float32)),
+                             "train_neg has dtype float32")]:
+        bad = dict(arrays)
+        change(bad)
+        path = tmp_path / "bad.npz"
+        np.savez(path, **bad)
+        with pytest.raises(data.DatasetError, match=message):
+            data.load_npz(path)
+    (tmp_path / "junk.npz").write_text("not a zip")
+    with pytest.raises(data.DatasetError, match="junk.npz: not a readable npz"):
+        data.load_npz(tmp_path / "junk.npz")
+
+
+def _inria_folder(root, arrays, n_photos=9, border=False):
+    """pos/ crops (two per source photo: crop00000Na/b), neg/ photos (tiled rendered negatives, 256 x 192)."""
+    (root / "pos").mkdir(parents=True)
+    (root / "neg").mkdir()
+    pos = arrays["train_pos"]
+    for i in range(2 * n_photos):
+        image = pos[i % len(pos)]
+        if border:
+            image = cv2.copyMakeBorder(image, 16, 16, 16, 16, cv2.BORDER_REFLECT)
+        cv2.imwrite(str(root / "pos" / f"crop{i // 2:06d}{'ab'[i % 2]}.png"), image[..., ::-1])
+    neg = arrays["train_neg"]
+    for i in range(n_photos):
+        tiles = [cv2.resize(neg[(4 * i + k) % len(neg)], (64, 96)) for k in range(4)]
+        photo = np.hstack(tiles)[:, :, ::-1]
+        cv2.imwrite(str(root / "neg" / f"photo{i:03d}.jpg"), cv2.resize(photo, (256, 192)))
+    return root
+
+
+@pytest.mark.parametrize("border", [False, True])
+def test_inria_folder_round_trip_split_by_source_photo(tiny, tmp_path, border):
+    arrays = data.load_npz(tiny[0])
+    folder = _inria_folder(tmp_path / "inria", arrays, border=border)
+    raw = data.load_inria_folder(folder, seed=5)
+    assert raw["pos"].shape == (18, 128, 64, 3) and raw["neg"].shape == (90, 128, 64, 3)
+    assert np.array_equal(raw["pos"][0], arrays["train_pos"][0])  # PNG is lossless; the border is cut off
+    assert set(raw["pos_source"]) == {f"crop{i:06d}" for i in range(9)}
+    out = tmp_path / "inria.npz"
+    assert main(["data", "pedestrians", "--from-inria", str(folder), "--out", str(out), "--seed", "5", "--json"]) == 0
+    loaded, direct = data.load_npz(out), data.inria_arrays(folder, seed=5)
+    assert all(np.array_equal(loaded[k], direct[k]) for k in data.KEYS)
+    for kind in ("pos", "neg"):  # no source photo in two splits; sizes in the rendered set's proportions
+        source_of = {w.tobytes(): s for w, s in zip(raw[kind], raw[f"{kind}_source"], strict=True)}
+        found = [{source_of[w.tobytes()] for w in loaded[f"{split}_{kind}"]} for split in data.SPLITS]
+        assert sum(map(len, found)) == len(set(raw[f"{kind}_source"]))  # each photo in exactly one split
+    n = [len(loaded[f"{s}_neg"]) for s in data.SPLITS]
+    assert n[0] > n[1] and n[0] > n[2] and sum(n) == 90
+
+
+def test_inria_folder_errors_name_the_problem(tiny, tmp_path, capsys):
+    arrays = data.load_npz(tiny[0])
+    with pytest.raises(data.DatasetError, match="no such folder"):
+        data.load_inria_folder(tmp_path / "missing")
+    (tmp_path / "empty" / "pos").mkdir(parents=True)
+    (tmp_path / "empty" / "neg").mkdir()
+    with pytest.raises(data.DatasetError, match="pos: no images"):
+        data.load_inria_folder(tmp_path / "empty")
+    folder = _inria_folder(tmp_path / "a", arrays)
+    cv2.imwrite(str(folder / "neg" / "tiny.png"), np.zeros((100, 50, 3), np.uint8))
+    with pytest.raises(data.DatasetError, match=r"tiny.png: 50x100 px is smaller than a 64x128 window"):
+        data.load_inria_folder(folder)
+    folder = _inria_folder(tmp_path / "b", arrays)
+    (folder / "pos" / "crop999999a.png").write_bytes(b"not a png")
+    with pytest.raises(data.DatasetError, match="crop999999a.png: not a readable image"):
+        data.load_inria_folder(folder)
+    folder = _inria_folder(tmp_path / "c", arrays)
+    cv2.imwrite(str(folder / "pos" / "crop999999a.png"), np.zeros((120, 60, 3), np.uint8))
+    assert main(["data", "pedestrians", "--from-inria", str(folder), "--out", str(tmp_path / "c.npz")]) == 2
+    err = capsys.readouterr().err
+    assert "crop999999a.png: positive crop is 60x120 px, expected 64x128" in err and "Traceback" not in err
+    assert not (tmp_path / "c.npz").exists()
+
+
+def test_source_photo_drops_the_trailing_letter():
+    assert data.source_photo("pos/crop001001a.png") == data.source_photo("crop001001b.png") == "crop001001"
+    assert data.source_photo("person_and_bike_026a.png") == "person_and_bike_026"
+    assert json.loads(json.dumps(data.sizes(0.5)))["train"] == [1000, 2000]
