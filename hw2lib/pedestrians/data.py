@@ -38,7 +38,7 @@ PERSON_HEIGHT = 96  # px of a 128 px window (INRIA: 16 px margin above and below
 KEYS = ("train_pos", "train_neg", "eval_pos", "eval_neg", "test_pos", "test_neg")
 SPLITS = ("train", "eval", "test")
 SIZES = {"train": (2000, 4000), "eval": (400, 800), "test": (400, 800)}  # (positives, negatives)
-VERSION = 1  # bump when the renderer or post-processing changes (invalidates caches)
+VERSION = 2  # bump when the renderer or post-processing changes (invalidates caches)
 POS_PER_SCENE, NEG_PER_SCENE = 12, 24
 RENDER_SCALE = 1.5  # a window is rendered at 1.5 x its size (192 x 96 px), then reduced by area averaging
 FRAME_MARGIN = 1.2  # frame height / window height (room for the crop's scale, shift and rotation)
@@ -243,37 +243,87 @@ def render_scene_windows(scene_seed, bank, n_pos: int, n_neg: int):
     return pos, neg
 
 
-def render_split(seed: int, split: str, n_pos: int, n_neg: int, progress=None):
-    """(pos, neg) uint8 arrays of one split, from scenes seeded by (seed, split, k)."""
+_BANKS: dict = {}
+
+
+def _bank(bank_seed: int):
+    """The texture bank of a split (one per process: drawing one takes about a second)."""
     from hw2lib.sim import streets
 
-    bank = streets.TextureBank(seed * 3 + SPLITS.index(split))
+    if bank_seed not in _BANKS:
+        _BANKS.clear()
+        _BANKS[bank_seed] = streets.TextureBank(bank_seed)
+    return _BANKS[bank_seed]
+
+
+def _scene_job(job):
+    """Worker entry: (scene seed, bank seed, n_pos, n_neg) -> (pos, neg) lists of one scene."""
+    scene_seed, bank_seed, n_pos, n_neg = job
+    return render_scene_windows(scene_seed, _bank(bank_seed), n_pos, n_neg)
+
+
+def _plan(seed, split, n_pos, n_neg, first=0):
+    """Scene jobs for n_pos / n_neg windows (POS_PER_SCENE, NEG_PER_SCENE each), scene k seeded by (seed, split, k)."""
+    n_scenes = max(-(-n_pos // POS_PER_SCENE), -(-n_neg // NEG_PER_SCENE), 1)
+    bank_seed = seed * 3 + SPLITS.index(split)
+    return [([seed, SPLITS.index(split), first + k], bank_seed, min(POS_PER_SCENE, max(0, n_pos - k * POS_PER_SCENE)),
+             min(NEG_PER_SCENE, max(0, n_neg - k * NEG_PER_SCENE))) for k in range(n_scenes)]
+
+
+def default_workers() -> int:
+    """Rendering processes: HW2_WORKERS, else 2 when the machine has 2 or more cores."""
+    value = os.environ.get("HW2_WORKERS", "")
+    if value:
+        if not value.isdigit() or int(value) < 1:
+            raise ValueError(f"HW2_WORKERS={value!r}: expected a positive integer")
+        return int(value)
+    return min(2, os.cpu_count() or 1)
+
+
+def render_split(seed: int, split: str, n_pos: int, n_neg: int, progress=None, pool=None):
+    """(pos, neg) uint8 arrays of one split, from scenes seeded by (seed, split, k).
+
+    The scenes are planned up front (and topped up in order when views fail), so the arrays do not
+    depend on how many processes render them.
+    """
     pos, neg = [], []
-    k = 0
-    while len(pos) < n_pos or len(neg) < n_neg:
-        want_pos, want_neg = min(POS_PER_SCENE, n_pos - len(pos)), min(NEG_PER_SCENE, n_neg - len(neg))
-        p, n = render_scene_windows([seed, SPLITS.index(split), k], bank, want_pos, want_neg)
-        pos += p
-        neg += n
-        k += 1
-        if progress is not None:
-            progress.update(len(p) + len(n))
-        if k > 10 * (n_pos + n_neg):
-            raise RuntimeError(f"pedestrians: split {split} could not be filled after {k} scenes")
+    jobs, next_scene = _plan(seed, split, n_pos, n_neg), 0
+    while jobs:
+        next_scene += len(jobs)
+        results = pool.imap(_scene_job, jobs) if pool is not None else map(_scene_job, jobs)
+        for p, n in results:
+            pos += p
+            neg += n
+            if progress is not None:
+                progress.update(len(p) + len(n))
+        if next_scene > 10 * (n_pos + n_neg) + 10:
+            raise RuntimeError(f"pedestrians: split {split} could not be filled after {next_scene} scenes")
+        jobs = _plan(seed, split, max(0, n_pos - len(pos)), max(0, n_neg - len(neg)), next_scene) \
+            if len(pos) < n_pos or len(neg) < n_neg else []
     return np.stack(pos[:n_pos]), np.stack(neg[:n_neg])
 
 
-def render_dataset(seed: int = 0, n_scale: float = 1.0, show_progress: bool = True) -> dict:
-    """The six arrays of the rendered pedestrian set for `seed` (same seed, same arrays)."""
+def render_dataset(seed: int = 0, n_scale: float = 1.0, show_progress: bool = True,
+                   workers: int | None = None) -> dict:
+    """The six arrays of the rendered pedestrian set for `seed` (same seed, same arrays, any `workers`)."""
+    import multiprocessing
+
     from tqdm.auto import tqdm
 
     counts = sizes(n_scale)
+    workers = default_workers() if workers is None else workers
     total = sum(p + n for p, n in counts.values())
     arrays = {}
-    with tqdm(total=total, desc=f"rendering pedestrians (seed {seed})", unit="window",
-              disable=not show_progress) as bar:
-        for split in SPLITS:
-            arrays[f"{split}_pos"], arrays[f"{split}_neg"] = render_split(seed, split, *counts[split], progress=bar)
+    pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
+    try:
+        with tqdm(total=total, desc=f"rendering pedestrians (seed {seed})", unit="window",
+                  disable=not show_progress) as bar:
+            for split in SPLITS:
+                arrays[f"{split}_pos"], arrays[f"{split}_neg"] = render_split(seed, split, *counts[split], bar, pool)
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
     return arrays
 
 
@@ -341,12 +391,15 @@ def load_npz(path) -> dict:
 
 
 def write_pedestrians(seed: int = 0, out=None, n_scale: float | None = None, from_inria=None,
-                      show_progress: bool = True) -> dict:
+                      show_progress: bool = True, workers: int | None = None) -> dict:
     """`hw2 data pedestrians`: render (or convert an INRIA folder) to the npz; skip when up to date."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed {seed!r}: expected a non-negative integer")
     n_scale = env_scale() if n_scale is None else n_scale
     counts = sizes(n_scale)
+    workers = default_workers() if workers is None else workers
+    if workers < 1:
+        raise ValueError(f"workers {workers!r}: expected at least 1")
     path = Path(out) if out is not None else default_path()
     if from_inria is not None:
         return inria_to_npz(from_inria, path, seed=seed)
@@ -355,7 +408,7 @@ def write_pedestrians(seed: int = 0, out=None, n_scale: float | None = None, fro
         return {"files": 0, "dir": str(path.parent), "path": str(path), "cached": True, "seed": seed,
                 "sizes": counts}
     start = time.perf_counter()
-    arrays = render_dataset(seed, n_scale, show_progress)
+    arrays = render_dataset(seed, n_scale, show_progress, workers)
     save_npz(arrays, path, meta)
     return {"files": 1, "dir": str(path.parent), "path": str(path), "cached": False, "seed": seed,
             "sizes": counts, "render_seconds": round(time.perf_counter() - start, 1)}

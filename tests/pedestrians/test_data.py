@@ -15,7 +15,7 @@ TINY = 0.01  # 20 / 40 train, 4 / 8 eval and test windows
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     path = tmp_path_factory.mktemp("ped") / "pedestrian_dataset.npz"
-    figures = data.write_pedestrians(seed=3, out=path, n_scale=TINY, show_progress=False)
+    figures = data.write_pedestrians(seed=3, out=path, n_scale=TINY, show_progress=False, workers=1)
     return path, figures
 
 
@@ -32,10 +32,10 @@ def test_rendered_set_has_the_original_keys_shapes_and_sizes(tiny):
     assert data.sizes(1.0) == {"train": (2000, 4000), "eval": (400, 800), "test": (400, 800)}
 
 
-def test_same_seed_same_arrays_and_the_cache_is_reused(tiny, tmp_path):
+def test_same_seed_same_arrays_on_two_workers_and_the_cache_is_reused(tiny, tmp_path):
     path, _ = tiny
     again = tmp_path / "again.npz"
-    data.write_pedestrians(seed=3, out=again, n_scale=TINY, show_progress=False)
+    data.write_pedestrians(seed=3, out=again, n_scale=TINY, show_progress=False, workers=2)
     a, b = data.load_npz(path), data.load_npz(again)
     assert all(np.array_equal(a[k], b[k]) for k in data.KEYS)
     stamp = again.stat().st_mtime_ns
