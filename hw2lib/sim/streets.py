@@ -525,7 +525,12 @@ _GL = {}  # one OpenGL context for every ViewCamera of the process (making one c
 def _gl_context(width, height):
     from mujoco.rendering.classic import gl_context
 
+    from hw2lib.sim import render
+
     if "ctx" not in _GL:
+        if render.choose_backend() == "raycast":
+            raise RuntimeError("the street scenes need OpenGL (EGL or OSMesa; see hw2lib.sim.gl), and none "
+                               "can be used here: install Mesa's libegl1 or libosmesa6")
         _GL["ctx"] = gl_context.GLContext(640, 640)
     _GL["ctx"].make_current()
     return _GL["ctx"]

@@ -12,6 +12,14 @@ from hw2lib.pedestrians import data
 TINY = 0.01  # 20 / 40 train, 4 / 8 eval and test windows
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _needs_opengl():
+    from hw2lib.sim import render
+
+    if render.choose_backend() == "raycast":
+        pytest.skip("the pedestrian scenes render with OpenGL (EGL or OSMesa), and none is available here")
+
+
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     path = tmp_path_factory.mktemp("ped") / "pedestrian_dataset.npz"

@@ -2,10 +2,9 @@
 
 The full figure (2000 / 4000 rendered training windows, both HOG variants, side by side with a
 real-trained SVM) is benchmarks/bench_pedestrian_transfer.py's. Here a smaller rendered set that CI
-can afford (TRAIN windows of seed 0; C and threshold picked on the eval split of seed 1, rendered
-too: no real window is used for any choice) must still clear BOUND on every real Penn-Fudan window.
-The bound is lower than the full figure's 0.92 because a fifth of the training set transfers a
-little worse (measured: see the bench's docstring and DESIGN.md).
+can afford (TRAIN windows of seed 0; C picked on the eval split of seed 1, rendered too: no real
+window is used for any choice) must clear the issue's 0.92 on every real Penn-Fudan window (all
+three splits) with the Dalal-Triggs HOG, the steadier of the two variants.
 """
 
 import importlib.util
@@ -18,7 +17,7 @@ from hw2lib.pedestrians import data
 
 TRAIN = (400, 800)  # positives, negatives
 VAL = (80, 160)
-BOUND = 0.90
+BOUND = 0.92  # measured 0.933 at this size (0.945 with the full 2000 / 4000 set, benchmark)
 
 
 def _bench():
@@ -41,6 +40,10 @@ def real():
 
 def test_rendered_trained_svm_separates_real_pedestrians(real):
     pytest.importorskip("sklearn")
+    from hw2lib.sim import render
+
+    if render.choose_backend() == "raycast":
+        pytest.skip("the pedestrian scenes render with OpenGL (EGL or OSMesa), and none is available here")
     bench = _bench()
     hog = bench.hog_numpy.hog_dalal_triggs
     train_pos, train_neg = data.render_split(0, "train", *TRAIN)
