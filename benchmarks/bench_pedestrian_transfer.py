@@ -75,7 +75,9 @@ def run(seed, val_seed, n_scale, hog_names, real_path):
     start = time.perf_counter()
     rendered = {}
     for s in sorted({seed, val_seed}):
-        path = data.default_path().with_name(f"pedestrian_dataset_seed{s}_x{n_scale:g}.npz")
+        path = data.default_path()  # `hw2 data pedestrians`'s file when it is this seed's, else a file of its own
+        if data.read_meta(path) != data._meta(s, n_scale):
+            path = path.with_name(f"pedestrian_dataset_seed{s}_x{n_scale:g}.npz")
         data.write_pedestrians(seed=s, out=path, n_scale=n_scale)
         rendered[s] = data.load_npz(path)
     render_s = time.perf_counter() - start

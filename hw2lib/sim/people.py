@@ -18,7 +18,8 @@ forward is its local +x, so yaw is the direction it faces; yaw pointing at the c
 
 Sizes are metres for a person `person.height` tall (1.5-1.95 m by default); `scale` in
 `person_parts` shrinks the whole figure (e.g. for the TurtleBot's toy-sized worlds). Geoms are in
-group 0 (seen by cameras and the lidar); their names start with the person's name, so
+geom group `group` (default 0: seen by cameras and the lidar; the pedestrian scenes use 2 so a
+view can be rendered with and without its people); their names start with the person's name, so
 `person_geom_ids(model, name)` finds them. The pose kinds are "walking" (stride 0.15-0.4 rad, arms
 swinging against the legs), "standing" (feet together or apart, arms hanging, bent or on a phone) and
 "turned" (a standing or slow walking figure whose upper body and head twist against the legs);
