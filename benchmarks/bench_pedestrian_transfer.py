@@ -24,7 +24,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import hog_numpy  # noqa: E402
 
+from hw2lib.cli.data import write_pedestrians  # noqa: E402
 from hw2lib.pedestrians import data  # noqa: E402
+from hw2lib.sim import pedestrian_windows  # noqa: E402
 
 C_GRID = (0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
 
@@ -76,9 +78,9 @@ def run(seed, val_seed, n_scale, hog_names, real_path):
     rendered = {}
     for s in sorted({seed, val_seed}):
         path = data.default_path()  # `hw2 data pedestrians`'s file when it is this seed's, else a file of its own
-        if data.read_meta(path) != data._meta(s, n_scale):
+        if data.read_meta(path) != data._meta(s, n_scale, pedestrian_windows.VERSION):
             path = path.with_name(f"pedestrian_dataset_seed{s}_x{n_scale:g}.npz")
-        data.write_pedestrians(seed=s, out=path, n_scale=n_scale)
+        write_pedestrians(seed=s, out=path, n_scale=n_scale)
         rendered[s] = data.load_npz(path)
     render_s = time.perf_counter() - start
     with np.load(real_path) as z:

@@ -12,7 +12,7 @@ HELP = "generate the workbook's datasets (committed scans and chessboards, rende
 TARGETS = {
     "scans": ("hw2lib.lines.scans", "write_course_scans"),
     "chessboards": ("hw2lib.calibration.boards", "write_dataset"),
-    "pedestrians": ("hw2lib.pedestrians.data", "write_pedestrians"),
+    "pedestrians": ("hw2lib.cli.data", "write_pedestrians"),  # below: P3's file format + the sim's renderer
     "signs": None,  # Problem 4 (not yet built)
 }
 
@@ -31,6 +31,16 @@ def _generator(target):
         return None
     module_name, func_name = TARGETS[target]
     return getattr(importlib.import_module(module_name), func_name)
+
+
+def write_pedestrians(seed: int, **options) -> dict:
+    """The pedestrians target: `hw2lib.pedestrians.data`'s file and cache, rendered by `hw2lib.sim` (the
+    problem package does not import the simulator, so the two meet here)."""
+    from hw2lib.pedestrians import data
+    from hw2lib.sim import pedestrian_windows
+
+    return data.write_pedestrians(seed=seed, render=pedestrian_windows.render_dataset,
+                                  version=pedestrian_windows.VERSION, **options)
 
 
 def _options(target, args) -> dict:

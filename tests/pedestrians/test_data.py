@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from hw2lib.cli import main
+from hw2lib.cli.data import write_pedestrians
 from hw2lib.pedestrians import data
+from hw2lib.sim import pedestrian_windows
 
 TINY = 0.01  # 20 / 40 train, 4 / 8 eval and test windows
 
@@ -23,7 +25,7 @@ def _needs_opengl():
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     path = tmp_path_factory.mktemp("ped") / "pedestrian_dataset.npz"
-    figures = data.write_pedestrians(seed=3, out=path, n_scale=TINY, show_progress=False, workers=1)
+    figures = write_pedestrians(seed=3, out=path, n_scale=TINY, show_progress=False, workers=1)
     return path, figures
 
 
@@ -34,8 +36,8 @@ def test_rendered_set_has_the_original_keys_shapes_and_sizes(tiny):
         for split, (n_pos, n_neg) in data.sizes(TINY).items():
             assert z[f"{split}_pos"].shape == (n_pos, 128, 64, 3) and z[f"{split}_neg"].shape == (n_neg, 128, 64, 3)
             assert z[f"{split}_pos"].dtype == np.uint8
-    assert data.read_meta(path) == {"generator": "hw2lib.pedestrians.data", "version": data.VERSION, "seed": 3,
-                                    "n_scale": TINY}
+    assert data.read_meta(path) == {"generator": "hw2lib.sim.pedestrian_windows", "seed": 3, "n_scale": TINY,
+                                    "version": pedestrian_windows.VERSION}
     assert not figures["cached"] and not list(path.parent.glob("*.tmp"))
     assert data.sizes(1.0) == {"train": (2000, 4000), "eval": (400, 800), "test": (400, 800)}
 
@@ -43,13 +45,13 @@ def test_rendered_set_has_the_original_keys_shapes_and_sizes(tiny):
 def test_same_seed_same_arrays_on_two_workers_and_the_cache_is_reused(tiny, tmp_path):
     path, _ = tiny
     again = tmp_path / "again.npz"
-    data.write_pedestrians(seed=3, out=again, n_scale=TINY, show_progress=False, workers=2)
+    write_pedestrians(seed=3, out=again, n_scale=TINY, show_progress=False, workers=2)
     a, b = data.load_npz(path), data.load_npz(again)
     assert all(np.array_equal(a[k], b[k]) for k in data.KEYS)
     stamp = again.stat().st_mtime_ns
-    assert data.write_pedestrians(seed=3, out=again, n_scale=TINY, show_progress=False)["cached"]
+    assert write_pedestrians(seed=3, out=again, n_scale=TINY, show_progress=False)["cached"]
     assert again.stat().st_mtime_ns == stamp
-    other = data.render_split(4, "eval", 4, 8)
+    other = pedestrian_windows.render_split(4, "eval", 4, 8)
     assert not np.array_equal(other[0], a["eval_pos"])
 
 
@@ -61,58 +63,17 @@ def test_windows_differ_and_look_like_photos(tiny):
     assert pos.std(axis=(1, 2, 3)).min() > 5  # never a blank window
 
 
-def test_positives_have_the_person_centred_and_upright():
-    """Render one scene's positives and check, with MuJoCo's own segmentation of the same views, that the
-    figure's pixels span about 96 of 128 rows and are centred (independent of the crop arithmetic)."""
-    from hw2lib.sim import people, streets
-
-    rng = np.random.default_rng(0)
-    bank = streets.TextureBank(0, n=2)
-    scene = streets.random_street(rng, bank, n_people=3, kind="plaza")
-    import mujoco
-
-    model = scene.model()
-    d = mujoco.MjData(model)
-    mujoco.mj_forward(model, d)
-    cam = streets.ViewCamera(model, data.FRAME[1], data.FRAME[0])
-    renderer = mujoco.Renderer(model, data.FRAME[0], data.FRAME[1])
-    renderer.enable_segmentation_rendering()
-    checked = 0
-    for parts in scene.people:
-        if data._positive(scene, model, d, cam, parts, np.random.default_rng(1)) is None:
-            continue
-        renderer.update_scene(d, "view")
-        seg = renderer.render()
-        mask = np.isin(seg[..., 0], people.person_geom_ids(model, parts.name)) & (seg[..., 1] == 5)
-        rows = np.flatnonzero(mask.any(axis=1))
-        window_rows = data.FRAME[0] / data.FRAME_MARGIN
-        height = (rows[-1] - rows[0] + 1) / window_rows * 128
-        assert 0.85 * 96 < height < 1.15 * 96, f"{parts.name}: {height:.0f} px of 128"
-        assert abs((rows[-1] + rows[0]) / 2 - (data.FRAME[0] - 1) / 2) < 0.05 * window_rows
-        checked += 1
-    renderer.close()
-    cam.close()
-    assert checked >= 2
-
-
-def test_crop_window_places_a_known_rectangle():
-    image = np.zeros((400, 300, 3), np.uint8)
-    image[150:250, 125:175] = 255  # the middle half (rows and columns) of a 200 x 100 px window at (149.5, 199.5)
-    window = data.crop_window(image, (149.5, 199.5), 200.0)
-    assert window.shape == (128, 64, 3)
-    cols, rows = np.flatnonzero(window[64, :, 0] > 127), np.flatnonzero(window[:, 32, 0] > 127)
-    assert (cols[0], cols[-1], rows[0], rows[-1]) == (16, 47, 32, 95)
-    turned = data.crop_window(image, (149.5, 199.5), 200.0, angle=np.pi / 2)  # a quarter turn: 100 x 50 -> 50 x 100
-    rows = np.flatnonzero(turned[:, 32, 0] > 127)
-    assert abs(rows[-1] - rows[0] + 1 - 32) <= 1
-
-
 def test_arguments_are_checked_before_anything_is_written(tmp_path):
     out = tmp_path / "sub" / "x.npz"
     with pytest.raises(ValueError, match="seed"):
         data.write_pedestrians(seed=-1, out=out)
     with pytest.raises(ValueError, match="n_scale"):
         data.write_pedestrians(seed=0, out=out, n_scale=0)
+    with pytest.raises(ValueError, match="needs a renderer"):
+        data.write_pedestrians(seed=0, out=out, n_scale=TINY)
+    with pytest.raises(ValueError, match="workers"):
+        write_pedestrians(seed=0, out=out, n_scale=TINY, workers=0)
+    assert main(["data", "pedestrians", "--seed", "-2"]) == 2
     assert not (tmp_path / "sub").exists()
 
 

@@ -14,6 +14,7 @@ import pytest
 
 from hw2lib.paths import REPO_ROOT
 from hw2lib.pedestrians import data
+from hw2lib.sim import pedestrian_windows
 
 TRAIN = (400, 800)  # positives, negatives
 VAL = (80, 160)
@@ -46,8 +47,8 @@ def test_rendered_trained_svm_separates_real_pedestrians(real):
         pytest.skip("the pedestrian scenes render with OpenGL (EGL or OSMesa), and none is available here")
     bench = _bench()
     hog = bench.hog_numpy.hog_dalal_triggs
-    train_pos, train_neg = data.render_split(0, "train", *TRAIN)
-    val_pos, val_neg = data.render_split(1, "eval", *VAL)
+    train_pos, train_neg = pedestrian_windows.render_split(0, "train", *TRAIN)
+    val_pos, val_neg = pedestrian_windows.render_split(1, "eval", *VAL)
     train = {"train_pos": hog(train_pos), "train_neg": hog(train_neg)}
     val = {"pos": hog(val_pos), "neg": hog(val_neg)}
     C, model, threshold = bench.select(train, val, "train")
