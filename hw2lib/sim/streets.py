@@ -281,6 +281,33 @@ def _car(b: _Builder, x, y, yaw):
     b.footprints.append((x, y, L / 2 + 0.3))
 
 
+def _table_or_bench(b: _Builder, x, y, kind, colour, yaw):
+    """A table (with up to two chairs) or a bench with a back rest: a top on four legs."""
+    rng = b.rng
+    c, s = np.cos(yaw), np.sin(yaw)
+    e = f'euler="0 0 {yaw:.4f}"'
+    w, d, h = (rng.uniform(0.7, 1.6), rng.uniform(0.6, 1.0), rng.uniform(0.7, 0.8)) if kind == "table" else \
+              (rng.uniform(1.2, 2.0), 0.45, 0.45)
+    b.geom("box", (x, y, h), (w / 2, d / 2, 0.025), colour, e)
+    r = rng.uniform(0.02, 0.04)
+    for dx in (-(w - 0.1) / 2, (w - 0.1) / 2):
+        for dy in (-(d - 0.1) / 2, (d - 0.1) / 2):
+            lx, ly = x + c * dx - s * dy, y + s * dx + c * dy
+            b.geom("cylinder", (lx, ly, h / 2), (r, h / 2), colour)
+            b.hard.append((lx, ly, 0.0, h))
+    if kind == "bench":
+        b.geom("box", (x - s * d / 2, y + c * d / 2, h + 0.3), (w / 2, 0.02, 0.2), colour, e)
+    else:
+        for _ in range(int(rng.integers(0, 3))):  # chairs
+            cx, cy = x + rng.normal(0, 0.8), y + rng.normal(0, 0.8)
+            b.geom("box", (cx, cy, 0.45), (0.22, 0.22, 0.02), colour)
+            b.geom("box", (cx + 0.21, cy, 0.7), (0.02, 0.22, 0.25), colour)
+            for dx in (-0.2, 0.2):
+                for dy in (-0.2, 0.2):
+                    b.geom("cylinder", (cx + dx, cy + dy, 0.225), (0.015, 0.225), colour)
+    b.footprints.append((x, y, max(w, d) / 2 + 0.6))
+
+
 def _furniture(b: _Builder, x, y, indoor):
     """A bench, table (with chairs), bin, bollard, hedge, shelf or column: many legs and posts."""
     rng = b.rng
@@ -289,31 +316,9 @@ def _furniture(b: _Builder, x, y, indoor):
     colour = b.material(rgba=b.colour(0.1, 0.8))
     yaw = rng.uniform(-np.pi, np.pi)
     c, s = np.cos(yaw), np.sin(yaw)
-
-    def legs(w, d, h, r):
-        for dx in (-w / 2, w / 2):
-            for dy in (-d / 2, d / 2):
-                lx, ly = x + c * dx - s * dy, y + s * dx + c * dy
-                b.geom("cylinder", (lx, ly, h / 2), (r, h / 2), colour)
-                b.hard.append((lx, ly, 0.0, h))
-
     e = f'euler="0 0 {yaw:.4f}"'
     if kind in ("table", "bench"):
-        w, d, h = (rng.uniform(0.7, 1.6), rng.uniform(0.6, 1.0), rng.uniform(0.7, 0.8)) if kind == "table" else \
-                  (rng.uniform(1.2, 2.0), 0.45, 0.45)
-        b.geom("box", (x, y, h), (w / 2, d / 2, 0.025), colour, e)
-        legs(w - 0.1, d - 0.1, h, rng.uniform(0.02, 0.04))
-        if kind == "bench":
-            b.geom("box", (x - s * d / 2, y + c * d / 2, h + 0.3), (w / 2, 0.02, 0.2), colour, e)
-        else:
-            for _ in range(int(rng.integers(0, 3))):  # chairs
-                cx, cy = x + rng.normal(0, 0.8), y + rng.normal(0, 0.8)
-                b.geom("box", (cx, cy, 0.45), (0.22, 0.22, 0.02), colour)
-                b.geom("box", (cx + 0.21, cy, 0.7), (0.02, 0.22, 0.25), colour)
-                for dx in (-0.2, 0.2):
-                    for dy in (-0.2, 0.2):
-                        b.geom("cylinder", (cx + dx, cy + dy, 0.225), (0.015, 0.225), colour)
-        b.footprints.append((x, y, max(w, d) / 2 + 0.6))
+        _table_or_bench(b, x, y, kind, colour, yaw)
     elif kind == "bin":
         b.geom("cylinder", (x, y, 0.45), (rng.uniform(0.2, 0.35), 0.45), colour)
         b.footprints.append((x, y, 0.6))
