@@ -89,6 +89,9 @@ def save_npz(arrays: dict, path, meta: dict | None = None) -> Path:
         if meta is not None:
             with zipfile.ZipFile(tmp, "a") as z:
                 z.comment = json.dumps(meta).encode()
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual permissions
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
