@@ -11,6 +11,7 @@ for a point (X, Y, Z) in the optical frame (z forward, x right, y down). MuJoCo'
 x right, y up, looking along -z, so optical = (x, -y, -z) of MuJoCo's.
 """
 
+import os
 import sys
 
 import mujoco
@@ -89,10 +90,14 @@ def choose_backend(requested: str | None = None) -> str:
 
 
 class Camera:
-    """A named MJCF camera rendered at width x height by the chosen backend; `K` matches the image."""
+    """A named MJCF camera rendered at width x height by the chosen backend; `K` matches the image.
+
+    `ray_stride` (ray-cast camera only): 2 (default, or HW2_RAY_STRIDE) casts one ray per 2 x 2
+    pixels on flat faces and one per pixel elsewhere; 1 casts one ray per pixel."""
 
     def __init__(self, model: mujoco.MjModel, camera: str = "camera", width: int = 300, height: int = 300,
-                 backend: str | None = None, hidden_groups=(ROBOT_GROUP,), texture_maps=None):
+                 backend: str | None = None, hidden_groups=(ROBOT_GROUP,), texture_maps=None,
+                 ray_stride: int | None = None):
         self.model, self.width, self.height = model, width, height
         self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if self.camera_id < 0:
@@ -103,8 +108,10 @@ class Camera:
         _report(f"camera renderer: {self.backend} ({gl.SOURCE}; override with HW2_RENDERER=egl|osmesa|raycast)")
         self.visible_groups = np.array([g not in hidden_groups for g in range(6)], np.uint8)
         if self.backend == "raycast":
+            if ray_stride is None:
+                ray_stride = int(os.environ.get("HW2_RAY_STRIDE", "2"))
             self._impl = RayCastCamera(model, self.camera_id, self.K, width, height, self.visible_groups,
-                                       texture_maps or {})
+                                       texture_maps or {}, ray_stride)
         else:
             self._impl = _GLCamera(model, self.camera_id, width, height, self.visible_groups)
 
@@ -201,21 +208,46 @@ def plane_texture_map(size, repeat, uniform: bool = True):
     return plane_uv
 
 
-class RayCastCamera:
-    """A camera without OpenGL: one `mj_multiRay` ray per pixel, shaded by geom colour.
+def _upsample(full: np.ndarray, coarse: np.ndarray, rows, cols) -> None:
+    """Fill `full` (h, w, ...) from its even rows and columns `coarse`: those pixels copied, the
+    ones in between the mean of their two (or four) neighbours. For an integer array (geom ids) the
+    first neighbour is taken instead of a mean."""
+    full[::2, ::2] = coarse
+    if np.issubdtype(coarse.dtype, np.integer):
+        full[::2, cols], full[rows, ::2], full[rows, cols] = coarse[:, :-1], coarse[:-1], coarse[:-1, :-1]
+        return
+    row_mean = (coarse[:, :-1] + coarse[:, 1:]) * 0.5
+    full[::2, cols] = row_mean
+    full[rows, ::2] = (coarse[:-1] + coarse[1:]) * 0.5
+    full[rows, cols] = (row_mean[:-1] + row_mean[1:]) * 0.5
 
-    Shading: colour * (ambient + sum of diffuse * max(0, n . -light_dir)) with the world's directional
-    lights and a headlight. Textured: planes and boxes with a 2-D texture (the texture placement of
-    MuJoCo's renderer, `plane_texture_map`; a box's texture on its local +-z faces) and the geoms in
-    `texture_maps` (name -> local xyz -> uv, e.g. the stop sign's mesh). The rays are cast in two
-    halves on two threads (mj_multiRay releases the GIL) and shaded in float32.
+
+class RayCastCamera:
+    """A camera without OpenGL: `mj_multiRay` rays shaded by geom colour and texture, per pixel.
+
+    Rays: with `ray_stride` 2 one ray is cast per 2 x 2 pixels (the even rows and columns); a pixel
+    between two (or four) such rays takes their mean distance and normal when they hit the same
+    geom with the same normal (a flat face: the interpolated hit lies on it to second order in the
+    pixel spacing), and gets a ray of its own otherwise (silhouettes, box edges, curved surfaces),
+    so edges stay exact to the pixel (only an object thinner than two pixels that falls between two
+    rays on one face is missed). The rays are cast in two halves on two threads (mj_multiRay
+    releases the GIL). `ray_stride` 1 casts one ray per pixel.
+
+    Shading, per pixel, in float32: colour * (ambient + sum of diffuse * max(0, n . -light_dir))
+    with the world's directional lights and a headlight. Textured: planes and boxes with a 2-D
+    texture (the texture placement of MuJoCo's renderer, `plane_texture_map`; a box's texture on
+    its local +-z faces) and the geoms in `texture_maps` (name -> local xyz -> uv, e.g. the stop
+    sign's mesh).
     """
 
     SKY_TOP = np.array([0.45, 0.55, 0.7], np.float32)
     SKY_HORIZON = np.array([0.8, 0.82, 0.85], np.float32)
+    SAME_FACE_COS = 0.999  # two rays' normals this close: the same flat face
 
-    def __init__(self, model, camera_id, K, width, height, visible_groups, texture_maps):
-        self.model, self.camera_id = model, camera_id
+    def __init__(self, model, camera_id, K, width, height, visible_groups, texture_maps, ray_stride: int = 2):
+        if ray_stride not in (1, 2):
+            raise ValueError(f"ray_stride {ray_stride}: expected 1 (a ray per pixel) or 2")
+        self.model, self.camera_id, self.stride = model, camera_id, ray_stride
         u, v = np.meshgrid(np.arange(width), np.arange(height))
         self.rays_cam = pixel_to_ray(u, v, K).reshape(-1, 3) @ optical_from_mujoco_camera().T
         self.shape = (height, width)
@@ -223,19 +255,30 @@ class RayCastCamera:
         self.colours = np.vstack([_geom_colours(model), np.zeros(3)]).astype(np.float32)  # row -1: misses
         self.textured = self._textured_geoms(texture_maps)
         n = len(self.rays_cam)
-        self.geom_id = np.zeros(n, np.int32)
-        self.dist = np.zeros(n)
-        self.normal = np.zeros((n, 3))
-        self._rays = np.zeros((n, 3))
+        self.geom_id = np.zeros(n, np.int32)  # per pixel, -1: no hit
+        self.dist = np.zeros(n, np.float32)
+        self.normal = np.zeros((n, 3), np.float32)
         self.rays_cam32 = self.rays_cam.astype(np.float32)
-        self._rays32 = np.zeros((n, 3), np.float32)
+        self.n_rays = n  # rays cast for the last frame
+        if ray_stride == 2:
+            self._coarse = self.rays_cam.reshape(height, width, 3)[::2, ::2].reshape(-1, 3).copy()
+            edge = np.zeros(self.shape, bool)  # the last row / column when it lies beyond the last even one
+            edge[-1, :] = height % 2 == 0
+            edge[:, -1] |= width % 2 == 0
+            self._always_cast = edge
+            hc, wc = (height + 1) // 2, (width + 1) // 2
+            self._between = slice(1, 2 * hc - 2, 2), slice(1, 2 * wc - 2, 2)  # rows / columns between rays
+            self._coarse_idx = np.arange(n).reshape(height, width)[::2, ::2].ravel()  # pixels with a ray each
+            self._image = np.zeros((height, width, 3), np.float32)
+        self._all = np.arange(n)
+        # geoms whose texture carries detail (a sign's lettering): every pixel on them is shaded from its ray
+        self._detail = np.zeros(model.ngeom + 1, bool)  # index -1: misses
+        self._detail[[g for g, (*_, planar) in self.textured.items() if not planar]] = True
         hd = model.vis.headlight
         self._light_ambient = np.float32(hd.ambient[0] + model.light_ambient[:, 0].sum())
         self._headlight = np.float32(hd.diffuse[0])
         self._light_diffuse = model.light_diffuse[:, 0].astype(np.float32)
-        import os
-
-        self._chunks = np.array_split(np.arange(n), 2 if (os.cpu_count() or 1) > 1 else 1)
+        self._threads = 2 if (os.cpu_count() or 1) > 1 else 1
         self._pool = None
 
     def _textured_geoms(self, texture_maps):
@@ -259,36 +302,66 @@ class RayCastCamera:
                           face_axis, True)
         return out
 
-    def _cast(self, data, origin):
+    def _cast(self, data, origin, rays_world: np.ndarray):
+        """(geom id, distance, normal) of rays (n, 3) from `origin`, cast on up to two threads."""
+        n = len(rays_world)
+        gid, dist, normal = np.empty(n, np.int32), np.empty(n), np.empty((n, 3))
+        rays = np.ascontiguousarray(rays_world, dtype=float)
         m = self.model
 
-        def cast(ix):
-            a, b = ix[0], ix[-1] + 1
-            mujoco.mj_multiRay(m, data, origin, self._rays[a:b].ravel(), self.geomgroup, 1, -1, self.geom_id[a:b],
-                               self.dist[a:b], self.normal[a:b].reshape(-1), b - a, 100.0)
+        def cast(ab):
+            a, b = ab
+            if b > a:
+                mujoco.mj_multiRay(m, data, origin, rays[a:b].ravel(), self.geomgroup, 1, -1, gid[a:b],
+                                   dist[a:b], normal[a:b].reshape(-1), b - a, 100.0)
 
-        if len(self._chunks) == 1:
-            cast(self._chunks[0])
-            return
-        if self._pool is None:
-            from concurrent.futures import ThreadPoolExecutor
+        if self._threads == 1 or n < 2000:
+            cast((0, n))
+        else:
+            if self._pool is None:
+                from concurrent.futures import ThreadPoolExecutor
 
-            self._pool = ThreadPoolExecutor(len(self._chunks))
-        list(self._pool.map(cast, self._chunks))
+                self._pool = ThreadPoolExecutor(self._threads)
+            list(self._pool.map(cast, [(0, n // 2), (n // 2, n)]))
+        return gid, dist, normal
 
-    def render(self, data):
+    def _hits(self, data, origin, R_T):
+        """Fill geom_id, dist, normal of every pixel; return the flat indices of the pixels that got
+        a ray of their own (all of them with `ray_stride` 1). With stride 2, one ray per 2 x 2 pixels,
+        the pixels in between interpolated on flat faces and cast where the rays disagree."""
+        if self.stride == 1:
+            gid, dist, normal = self._cast(data, origin, self.rays_cam @ R_T)
+            self.geom_id[:], self.dist[:], self.normal[:] = gid, dist, normal
+            return self._all
+        h, w = self.shape
+        hc, wc = (h + 1) // 2, (w + 1) // 2
+        gc, dc, nc = self._cast(data, origin, self._coarse @ R_T)
+        gc, dc, nc = gc.reshape(hc, wc), dc.reshape(hc, wc).astype(np.float32), nc.reshape(hc, wc, 3).astype(np.float32)
+        G, D, N = self.geom_id.reshape(h, w), self.dist.reshape(h, w), self.normal.reshape(h, w, 3)
+        ro, co = self._between
+
+        def same(g0, g1, n0, n1):  # the same flat face (or both miss)
+            return (g0 == g1) & ((g0 < 0) | (np.einsum("...i,...i->...", n0, n1) > self.SAME_FACE_COS))
+
+        # pixels between two rays along a row, along a column, and in the middle of four
+        s_row = same(gc[:, :-1], gc[:, 1:], nc[:, :-1], nc[:, 1:])
+        s_col = same(gc[:-1], gc[1:], nc[:-1], nc[1:])
+        s_mid = s_row[:-1] & s_row[1:] & s_col[:, :-1] & s_col[:, 1:]
+        for A, a in ((G, gc), (D, dc), (N, nc)):
+            _upsample(A, a, ro, co)
+        cast = self._always_cast.copy()
+        cast[::2, co] |= ~s_row
+        cast[ro, ::2] |= ~s_col
+        cast[ro, co] |= ~s_mid
+        idx = np.flatnonzero(cast)
+        gid, dist, normal = self._cast(data, origin, self.rays_cam[idx] @ R_T)
+        self.geom_id[idx], self.dist[idx], self.normal[idx] = gid, dist, normal
+        return idx
+
+    def _texture(self, data, origin, idx, rays32, base):
+        """Replace the base colour of the pixels `idx` that hit a textured geom by its texel."""
         m = self.model
-        # Copies: numpy's matmul on views of MuJoCo's buffers takes a slow path (~100x slower).
-        R_T = np.ascontiguousarray(data.cam_xmat[self.camera_id].reshape(3, 3).T)
-        origin = data.cam_xpos[self.camera_id].copy()
-        np.matmul(self.rays_cam, R_T, out=self._rays)
-        self._cast(data, origin)
-        gid = self.geom_id
-        rays32 = self._rays32
-        np.matmul(self.rays_cam32, R_T.astype(np.float32), out=rays32)
-        normal = self.normal.astype(np.float32)
-        dist = self.dist.astype(np.float32)
-        base = self.colours[gid]  # (n, 3); misses take the last row, replaced by the sky below
+        gid, normal, dist = self.geom_id[idx], self.normal[idx], self.dist[idx]
         for g, (image, uv_of, face_axis, planar) in self.textured.items():
             sel = np.flatnonzero(gid == g)
             if not len(sel):
@@ -311,6 +384,15 @@ class RayCastCamera:
             h, w = image.shape[:2]
             index = (np.floor(uv[:, 1] * h).astype(np.int32) % h) * w + np.floor(uv[:, 0] * w).astype(np.int32) % w
             base[sel] = np.take(image.reshape(-1, 3), index, axis=0)
+
+    def _shade(self, data, origin, R_T, idx):
+        """Colours (len(idx), 3) in [0, 1] of the pixels `idx`: texture or geom colour times the
+        light, the sky where a ray misses."""
+        m = self.model
+        rays32 = self.rays_cam32[idx] @ R_T.astype(np.float32)
+        gid, normal = self.geom_id[idx], self.normal[idx]
+        base = self.colours[gid]  # misses take the last row, replaced by the sky below
+        self._texture(data, origin, idx, rays32, base)
         light = self._light_ambient + self._headlight * np.abs(np.einsum("ij,ij->i", normal, rays32))
         if m.nlight:
             directions = np.ascontiguousarray(data.light_xdir[:m.nlight], dtype=np.float32)  # (nlight, 3)
@@ -322,9 +404,32 @@ class RayCastCamera:
         if len(miss):
             elevation = np.clip(rays32[miss, 2], 0, 1)[:, None]
             colour[miss] = self.SKY_HORIZON + (self.SKY_TOP - self.SKY_HORIZON) * elevation
-        np.clip(colour, 0, 1, out=colour)
-        colour *= 255
-        return colour.astype(np.uint8).reshape(*self.shape, 3)
+        return np.clip(colour, 0, 1, out=colour)
+
+    def render(self, data):
+        """An RGB uint8 image. With `ray_stride` 2 a pixel between two rays on the same flat face takes
+        the mean colour of those rays' pixels (bilinear upsampling within a face: tiled floor and wall
+        textures at half the resolution), except on geoms with a detailed texture (`texture_maps`,
+        such as a sign's lettering), which are shaded per pixel from the interpolated hit; every other
+        pixel is shaded from its own ray."""
+        # Copies: numpy's matmul on views of MuJoCo's buffers takes a slow path (~100x slower).
+        R_T = np.ascontiguousarray(data.cam_xmat[self.camera_id].reshape(3, 3).T)
+        origin = data.cam_xpos[self.camera_id].copy()
+        idx = self._hits(data, origin, R_T)
+        h, w = self.shape
+        if self.stride == 1:
+            self.n_rays = len(idx)
+            return (self._shade(data, origin, R_T, idx) * 255).astype(np.uint8).reshape(h, w, 3)
+        self.n_rays = len(self._coarse_idx) + len(idx)
+        image = self._image
+        shaded = np.zeros(h * w, bool)
+        shaded[self._coarse_idx] = shaded[idx] = True
+        detail = np.flatnonzero(self._detail[self.geom_id] & ~shaded)  # interpolated hits, shaded one by one
+        colour = self._shade(data, origin, R_T, np.concatenate([self._coarse_idx, idx, detail]))
+        n_c = len(self._coarse_idx)
+        _upsample(image, colour[:n_c].reshape((h + 1) // 2, (w + 1) // 2, 3), *self._between)
+        image.reshape(-1, 3)[np.concatenate([idx, detail])] = colour[n_c:]
+        return (image * 255).astype(np.uint8)
 
     def close(self):
         if self._pool is not None:
