@@ -1,7 +1,10 @@
 """Problem 1 benchmark: our Zhang calibration vs cv2.calibrateCamera (k1, k2 only) on the same corners.
 
 Runs on the committed synthetic set (with its ground truth) and, when present, the course's Astra set.
-Prints RMS, each intrinsic and wall time side by side, with the ratios ours / OpenCV. Not a test.
+Prints RMS, each intrinsic and wall time side by side, with the ratios ours / OpenCV. The times are
+the solve only (closed form + refinement on the same detected corners; `hw2 calibrate --json` reports
+it as "seconds_solve"), best of --repeat, ours and OpenCV's interleaved so that a change of machine
+load hits both. Target: ours within 2x of OpenCV's calibrateCamera. Not a test.
 
     python benchmarks/bench_calibration.py [--repeat 5]
 """
@@ -19,22 +22,24 @@ from hw2lib.paths import CHESSBOARDS_DIR, shared_path
 N_COLS, N_ROWS, SQUARE = 7, 9, 0.0205
 
 
-def best_time(fn, repeat):
-    times, out = [], None
+def best_times(fns, repeat):
+    """Best-of-`repeat` time of each function, the functions run in turn each round."""
+    times, outs = [[] for _ in fns], [None] * len(fns)
     for _ in range(repeat):
-        start = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - start)
-    return min(times), out
+        for i, fn in enumerate(fns):
+            start = time.perf_counter()
+            outs[i] = fn()
+            times[i].append(time.perf_counter() - start)
+    return [min(t) for t in times], outs
 
 
 def compare(name, directory, repeat, truth=None):
     start = time.perf_counter()
     det = corners.detect_folder(directory, N_COLS, N_ROWS)
     t_detect = time.perf_counter() - start
-    t_ours, ours = best_time(lambda: cal.calibrate(det.corners, N_COLS, N_ROWS, SQUARE, det.image_size), repeat)
-    t_cv, (rms_cv, K_cv, k_cv, _, _) = best_time(
-        lambda: cal.calibrate_opencv(det.corners, N_COLS, N_ROWS, SQUARE, det.image_size), repeat)
+    (t_ours, t_cv), (ours, (rms_cv, K_cv, k_cv, _, _)) = best_times(
+        [lambda: cal.calibrate(det.corners, N_COLS, N_ROWS, SQUARE, det.image_size),
+         lambda: cal.calibrate_opencv(det.corners, N_COLS, N_ROWS, SQUARE, det.image_size)], repeat)
     print(f"\n== {name}: {len(det.corners)} of {det.n_images} boards, corner extraction {t_detect:.2f} s")
     header = f"{'':<10}{'ours':>14}{'OpenCV':>14}{'ours/OpenCV':>14}"
     if truth is not None:
@@ -57,11 +62,14 @@ def compare(name, directory, repeat, truth=None):
     print(f"per-view RMS: median {np.median(ours.per_image_rms):.3f} px, worst {det.files[worst].name} "
           f"{ours.per_image_rms[worst]:.3f} px; outliers flagged: {[det.files[o['index']].name for o in ours.outliers]}"
           f"; LM evaluations {ours.nfev}")
+    ratio = t_ours / t_cv
+    print(f"solve time ours / OpenCV: {ratio:.2f} ({'within' if ratio <= 2 else 'OVER'} the 2x target); "
+          f"RMS ours - OpenCV {ours.rms_px - rms_cv:+.2e} px")
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=5, help="timing repeats (best of)")
+    parser.add_argument("--repeat", type=int, default=20, help="timing repeats (best of)")
     args = parser.parse_args()
     compare("synthetic (data/chessboards)", CHESSBOARDS_DIR, args.repeat, cb.load_ground_truth(CHESSBOARDS_DIR))
     astra = shared_path("astra_23")

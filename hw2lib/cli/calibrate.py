@@ -74,7 +74,9 @@ def run(args) -> dict:
         raise CommandError(f"{args.images}: only {len(det.corners)} of {det.n_images} images have a usable "
                            f"{n_cols}x{n_rows} board; at least 3 are needed. Skipped: {found}")
     try:
+        solve_start = time.perf_counter()
         cal = calibrate(det.corners, n_cols, n_rows, args.square, det.image_size, dist_k=dist_k)
+        seconds_solve = time.perf_counter() - solve_start  # closed form + refinement, corners given
     except CalibrationError as err:
         raise CommandError(f"{args.images}: {err}") from None
     skipped = list(det.skipped)
@@ -101,6 +103,7 @@ def run(args) -> dict:
         except OSError as err:
             raise CommandError(f"{path}: cannot write the YAML ({err.strerror})") from None
         result["yaml"] = str(path)
+    result["seconds_solve"] = round(seconds_solve, 4)
     result["seconds"] = round(time.perf_counter() - start, 3)
     return result
 
@@ -119,5 +122,6 @@ def describe(result) -> str:
     lines.append("  worst views: " + ", ".join(f"{name} {r:.2f} px" for r, name in worst))
     if "yaml" in result:
         lines.append(f"  wrote {result['yaml']}")
-    lines.append(f"  ({result['seconds']:.1f} s)")
+    lines.append(f"  ({result['seconds']:.1f} s, of which {1e3 * result['seconds_solve']:.0f} ms closed form + "
+                 "refinement)")
     return "\n".join(lines)

@@ -36,21 +36,35 @@ def test_rotation_vector_inverts_rodrigues_up_to_pi():
 
 @pytest.mark.parametrize("zero_skew,fix_k", [(True, False), (False, False), (True, True)])
 def test_analytic_jacobian_matches_finite_differences(truth, grid, zero_skew, fix_k):
-    X, Y = grid
-    layout = refine._Layout(zero_skew=zero_skew, fix_k=fix_k)
+    """d(u, v)/dc and d(u, v)/d(dw, dt) of the LM's camera model against central differences, with the
+    rotation perturbed on the manifold as the solver updates it (R exp([dw]x))."""
+    XY = np.column_stack(grid)
+    model = refine.CameraModel(zero_skew=zero_skew, fix_k=fix_k, dist_k_fixed=tuple(truth["dist_k"]))
     A = truth["K"].copy()
     A[0, 1] = 0.0 if zero_skew else 0.8
     views = truth["views"][:4]
-    p = layout.pack(A, truth["dist_k"], [v["R"] for v in views], [v["t"] for v in views])
-    P = np.column_stack([X, Y, np.zeros_like(X)])
+    c = model.pack(A, truth["dist_k"])
+    R, t = np.array([v["R"] for v in views]), np.array([v["t"] for v in views]).reshape(-1, 3)
+    _, Jc, Jp = model.project(c, R, t, XY, jacobian=True)
+    h = 1e-6
+    Jc_num = np.stack([(model.project(c + h * e, R, t, XY) - model.project(c - h * e, R, t, XY)) / (2 * h)
+                       for e in np.eye(len(c))], axis=-1)
+    Jp_num = []
+    for e in np.eye(6):
+        def f(s, e=e):
+            return model.project(c, R @ refine.exp_so3(np.tile(s * h * e[:3], (len(R), 1))), t + s * h * e[3:], XY)
+        Jp_num.append((f(1) - f(-1)) / (2 * h))
+    Jp_num = np.stack(Jp_num, axis=-1)
+    assert np.abs(Jc - Jc_num).max() < 1e-6 * np.abs(Jc_num).max(), "d(u, v)/d(camera) differs from finite differences"
+    assert np.abs(Jp - Jp_num).max() < 1e-6 * np.abs(Jp_num).max(), "d(u, v)/d(pose) differs from finite differences"
 
-    def f(q):
-        A_, k_, w_, t_ = layout.unpack(q, truth["dist_k"])
-        return refine._project_all(A_, k_, w_, t_, P)[0].ravel()
 
-    A_, k_, w_, t_ = layout.unpack(p, truth["dist_k"])
-    J = refine._jacobian(A_, k_, w_, layout, P, refine._project_all(A_, k_, w_, t_, P)[1])
-    steps = 1e-6 * np.maximum(1, np.abs(p))
-    J_num = np.column_stack([(f(p + h * e) - f(p - h * e)) / (2 * h) for h, e in zip(steps, np.eye(len(p)),
-                                                                                   strict=True)])
-    assert np.abs(J - J_num).max() < 1e-6 * np.abs(J_num).max()
+def test_schur_lm_equals_opencv_on_the_synthetic_set(detections):
+    """The Schur-complement LM reaches OpenCV's RMS, intrinsics and k on the same corners."""
+    from hw2lib import calibration as cal
+
+    ours = cal.calibrate(detections.corners, 7, 9, 0.0205, detections.image_size)
+    rms_cv, K_cv, k_cv, _, _ = cal.calibrate_opencv(detections.corners, 7, 9, 0.0205, detections.image_size)
+    assert abs(ours.rms_px - rms_cv) < 1e-6 * rms_cv, (ours.rms_px, rms_cv)
+    np.testing.assert_allclose(ours.A, K_cv, rtol=1e-5, atol=1e-4, err_msg="A differs from OpenCV's")
+    np.testing.assert_allclose(ours.dist_k, k_cv, rtol=1e-4, atol=1e-6, err_msg="k differs from OpenCV's")
