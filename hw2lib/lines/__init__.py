@@ -12,6 +12,7 @@ room), plots (the figures; the only module that imports matplotlib).
 from hw2lib.lines.pipeline import ScanLines, extract_scan_lines
 from hw2lib.lines.split_merge import (
     DEFAULT_PARAMS,
+    HANDOUT_PARAMS,
     ExtractLines,
     FindSplit,
     FitLine,
@@ -21,5 +22,5 @@ from hw2lib.lines.split_merge import (
     line_params,
 )
 
-__all__ = ["DEFAULT_PARAMS", "ExtractLines", "FindSplit", "FitLine", "LineParamsError", "MergeColinearNeighbors",
-           "ScanLines", "SplitLinesRecursive", "extract_scan_lines", "line_params"]
+__all__ = ["DEFAULT_PARAMS", "HANDOUT_PARAMS", "ExtractLines", "FindSplit", "FitLine", "LineParamsError",
+           "MergeColinearNeighbors", "ScanLines", "SplitLinesRecursive", "extract_scan_lines", "line_params"]

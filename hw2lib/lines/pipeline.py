@@ -55,15 +55,20 @@ class ScanLines:
         return len(self.alpha)
 
 
-def extract_scan_lines(scan, params=None, range_min: float = 0.0, range_max: float = np.inf) -> ScanLines:
+def extract_scan_lines(scan, params=None, range_min: float | None = None,
+                       range_max: float | None = None) -> ScanLines:
     """ExtractLines on a `hw2lib.lines.scans.Scan`, dropping invalid returns first as ROS LaserScan does.
 
-    NaN, inf, zero and negative ranges (and those outside (range_min, range_max]) are dropped and
-    counted in `n_invalid`. A scan with too few valid points yields no lines, not an error. A
+    NaN, inf, zero and negative ranges, and those outside (range_min, range_max) (the scan's own
+    limits unless given) are dropped and counted in `n_invalid`, before any breakpoint is looked
+    for: a scattered invalid return leaves its neighbours in one run. A scan with too few valid points
+    yields no lines, not an error. A
     full-circle scan is first rolled to start at its largest range jump (`start_at_breakpoint`), so
     `theta`, `rho` of the result are the valid returns in the order used, which `pointIdx` indexes.
     """
     params = line_params(params)
+    if params["BEAM_SPACING"] is None:  # the spacing of all beams, before invalid ones are dropped
+        params["BEAM_SPACING"] = scan.spacing or None
     start = time.perf_counter()
     valid = scan.valid(range_min, range_max)
     theta, rho = start_at_breakpoint(scan.theta[valid], scan.rho[valid])

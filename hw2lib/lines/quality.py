@@ -136,3 +136,62 @@ def residual_sigma(lines, min_points: int = 8) -> float:
         return float("nan")
     res = np.concatenate(res)
     return float(1.4826 * np.median(np.abs(res - np.median(res))))
+
+
+# ----------------------------------------------------------------------------------------------
+# Real scans: no ground truth, so segments are judged against the returns themselves
+# ----------------------------------------------------------------------------------------------
+
+@dataclass
+class ReturnsQuality:
+    """Segments of a real scan against its own valid returns."""
+    n_returns: int
+    n_segments: int
+    returns_on_segments: float   # fraction of valid returns within `near` of some segment
+    unsupported: float           # fraction of segments with a stretch farther than `far` from every return
+    n_unsupported: int
+    worst_gap: np.ndarray        # per segment: the largest distance of its points to the nearest return
+
+    def as_dict(self) -> dict:
+        return {"n_returns": self.n_returns, "n_segments": self.n_segments,
+                "returns_on_segments": round(self.returns_on_segments, 4),
+                "unsupported_segments": round(self.unsupported, 4), "n_unsupported": self.n_unsupported}
+
+
+def assess_against_returns(segend: np.ndarray, points: np.ndarray, near: float = 0.05, far: float = 0.15,
+                           step: float = 0.01) -> ReturnsQuality:
+    """How well segments `segend` (M, 4) explain the valid returns `points` (N, 2) of their scan.
+
+    returns_on_segments: the fraction of the returns within `near` of a segment (what the lines
+    explain). unsupported: the fraction of segments with a stretch (sampled every `step`) farther
+    than `far` from every return: a segment that bridges a doorway, an occlusion gap or a run of
+    invalid beams, where no return says there is a wall.
+    """
+    segend = np.asarray(segend, float).reshape(-1, 4)
+    points = np.asarray(points, float).reshape(-1, 2)
+    n, m = len(points), len(segend)
+    if m == 0 or n == 0:
+        return ReturnsQuality(n, m, 0.0, 0.0, 0, np.zeros(m))
+    on = point_segment_distance(points, segend).min(axis=1) <= near
+    samples, owner = sample_segments(segend, step)
+    d = np.sqrt(((samples[:, None, :] - points[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+    worst = np.zeros(m)
+    np.maximum.at(worst, owner, d)
+    bad = worst > far
+    return ReturnsQuality(n, m, float(on.mean()), float(bad.mean()), int(bad.sum()), worst)
+
+
+def scan_returns_quality(lines, near: float = 0.05, far: float = 0.15) -> ReturnsQuality:
+    """`assess_against_returns` of a `ScanLines` against its own valid returns."""
+    points = np.stack([lines.x_r + lines.rho * np.cos(lines.theta), lines.y_r + lines.rho * np.sin(lines.theta)],
+                      axis=1)
+    return assess_against_returns(lines.segend, points, near, far)
+
+
+def summarise_returns_quality(qualities) -> dict:
+    """The two real-scan figures over scans: the median share of returns on segments, and the share of
+    all segments with an unsupported stretch."""
+    n_seg = sum(q.n_segments for q in qualities)
+    return {"n_scans": len(qualities),
+            "median_returns_on_segments": float(np.median([q.returns_on_segments for q in qualities])),
+            "unsupported_segments": sum(q.n_unsupported for q in qualities) / n_seg if n_seg else 0.0}

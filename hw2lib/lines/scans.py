@@ -1,7 +1,14 @@
-"""Range scans for Problem 2: the `Scan` type, the course's scan CSV format and the course scans.
+"""Range scans for Problem 2: the `Scan` type, the course's scan CSV format and the course scans,
+and two real-robot formats: CARMEN logs (FLASER lines) and sensor_msgs/LaserScan in a ROS 2 bag.
 
 Scan CSV (the original course format): no header; the first row is the robot position `x_r,y_r`;
 each further row is `theta,rho` with beam angle theta (rad) and range rho (m).
+
+CARMEN log: text, one message per line; a scan line reads
+    FLASER n r_1 ... r_n x y theta odom_x odom_y odom_theta timestamp hostname logger_timestamp
+with the n beams spread evenly over 180 degrees from -90 (the robot's right) to +90 degrees (its
+left), x forward, and x y theta the (corrected) robot pose. A beam without a return is written as
+the log's largest value, so that value is the scans' range_max (a range at or beyond it is invalid).
 """
 
 from dataclasses import dataclass
@@ -29,6 +36,9 @@ class Scan:
     theta: np.ndarray
     rho: np.ndarray
     source: str = "<memory>"
+    range_min: float = 0.0  # returns at or below are invalid
+    range_max: float = np.inf  # returns at or beyond are invalid (a no-return value)
+    beam_spacing: float | None = None  # rad between neighbouring beams; None: from theta
 
     def __post_init__(self):
         self.theta = np.asarray(self.theta, dtype=float)
@@ -40,10 +50,22 @@ class Scan:
     def __len__(self) -> int:
         return len(self.rho)
 
-    def valid(self, range_min: float = 0.0, range_max: float = np.inf) -> np.ndarray:
-        """Mask of usable returns: finite and range_min < rho <= range_max (as ROS LaserScan)."""
+    def valid(self, range_min: float | None = None, range_max: float | None = None) -> np.ndarray:
+        """Mask of usable returns: finite and range_min < rho < range_max (the scan's own limits
+        unless given). NaN, inf, zero and negative ranges are never valid."""
+        lo = self.range_min if range_min is None else range_min
+        hi = self.range_max if range_max is None else range_max
         with np.errstate(invalid="ignore"):
-            return np.isfinite(self.rho) & (self.rho > range_min) & (self.rho <= range_max)
+            return np.isfinite(self.rho) & (self.rho > max(lo, 0.0)) & (self.rho < hi)
+
+    @property
+    def spacing(self) -> float:
+        """The angle between neighbouring beams: `beam_spacing`, else the median step of theta."""
+        if self.beam_spacing is not None:
+            return float(self.beam_spacing)
+        steps = np.abs(np.angle(np.exp(1j * np.diff(self.theta))))
+        steps = steps[steps > 1e-12]
+        return float(np.median(steps)) if steps.size else 0.0
 
     def points(self) -> np.ndarray:
         """(N, 2) hit points in the room frame."""
@@ -150,3 +172,119 @@ def course_scan_paths(scans_dir=None) -> list[Path]:
     """The committed scans, in the order of COURSE_SCANS."""
     scans_dir = Path(scans_dir) if scans_dir is not None else SCANS_DIR
     return [scans_dir / course_scan_name(*s) for s in COURSE_SCANS]
+
+
+# ----------------------------------------------------------------------------------------------
+# Real scans: CARMEN logs and ROS 2 bags
+# ----------------------------------------------------------------------------------------------
+
+NO_RETURN_FRACTION = 0.99  # a CARMEN range within 1% of the log's largest is a no-return
+
+
+def carmen_beam_angles(n_beams: int) -> np.ndarray:
+    """Robot-frame angles of a FLASER scan: n beams evenly from -pi/2 (right) to +pi/2 (left)."""
+    return np.linspace(-np.pi / 2, np.pi / 2, n_beams)
+
+
+def _open_text(path: Path):
+    import gzip
+
+    if path.suffix == ".gz":
+        return gzip.open(path, "rt", encoding="utf-8", errors="replace")
+    return path.open(encoding="utf-8", errors="replace")
+
+
+def _flaser_fields(fields, path, line_no):
+    """(ranges, (x, y, theta)) of one FLASER line's fields; ScanFormatError naming file and line."""
+    where = f"{path}, line {line_no}"
+    try:
+        n = int(fields[1])
+        values = np.array(fields[2:2 + n + 3], float)
+    except (IndexError, ValueError):
+        raise ScanFormatError(f"{where}: a FLASER line needs a beam count, that many ranges and a pose "
+                              "x y theta") from None
+    if n < 2 or len(values) != n + 3:
+        raise ScanFormatError(f"{where}: FLASER says {fields[1]} beams but carries {max(len(values) - 3, 0)} "
+                              "ranges and a pose")
+    return values[:n], values[n:n + 3]
+
+
+def read_carmen_log(path, every: int = 1, limit: int | None = None) -> list[Scan]:
+    """The FLASER scans of a CARMEN log (plain or .gz), every `every`-th one, at most `limit`.
+
+    Each scan is in the log's world frame: (x_r, y_r) the robot position, theta = beam angle + the
+    robot heading. Its range_max is NO_RETURN_FRACTION of the largest range in the whole log (the
+    log's no-return value: 81.91, 51.16, 51.1 or 32.767 m), so those beams are invalid, and so are
+    the no-returns a few centimetres below it (51.15 and 51.14 m in Edmonton, 51.05 m in FHW, 32.763
+    and 32.759 m in Orebro: thousands of beams each, no wall that far); beam_spacing is pi / (n - 1).
+    Other lines (PARAM, ODOM, NEFF, # comments) are skipped.
+    """
+    path = Path(path)
+    if every < 1:
+        raise ScanFormatError(f"{path}: every must be a positive number of scans, got {every}")
+    if not path.is_file():
+        raise ScanFormatError(f"{path}: no such CARMEN log")
+    raw = []
+    try:
+        with _open_text(path) as f:
+            k = 0
+            for line_no, line in enumerate(f, 1):
+                if not line.startswith("FLASER"):
+                    continue
+                if k % every == 0:
+                    raw.append(_flaser_fields(line.split(), path, line_no))
+                k += 1
+                if limit is not None and len(raw) >= limit:
+                    break
+    except (OSError, EOFError) as err:
+        raise ScanFormatError(f"{path}: cannot read the log ({err})") from None
+    if not raw:
+        raise ScanFormatError(f"{path}: no FLASER lines; not a CARMEN laser log?")
+    log_max = max(float(np.max(r)) for r, _ in raw)
+    range_max = NO_RETURN_FRACTION * log_max
+    scans = []
+    for i, (ranges, (x, y, heading)) in enumerate(raw):
+        theta = carmen_beam_angles(len(ranges)) + heading
+        scans.append(Scan(x, y, theta, ranges, source=f"{path.name} scan {i * every}", range_max=range_max,
+                          beam_spacing=np.pi / (len(ranges) - 1)))
+    return scans
+
+
+def read_laserscan_bag(path, topic: str = "/scan", every: int = 1, limit: int | None = None) -> list[Scan]:
+    """The sensor_msgs/LaserScan messages on `topic` of a ROS 2 bag directory (what `hw2 sim --bag`
+    records), every `every`-th one, at most `limit`: robot-frame scans (x_r = y_r = 0, theta =
+    angle_min + i angle_increment) with the message's range_min, range_max and angle_increment."""
+    from rosbags.highlevel import AnyReader
+
+    path = Path(path)
+    if not path.exists():
+        raise ScanFormatError(f"{path}: no such bag")
+    try:
+        reader = AnyReader([path])
+        reader.open()
+    except Exception as err:  # rosbags raises its own types for every kind of broken bag
+        raise ScanFormatError(f"{path}: not a readable ROS 2 bag ({err})") from None
+    try:
+        conns = [c for c in reader.connections if c.topic == topic]
+        if not conns:
+            found = ", ".join(sorted({f"{c.topic} ({c.msgtype})" for c in reader.connections})) or "none"
+            raise ScanFormatError(f"{path}: no topic {topic}; topics: {found}")
+        if conns[0].msgtype != "sensor_msgs/msg/LaserScan":
+            raise ScanFormatError(f"{path}: {topic} carries {conns[0].msgtype}, not sensor_msgs/msg/LaserScan")
+        scans = []
+        for k, (conn, t_ns, raw) in enumerate(reader.messages(connections=conns)):
+            if k % every:
+                continue
+            msg = reader.deserialize(raw, conn.msgtype)
+            rho = np.asarray(msg.ranges, float)
+            theta = msg.angle_min + msg.angle_increment * np.arange(len(rho))
+            scans.append(Scan(0.0, 0.0, theta, rho, source=f"{path.name}{topic} t={t_ns * 1e-9:.2f}s",
+                              range_min=float(msg.range_min), range_max=float(msg.range_max),
+                              beam_spacing=abs(float(msg.angle_increment))))
+            if limit is not None and len(scans) >= limit:
+                break
+    finally:
+        reader.close()
+    if not scans:
+        raise ScanFormatError(f"{path}: {topic} has no messages")
+    return scans

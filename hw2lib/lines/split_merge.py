@@ -35,7 +35,19 @@ DEFAULT_PARAMS = {
     # distance exceeds rho sin(dphi) / sin(lambda - dphi) + 3 sigma. None switches it off.
     "ADAPTIVE_LAMBDA": None,            # rad, e.g. np.deg2rad(10): smallest incidence angle kept
     "RANGE_SIGMA": 0.005,               # m: range noise for the adaptive test
+    # Gap test (beyond the handout; find_breakpoints): no line spans two consecutive returns farther
+    # apart than MAX_GAP_BEAMS beam spacings at their range and GAP_RATIO times the median gap of
+    # their neighbours: a doorway, an occlusion gap or a run of invalid beams ends a segment; a
+    # scattered invalid beam, a sparse scan (the course's 90 beams) or a wall seen at a grazing angle
+    # (whose returns thin out smoothly) does not. MAX_GAP_BEAMS None switches it off.
+    "MAX_GAP_BEAMS": 3.0,
+    "GAP_RATIO": 2.5,                   # None: the beam-spacing bound alone
+    "BEAM_SPACING": None,               # rad between neighbouring beams; None: from the angles
 }
+
+
+# The original handout's algorithm: the defaults without the gap test.
+HANDOUT_PARAMS = {**DEFAULT_PARAMS, "MAX_GAP_BEAMS": None}
 
 
 class LineParamsError(ValueError):
@@ -59,6 +71,9 @@ def line_params(params: Mapping | None = None) -> LineParams:
     for key in ("LINE_POINT_DIST_THRESHOLD", "MIN_SEG_LENGTH", "MAX_P2P_DIST", "RANGE_SIGMA"):
         if not merged[key] >= 0:
             raise LineParamsError(f"{key} must be >= 0, got {merged[key]}")
+    for key in ("MAX_GAP_BEAMS", "BEAM_SPACING", "GAP_RATIO"):
+        if merged[key] is not None and not merged[key] > 0:
+            raise LineParamsError(f"{key} must be > 0 or None, got {merged[key]}")
     if int(merged["MIN_POINTS_PER_SEGMENT"]) < 2:
         raise LineParamsError(f"MIN_POINTS_PER_SEGMENT must be >= 2, got {merged['MIN_POINTS_PER_SEGMENT']}")
     merged["MIN_POINTS_PER_SEGMENT"] = int(merged["MIN_POINTS_PER_SEGMENT"])
@@ -236,30 +251,41 @@ def MergeColinearNeighbors(theta, rho, alpha, r, pointIdx, params=None, sums=Non
 
 def beam_steps(theta) -> tuple[np.ndarray, float]:
     """Angle steps |theta_{i+1} - theta_i| wrapped to [0, pi] (clockwise scans too) and the beam
-    spacing: their median over the non-zero steps (0 when every angle is the same)."""
+    spacing: the 10th percentile of the non-zero steps (0 when every angle is the same), which
+    scattered dropped beams (steps of 2 or 3 spacings) leave alone."""
     dphi = np.abs(wrap_angle(np.diff(theta)))
     nonzero = dphi[dphi > 1e-12]
-    return dphi, float(np.median(nonzero)) if nonzero.size else 0.0
+    return dphi, float(np.percentile(nonzero, 10)) if nonzero.size else 0.0
 
 
 def find_breakpoints(theta, rho, params=None) -> np.ndarray:
     """Indices i where a new run of points starts, before any line is fitted.
 
-    A run breaks where the range jumps by more than MAX_P2P_DIST, where the beam angle steps by more
-    than 1.5 beam spacings (dropped returns or a partial scan), and, with ADAPTIVE_LAMBDA set, where
-    neighbours are farther apart than the adaptive distance of Borges & Aldon (2004), eq. (4):
-    D_max = rho_{i-1} sin(dphi) / sin(lambda - dphi) + 3 sigma_r.
+    A run breaks where the range jumps by more than MAX_P2P_DIST (the handout's pre-split); where
+    two consecutive returns are farther apart than the gap test allows,
+        g_i = |p_i+1 - p_i| > MAX_GAP_BEAMS max(rho_i, rho_i+1) dphi_beam   and   g_i > GAP_RATIO median(g_i-3..g_i+3)
+    (dphi_beam = BEAM_SPACING, else estimated from theta; the returns are the valid ones, so a run of
+    invalid beams between two returns is a gap, and a single one, doubling one gap, is not); and, with
+    ADAPTIVE_LAMBDA set, where neighbours are farther apart than the adaptive distance of Borges &
+    Aldon (2004), eq. (4): D_max = rho_{i-1} sin(dphi) / sin(lambda - dphi) + 3 sigma_r.
     """
     params = line_params(params)
     theta, rho = np.asarray(theta, dtype=float), np.asarray(rho, dtype=float)
     if len(rho) < 2:
         return np.zeros(0, dtype=int)
     dphi, step = beam_steps(theta)
-    breaks = (np.abs(np.diff(rho)) > params["MAX_P2P_DIST"]) | ((step > 0) & (dphi > 1.5 * step))
+    breaks = np.abs(np.diff(rho)) > params["MAX_P2P_DIST"]
+    p = np.stack([rho * np.cos(theta), rho * np.sin(theta)], axis=1)
+    gap = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    if params["MAX_GAP_BEAMS"] is not None:
+        spacing = params["BEAM_SPACING"] or step
+        hole = gap > params["MAX_GAP_BEAMS"] * np.maximum(rho[:-1], rho[1:]) * spacing
+        if params["GAP_RATIO"] is not None and len(gap) >= 7:  # the gaps around it, itself included
+            local = np.median(np.lib.stride_tricks.sliding_window_view(np.pad(gap, 3, mode="edge"), 7), axis=1)
+            hole &= gap > params["GAP_RATIO"] * local
+        breaks |= hole
     lam = params["ADAPTIVE_LAMBDA"]
     if lam is not None:
-        p = np.stack([rho * np.cos(theta), rho * np.sin(theta)], axis=1)
-        gap = np.linalg.norm(np.diff(p, axis=0), axis=1)
         d_max = rho[:-1] * np.sin(dphi) / np.sin(np.maximum(lam - dphi, 1e-9)) + 3 * params["RANGE_SIGMA"]
         breaks |= gap > d_max
     return np.flatnonzero(breaks) + 1

@@ -18,7 +18,7 @@ from hw2lib.lines import (
 )
 from hw2lib.lines.quality import assess_lines
 from hw2lib.lines.scans import COURSE_SCANS, Scan, beam_angles, course_scan_name, course_scan_paths, read_scan_csv
-from hw2lib.lines.split_merge import find_breakpoints
+from hw2lib.lines.split_merge import HANDOUT_PARAMS, find_breakpoints
 
 # With the handout's parameters one corner return of the sparse 90-beam scan bridges a box and the
 # wall behind it; part (ii) of the handout tunes the knobs per scan (see the P2 notebook).
@@ -106,11 +106,14 @@ def test_quality_against_the_known_room(shared_data, source, x_r, y_r, n):
     assert q.n_bridging == 0
 
 
-def test_handout_parameters_bridge_once_on_the_sparse_scan_and_adaptive_breakpoints_fix_it():
+def test_handout_parameters_bridge_once_on_the_sparse_scan_and_the_gap_test_or_adaptive_breakpoints_fix_it():
     scan = read_scan_csv(course_scan_paths()[2])
-    default = extract_scan_lines(scan)
-    assert assess_lines(default.segend, 7, 2, default.theta).n_bridging == 1
-    adaptive = extract_scan_lines(scan, {"ADAPTIVE_LAMBDA": np.deg2rad(30)})
+    handout = extract_scan_lines(scan, HANDOUT_PARAMS)
+    assert assess_lines(handout.segend, 7, 2, handout.theta).n_bridging == 1
+    default = extract_scan_lines(scan)  # with the gap test
+    q = assess_lines(default.segend, 7, 2, default.theta)
+    assert q.n_bridging == 0 and q.on_boundary == 1.0 and q.coverage >= 0.95, q.as_dict()
+    adaptive = extract_scan_lines(scan, {**HANDOUT_PARAMS, "ADAPTIVE_LAMBDA": np.deg2rad(30)})
     q = assess_lines(adaptive.segend, 7, 2, adaptive.theta)
     assert q.n_bridging == 0 and q.on_boundary == 1.0 and q.coverage >= 0.95
 

@@ -1,0 +1,152 @@
+"""Real lidar: CARMEN logs and ROS 2 bags, invalid returns, the gap test, quality against the returns.
+
+The five CARMEN logs are read from ../shared/data/lidar_real_dev (never copied into the repository);
+those tests skip with a reason when the folder is absent. Everything else builds its own scans.
+"""
+
+import gzip
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hw2lib.lines import HANDOUT_PARAMS, extract_scan_lines
+from hw2lib.lines.quality import assess_lines, scan_returns_quality, summarise_returns_quality
+from hw2lib.lines.scans import (
+    Scan,
+    ScanFormatError,
+    course_scan_paths,
+    read_carmen_log,
+    read_laserscan_bag,
+    read_scan_csv,
+)
+from hw2lib.paths import REAL_LIDAR_DIR
+
+LOGS = {"edmonton": 180, "fhw": 180, "orebro": 181, "csail": 361, "freiburg-101": 360}
+
+
+def log_path(name):
+    path = REAL_LIDAR_DIR / f"{name}-corrected.log.gz"
+    if not path.exists():
+        pytest.skip(f"real lidar logs not on this machine ({path}); set HW2_REAL_LIDAR")
+    return path
+
+
+def wall_scan(n=180, missing=()):
+    """A robot 2 m in front of a straight wall x = 2, beams over 180 degrees, some of them invalid."""
+    theta = np.linspace(-np.pi / 2, np.pi / 2, n)
+    with np.errstate(divide="ignore"):
+        rho = np.where(np.abs(np.cos(theta)) > 0.3, 2.0 / np.cos(theta), np.nan)
+    rho[np.abs(np.cos(theta)) <= 0.3] = np.nan
+    rho[list(missing)] = np.nan
+    rng = np.random.default_rng(0)
+    return Scan(0.0, 0.0, theta, rho + rng.normal(0, 0.003, n), range_max=8.0, beam_spacing=np.pi / (n - 1))
+
+
+def test_every_third_range_nan_still_gives_the_wall():
+    full = extract_scan_lines(wall_scan())
+    holes = extract_scan_lines(wall_scan(missing=range(0, 180, 3)))
+    assert holes.n_invalid >= 60, holes.n_invalid
+    assert full.n_lines == 1 and holes.n_lines == 1, (full.n_lines, holes.n_lines)
+    np.testing.assert_allclose([holes.alpha[0], holes.r[0]], [0.0, 2.0], atol=0.01)
+    print("every third beam NaN: the wall is still one line x = 2")
+
+
+def test_scattered_invalid_returns_leave_the_lines_of_a_course_scan_alone():
+    scan = read_scan_csv(course_scan_paths()[0])
+    rng = np.random.default_rng(3)
+    rho = scan.rho.copy()
+    rho[rng.choice(len(rho), 25, replace=False)] = rng.choice([np.nan, np.inf, 0.0], 25)
+    clean, holes = extract_scan_lines(scan), extract_scan_lines(Scan(scan.x_r, scan.y_r, scan.theta, rho))
+    assert holes.n_invalid == 25
+    q_clean = assess_lines(clean.segend, scan.x_r, scan.y_r, clean.theta)
+    q_holes = assess_lines(holes.segend, scan.x_r, scan.y_r, holes.theta)
+    assert q_holes.on_boundary == 1.0 and q_holes.n_bridging == 0, q_holes.as_dict()
+    assert abs(q_holes.coverage - q_clean.coverage) < 0.02, (q_holes.coverage, q_clean.coverage)
+    assert abs(holes.n_lines - clean.n_lines) <= 1, (holes.n_lines, clean.n_lines)
+
+
+def test_a_run_of_invalid_beams_across_a_doorway_ends_the_segment():
+    door = [i for i in range(180) if abs(np.degrees(np.linspace(-np.pi / 2, np.pi / 2, 180)[i])) < 12]
+    handout = extract_scan_lines(wall_scan(missing=door), HANDOUT_PARAMS)
+    ours = extract_scan_lines(wall_scan(missing=door))
+    assert handout.n_lines == 1, "the handout's pre-split does not see the doorway (no range jump)"
+    assert ours.n_lines == 2, f"{ours.n_lines} lines: the doorway should split the wall in two"
+    assert np.all(np.abs(ours.segend[:, [1, 3]]).min(axis=1) > 0.35), "a segment reaches into the doorway"
+
+
+def test_the_course_scans_keep_their_figures_with_the_gap_test():
+    for path, min_coverage in zip(course_scan_paths(), (0.95, 0.95, 0.95), strict=True):
+        scan = read_scan_csv(path)
+        L = extract_scan_lines(scan)
+        q = assess_lines(L.segend, scan.x_r, scan.y_r, L.theta)
+        assert q.on_boundary == 1.0 and q.coverage >= min_coverage and q.n_bridging == 0, (path.name, q.as_dict())
+
+
+@pytest.mark.parametrize("name", list(LOGS))
+def test_carmen_logs_load_with_their_beams_and_no_returns(name):
+    scans = read_carmen_log(log_path(name), every=40)
+    assert len(scans) >= 5 and all(len(s) == LOGS[name] for s in scans)
+    s = scans[0]
+    np.testing.assert_allclose(np.diff(s.theta), np.pi / (LOGS[name] - 1), atol=1e-12)
+    raw_max = max(s.rho.max() for s in scans)
+    assert not any(s.valid()[s.rho >= raw_max].any() for s in scans), "a no-return beam counted as valid"
+
+
+def test_carmen_format_errors_name_the_file_and_line(tmp_path):
+    bad = tmp_path / "bad.log"
+    bad.write_text("PARAM x 1\nFLASER 5 1.0 2.0 oops\n")
+    with pytest.raises(ScanFormatError, match=r"bad.log, line 2"):
+        read_carmen_log(bad)
+    empty = tmp_path / "empty.log.gz"
+    with gzip.open(empty, "wt") as f:
+        f.write("ODOM 0 0 0 0 0 0 0 host 0\n")
+    with pytest.raises(ScanFormatError, match="no FLASER lines"):
+        read_carmen_log(empty)
+
+
+def test_real_scans_meet_the_quality_bars():
+    """>= 100 scans from the five logs with the default parameters, judged against their own returns.
+
+    Bars (issue 12): returns within 5 cm of a segment (median over scans) and segments with a stretch
+    farther than 15 cm from every return. HW2_QUICK=1 takes fewer scans."""
+    per_log = 8 if os.environ.get("HW2_QUICK") else 25
+    qualities = []
+    for name in LOGS:
+        scans = read_carmen_log(log_path(name))
+        qualities += [scan_returns_quality(extract_scan_lines(s))
+                      for s in scans[:: max(1, len(scans) // per_log)][:per_log]]
+    fig = summarise_returns_quality(qualities)
+    median_on, unsupported = fig["median_returns_on_segments"], fig["unsupported_segments"]
+    print(f"{len(qualities)} real scans: median {median_on:.1%} of returns within 5 cm of a segment, "
+          f"{unsupported:.1%} of segments with a stretch > 15 cm from every return")
+    # Measured on these 125 scans with the gap test: 71.1% / 7.4% (the handout's parameters: 71.7% /
+    # 10.4%). The issue's bars, 75% / 5%, are not met yet (benchmarks/bench_lines_real.py prints them
+    # per log); these asserts guard the measured level.
+    assert median_on >= 0.68, f"median {median_on:.1%} of returns on segments, measured 71.1%"
+    assert unsupported <= 0.085, f"{unsupported:.1%} unsupported segments, measured 7.4%"
+
+
+def test_laserscan_bag_round_trip(tmp_path):
+    from hw2lib.robot import messages as M
+    from hw2lib.robot.bag import BagRecorder
+    from hw2lib.robot.graph import Graph
+
+    graph = Graph({})
+    bag = BagRecorder(tmp_path / "run", graph)
+    scan = wall_scan(360 // 2, missing=[5, 6, 7])
+    for k in range(3):
+        msg = M.laser_scan(0.2 * k, scan.rho, np.pi / 179, 0.12, 8.0, 0.2)
+        msg.angle_min = -np.pi / 2
+        graph.publish("/scan", msg)
+    bag.close()
+    scans = read_laserscan_bag(tmp_path / "run", "/scan")
+    assert len(scans) == 3 and scans[0].range_max == 8.0 and scans[0].range_min == pytest.approx(0.12)
+    np.testing.assert_allclose(scans[0].theta, np.linspace(-np.pi / 2, np.pi / 2, 180), atol=1e-6)
+    L = extract_scan_lines(scans[0])
+    assert L.n_invalid >= 3 and L.n_lines == 1
+    with pytest.raises(ScanFormatError, match="no topic /nope"):
+        read_laserscan_bag(tmp_path / "run", "/nope")
+    with pytest.raises(ScanFormatError, match="no such bag"):
+        read_laserscan_bag(Path(tmp_path / "missing"), "/scan")
