@@ -13,6 +13,8 @@ def params_text(params) -> str:
     text = (f"threshold {params['LINE_POINT_DIST_THRESHOLD']:.3g} m, min points "
             f"{params['MIN_POINTS_PER_SEGMENT']}, min length {params['MIN_SEG_LENGTH']:.3g} m, "
             f"max p2p {params['MAX_P2P_DIST']:.3g} m")
+    if params.get("MAX_GAP_BEAMS") is not None:
+        text += f", gap test {params['MAX_GAP_BEAMS']:.3g} beams"
     if params.get("ADAPTIVE_LAMBDA") is not None:
         text += f", adaptive lambda {math.degrees(params['ADAPTIVE_LAMBDA']):.0f} deg"
     return text
@@ -54,6 +56,46 @@ def plot_scan_lines(extracted, params, qualities=None, out=None, titles=None):
     for i, (ax, lines) in enumerate(zip(axes[0], extracted, strict=True)):
         draw_scan_lines(ax, lines, params, None if qualities is None else qualities[i],
                         None if titles is None else titles[i])
+    fig.tight_layout()
+    if out is not None:
+        fig.savefig(out, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+    return fig
+
+
+def draw_real_scan_lines(ax, lines, params, quality=None, title=None):
+    """One real scan (no true room): its valid returns, the robot and the segments; with `quality` (a
+    `hw2lib.lines.quality.ReturnsQuality`) the segments with a stretch farther than 15 cm from every
+    return drawn red, and the two figures in the title."""
+    x = lines.x_r + lines.rho * np.cos(lines.theta)
+    y = lines.y_r + lines.rho * np.sin(lines.theta)
+    ax.plot(x, y, ".", ms=3, color="tab:blue", label=f"{len(x)} valid returns", zorder=4)
+    ax.plot(lines.x_r, lines.y_r, "k^", ms=8, label="robot", zorder=5)
+    bad = np.zeros(lines.n_lines, bool) if quality is None else quality.worst_gap > 0.15
+    for seg, b in zip(lines.segend, bad, strict=True):
+        ax.plot(seg[[0, 2]], seg[[1, 3]], "-", color="tab:red" if b else "tab:green", lw=2.2, zorder=3)
+    ax.plot([], [], "-", color="tab:green", lw=2.2, label=f"{lines.n_lines - bad.sum()} segments")
+    if bad.any():
+        ax.plot([], [], "-", color="tab:red", lw=2.2, label=f"{bad.sum()} with a stretch > 15 cm from every return")
+    heading = title or lines.source
+    if quality is not None:
+        heading += (f"\n{quality.returns_on_segments:.0%} of returns within 5 cm of a segment, "
+                    f"{quality.n_unsupported} of {quality.n_segments} segments unsupported")
+    ax.set_title(heading, fontsize=9)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.text(0.5, -0.13, params_text(params), transform=ax.transAxes, ha="center", va="top", fontsize=7)
+    ax.legend(loc="best", fontsize=7, framealpha=0.9)
+
+
+def plot_real_scan_lines(extracted, params, qualities=None, out=None, titles=None):
+    """Side-by-side panels of real scans (`draw_real_scan_lines`). Saves to `out` if given."""
+    n = len(extracted)
+    fig, axes = plt.subplots(1, n, figsize=(5.6 * n, 5.8), squeeze=False)
+    for i, (ax, lines) in enumerate(zip(axes[0], extracted, strict=True)):
+        draw_real_scan_lines(ax, lines, params, None if qualities is None else qualities[i],
+                             None if titles is None else titles[i])
     fig.tight_layout()
     if out is not None:
         fig.savefig(out, dpi=110, bbox_inches="tight")
