@@ -69,11 +69,11 @@ def draw_real_scan_lines(ax, lines, params, quality=None, title=None):
     return drawn red, and the two figures in the title."""
     x = lines.x_r + lines.rho * np.cos(lines.theta)
     y = lines.y_r + lines.rho * np.sin(lines.theta)
-    ax.plot(x, y, ".", ms=3, color="tab:blue", label=f"{len(x)} valid returns", zorder=4)
+    ax.plot(x, y, ".", ms=3, color="0.25", label=f"{len(x)} valid returns", zorder=2)
     ax.plot(lines.x_r, lines.y_r, "k^", ms=8, label="robot", zorder=5)
     bad = np.zeros(lines.n_lines, bool) if quality is None else quality.worst_gap > 0.15
     for seg, b in zip(lines.segend, bad, strict=True):
-        ax.plot(seg[[0, 2]], seg[[1, 3]], "-", color="tab:red" if b else "tab:green", lw=2.2, zorder=3)
+        ax.plot(seg[[0, 2]], seg[[1, 3]], "-", color="tab:red" if b else "tab:green", lw=2.5, alpha=0.85, zorder=3)
     ax.plot([], [], "-", color="tab:green", lw=2.2, label=f"{lines.n_lines - bad.sum()} segments")
     if bad.any():
         ax.plot([], [], "-", color="tab:red", lw=2.2, label=f"{bad.sum()} with a stretch > 15 cm from every return")
@@ -82,19 +82,26 @@ def draw_real_scan_lines(ax, lines, params, quality=None, title=None):
         heading += (f"\n{quality.returns_on_segments:.0%} of returns within 5 cm of a segment, "
                     f"{quality.n_unsupported} of {quality.n_segments} segments unsupported")
     ax.set_title(heading, fontsize=9)
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_aspect("equal", adjustable="box")
+    if len(x) > 10:  # frame the bulk of the returns (a few far ones, through windows, would shrink the rest)
+        lo, hi = np.percentile(np.column_stack([x, y]), [3, 97], axis=0)
+        pad = 0.1 * (hi - lo).max() + 0.5
+        ax.set_xlim(min(lo[0], lines.x_r) - pad, max(hi[0], lines.x_r) + pad)
+        ax.set_ylim(min(lo[1], lines.y_r) - pad, max(hi[1], lines.y_r) + pad)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.text(0.5, -0.13, params_text(params), transform=ax.transAxes, ha="center", va="top", fontsize=7)
+    ax.text(0.5, -0.2, params_text(params), transform=ax.transAxes, ha="center", va="top", fontsize=7)
     ax.legend(loc="best", fontsize=7, framealpha=0.9)
 
 
 def plot_real_scan_lines(extracted, params, qualities=None, out=None, titles=None):
-    """Side-by-side panels of real scans (`draw_real_scan_lines`). Saves to `out` if given."""
+    """Side-by-side panels of real scans (`draw_real_scan_lines`); `params` one dict or one per panel.
+    Saves to `out` if given."""
     n = len(extracted)
     fig, axes = plt.subplots(1, n, figsize=(5.6 * n, 5.8), squeeze=False)
+    per_panel = params if isinstance(params, (list, tuple)) else [params] * n
     for i, (ax, lines) in enumerate(zip(axes[0], extracted, strict=True)):
-        draw_real_scan_lines(ax, lines, params, None if qualities is None else qualities[i],
+        draw_real_scan_lines(ax, lines, per_panel[i], None if qualities is None else qualities[i],
                              None if titles is None else titles[i])
     fig.tight_layout()
     if out is not None:

@@ -33,11 +33,28 @@ def test_lines_json_defaults_to_the_committed_scans(capsys):
     out = json.loads(capsys.readouterr().out)
     assert [s["file"] for s in out["scans"]] == [str(p) for p in course_scan_paths()]
     for scan in out["scans"]:
-        assert set(scan) == {"file", "n_points", "n_invalid", "n_lines", "segments", "alpha", "r", "seconds"}
+        assert set(scan) == {"file", "n_points", "n_invalid", "n_lines", "quality", "segments", "alpha", "r", "seconds"}
+        assert scan["quality"]["on_boundary"] == 1.0 and scan["quality"]["n_bridging"] == 0, scan["quality"]
         assert scan["n_lines"] == len(scan["segments"]) == len(scan["alpha"]) == len(scan["r"]) > 5
         # Room coordinates: every end point inside the 10 m room (within noise).
         for x1, y1, x2, y2 in scan["segments"]:
             assert all(-0.05 <= v <= ROOM_SIZE + 0.05 for v in (x1, y1, x2, y2))
+
+
+def test_lines_reads_a_carmen_log_and_a_bag(capsys, tmp_path):
+    from hw2lib.paths import REAL_LIDAR_DIR
+
+    log = REAL_LIDAR_DIR / "orebro-corrected.log.gz"
+    if not log.exists():
+        pytest.skip(f"real lidar logs not on this machine ({log})")
+    assert main(["lines", "--json", "--carmen", str(log), "--every", "50", "--plot", str(tmp_path / "r.png")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["real"] and len(out["scans"]) == 5 and (tmp_path / "r.png").stat().st_size > 10_000
+    assert 0 < out["summary"]["median_returns_on_segments"] <= 1
+    assert main(["lines", "--carmen", str(tmp_path / "none.log")]) == 2
+    assert "no such CARMEN log" in capsys.readouterr().err
+    assert main(["lines", "--bag", str(tmp_path / "nobag")]) == 2
+    assert "no such bag" in capsys.readouterr().err
 
 
 def _n_lines(capsys, *flags, scan=0):
