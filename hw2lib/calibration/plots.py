@@ -43,91 +43,148 @@ def plot_corner_extraction(images, corners, n_cols: int, n_rows: int, titles=Non
     return fig
 
 
+def _residual_panel(ax, um, vm, pu, pv, image, arrow_scale, colour, label):
+    """One panel of Figure 2: measured corners (rings) and the misfit arrows measured -> projected."""
+    if image is not None:
+        ax.imshow(image, cmap="gray", vmin=0, vmax=255, alpha=0.35)
+        h, w = np.asarray(image).shape[:2]
+    pad = 25
+    ax.plot(um, vm, "o", mfc="none", mec="k", ms=4, mew=0.8, label="measured corner")
+    ax.quiver(um, vm, arrow_scale * (pu - um), arrow_scale * (pv - vm), color=colour, angles="xy",
+              scale_units="xy", scale=1, width=0.008, headwidth=3, headlength=4, label="misfit, magnified")
+    ax.set_xlim(max(um.min() - pad, -0.5), min(um.max() + pad, w - 0.5) if image is not None else um.max() + pad)
+    ax.set_ylim(min(vm.max() + pad, h - 0.5) if image is not None else vm.max() + pad, max(vm.min() - pad, -0.5))
+    ax.set_aspect("equal")
+    ax.set_xlabel("u [px]", fontsize=9)
+    ax.set_ylabel("v [px]", fontsize=9)
+    ax.tick_params(labelsize=8)
+    rms = float(np.sqrt(np.mean((pu - um) ** 2 + (pv - vm) ** 2)))
+    ax.text(0.02, 0.98, f"{label}\nRMS {rms:.2f} px, max {np.hypot(pu - um, pv - vm).max():.2f} px"
+            f"\narrows x {arrow_scale:.0f}",
+            transform=ax.transAxes, va="top", ha="left", fontsize=10, color=colour,
+            bbox=dict(facecolor="white", alpha=0.85, edgecolor=colour))
+    return rms
+
+
 def plotBoardPixImages(u_meas, v_meas, X, Y, R_list, t_list, A, dist_k, images=None, titles=None,
-                       ncols: int = 3, arrow_scale: float = 40.0):
-    """Figure 2: measured corners vs the model's projection without k (pinhole, eq. 1) and with k
-    (eq. 11-12), one panel per board. The misfits are a pixel or less, invisible at image scale, so
-    they are also drawn as arrows from measured to projected, `arrow_scale` times longer."""
+                       given=None, arrow_scale: float | None = None):
+    """Figure 2: measured corners against the model's projection, one row per board: without k (the
+    pinhole, eq. 1), with the estimated k (eq. 11-12) and, with `given` = (A, k, R_list, t_list) of a
+    fit holding k at the handout's value, with that k (part (vi)). The misfits are a pixel or less,
+    so they are drawn as arrows from measured to projected, magnified (`arrow_scale`, by default per
+    column so that its longest arrow is 80% of the corner spacing: arrows do not reach each other)."""
     n = len(u_meas)
-    nrows = int(np.ceil(n / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.6 * nrows), squeeze=False)
-    for ax in axes.ravel()[n:]:
-        ax.axis("off")
+    cases = [("no k (pinhole)", "tab:blue"), (f"estimated k = [{dist_k[0]:.3f}, {dist_k[1]:.3f}]", "tab:red")]
+    if given is not None:
+        cases.append((f"handout's k = [{given[1][0]:.2f}, {given[1][1]:.2f}]", "tab:purple"))
+    proj = []
     for i in range(n):
-        ax = axes.ravel()[i]
-        if images is not None:
-            ax.imshow(images[i], cmap="gray", vmin=0, vmax=255, alpha=0.4)
-        u0, v0 = transformWorld2PixImageUndist(X, Y, 0.0, R_list[i], t_list[i], A)
-        ud, vd = transformWorld2PixImageDist(X, Y, 0.0, R_list[i], t_list[i], A, dist_k)
+        row = [transformWorld2PixImageUndist(X, Y, 0.0, R_list[i], t_list[i], A),
+               transformWorld2PixImageDist(X, Y, 0.0, R_list[i], t_list[i], A, dist_k)]
+        if given is not None:
+            Ag, kg, Rg, tg = given
+            row.append(transformWorld2PixImageDist(X, Y, 0.0, Rg[i], tg[i], Ag, kg))
+        proj.append(row)
+    spacing = min(np.median(np.hypot(np.diff(np.asarray(u)), np.diff(np.asarray(v))))
+                  for u, v in zip(u_meas, v_meas, strict=True))
+    scales = []
+    for j in range(len(cases)):  # per column: the longest arrow 80% of the corner spacing
+        worst = max(np.hypot(row[j][0] - np.asarray(u), row[j][1] - np.asarray(v)).max()
+                    for row, u, v in zip(proj, u_meas, v_meas, strict=True))
+        scales.append(arrow_scale or max(1.0, float(np.floor(0.8 * spacing / max(worst, 1e-9)))))
+    fig, axes = plt.subplots(n, len(cases), figsize=(5.6 * len(cases), 4.6 * n), squeeze=False)
+    for i in range(n):
         um, vm = np.asarray(u_meas[i]), np.asarray(v_meas[i])
-        ax.plot(um, vm, "o", mfc="none", mec="k", ms=4, label="measured")
-        ax.plot(u0, v0, "x", color="tab:blue", ms=3, label="projected, no k")
-        ax.plot(ud, vd, "+", color="tab:red", ms=5, label="projected, with k")
-        for (pu, pv, colour) in ((u0, v0, "tab:blue"), (ud, vd, "tab:red")):
-            ax.quiver(um, vm, arrow_scale * (pu - um), arrow_scale * (pv - vm), color=colour, angles="xy",
-                      scale_units="xy", scale=1, width=0.004)
-        err = np.sqrt(np.mean((ud - um) ** 2 + (vd - vm) ** 2))
-        err0 = np.sqrt(np.mean((u0 - um) ** 2 + (v0 - vm) ** 2))
-        name = titles[i] if titles else f"view {i}"
-        ax.set_title(f"{name}: RMS {err0:.2f} px no k, {err:.2f} px with k", fontsize=8)
-        if images is not None:
-            h, w = np.asarray(images[i]).shape[:2]
-            ax.set_xlim(-0.5, w - 0.5)
-            ax.set_ylim(h - 0.5, -0.5)
-        else:
-            ax.invert_yaxis()
-        ax.set_aspect("equal")
-    axes.ravel()[0].legend(loc="lower left", fontsize=7, framealpha=0.8)
-    fig.suptitle(f"Figure 2: measured vs projected corners (arrows: misfit x {arrow_scale:g})")
+        for j, ((label, colour), (pu, pv)) in enumerate(zip(cases, proj[i], strict=True)):
+            _residual_panel(axes[i, j], um, vm, pu, pv, None if images is None else images[i], scales[j],
+                            colour, label)
+        axes[i, 0].set_title(titles[i] if titles else f"view {i}", fontsize=11, loc="left", fontweight="bold")
+    axes[0, -1].legend(loc="lower right", fontsize=8, framealpha=0.9)
+    fig.suptitle("Figure 2: measured corners and their misfit to the projection (arrows: measured -> projected,\n"
+                 "magnified as each panel says, the same down a column)", fontsize=12)
     fig.tight_layout()
     return fig
 
 
-def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, labels=None,
-                       true_poses=None, ax=None):
-    """Figure 3: every board in the camera frame (x right, y down, z forward), camera at the origin.
+def _pose_errors(R, t, R_true, t_true):
+    """(translation error in mm, rotation error in degrees) of a board pose."""
+    cos = np.clip((np.trace(np.asarray(R).T @ np.asarray(R_true)) - 1) / 2, -1, 1)
+    return 1e3 * float(np.linalg.norm(np.ravel(t) - np.ravel(t_true))), float(np.degrees(np.arccos(cos)))
 
-    `true_poses`, a list of (R, t), draws the ground-truth boards as dashed outlines.
-    """
+
+def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, labels=None,
+                       true_poses=None, ncols: int = 7, hfov: float | None = None):
+    """Figure 3: where the calibration puts every board relative to the camera, as small multiples:
+    one panel per board, seen from above (x right, z forward, camera at the origin), the estimated
+    board filled, the ground truth (`true_poses`, a list of (R, t)) dashed, the board's first row
+    (+X) marked, and the pose error in each title. A first panel shows every board at once, each
+    by its number at its centre. `hfov` (rad) draws the camera's field of view."""
     X, Y = genCornerCoordinates(n_cols, n_rows, square)
     outline = np.array([[X.min(), Y.min(), 0], [X.max(), Y.min(), 0], [X.max(), Y.max(), 0],
                         [X.min(), Y.max(), 0], [X.min(), Y.min(), 0]])
-    if ax is None:
-        fig = plt.figure(figsize=(7, 6))
-        ax = fig.add_subplot(projection="3d")
-    colours = plt.cm.viridis(np.linspace(0, 1, len(R_list)))
+    n = len(R_list)
+    labels = list(labels) if labels is not None else list(range(1, n + 1))
+    boards = [outline @ np.asarray(R).T + np.ravel(t) for R, t in zip(R_list, t_list, strict=True)]
+    truths = [outline @ np.asarray(R).T + np.ravel(t) for R, t in true_poses] if true_poses is not None else None
+    allp = np.vstack(boards + (truths or []))
+    xlim = (min(allp[:, 0].min(), 0) - 0.03, allp[:, 0].max() + 0.03)
+    zlim = (0, allp[:, 2].max() + 0.03)
+    nrows = int(np.ceil((n + 1) / ncols))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.1 * ncols, 2.9 * nrows), squeeze=False,
+                             sharex=True, sharey=True)
+    for ax in axes.ravel()[n + 1:]:
+        ax.axis("off")
 
-    def to_plot(P):  # camera (x, y, z) -> plot axes (x, z, -y) so that "up" is up
-        return P[:, 0], P[:, 2], -P[:, 1]
+    def camera(ax):
+        ax.plot(0, 0, "^", color="tab:red", ms=7)
+        if hfov is not None:
+            z = zlim[1]
+            ax.plot([-z * np.tan(hfov / 2), 0, z * np.tan(hfov / 2)], [z, 0, z], ":", color="tab:red", lw=0.8)
 
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    ax0 = axes.ravel()[0]
+    camera(ax0)
+    for P in boards:
+        ax0.fill(P[:4, 0], P[:4, 2], color="tab:blue", alpha=0.12, lw=0)
+        ax0.plot(P[:, 0], P[:, 2], "-", color="tab:blue", lw=0.6)
+    ax0.set_title(f"all {n} boards", fontsize=9)
+    for i, (P, lab) in enumerate(zip(boards, labels, strict=True)):
+        ax = axes.ravel()[i + 1]
+        camera(ax)
+        ax.fill(P[:4, 0], P[:4, 2], color="tab:blue", alpha=0.35, lw=0)
+        ax.plot(P[:, 0], P[:, 2], "-", color="tab:blue", lw=1.5)
+        ax.plot(P[:2, 0], P[:2, 2], "-", color="tab:orange", lw=2.5)  # the first row, +X
+        title = f"board {lab}"
+        if truths is not None:
+            ax.plot(truths[i][:, 0], truths[i][:, 2], "--", color="k", lw=1.0)
+            dt, dR = _pose_errors(R_list[i], t_list[i], *true_poses[i])
+            title += f": {dt:.1f} mm, {dR:.2f}°"
+        ax.set_title(title, fontsize=9)
+    for ax in axes.ravel()[: n + 1]:
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*zlim)
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=7)
+    for i, ax in enumerate(axes.ravel()[: n + 1]):
+        if i + ncols > n:  # nothing below it: label its x axis
+            ax.xaxis.set_tick_params(labelbottom=True)
+            ax.set_xlabel("x [m] (right)", fontsize=8)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("z [m] (forward)", fontsize=8)
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
-    for i, (R, t) in enumerate(zip(R_list, t_list, strict=True)):
-        P = outline @ np.asarray(R).T + np.ravel(t)
-        ax.add_collection3d(Poly3DCollection([np.column_stack(to_plot(P[:4]))], facecolor=colours[i],
-                                             edgecolor=colours[i], alpha=0.25))
-        ax.plot(*to_plot(P), color=colours[i], lw=1.2)
-        ax.plot(*to_plot(P[:1]), "o", color=colours[i], ms=3)
-        if labels is not None:
-            ax.text(*[c[0] for c in to_plot(P[2:3])], str(labels[i]), fontsize=7)
-        if true_poses is not None:
-            Rt, tt = true_poses[i]
-            Pt = outline @ np.asarray(Rt).T + np.ravel(tt)
-            ax.plot(*to_plot(Pt), "--", color="k", lw=0.7)
-    # the camera: a small frustum
-    s = 0.05
-    tips = np.array([[-s, -0.75 * s, s], [s, -0.75 * s, s], [s, 0.75 * s, s], [-s, 0.75 * s, s]])
-    for tip in tips:
-        ax.plot(*to_plot(np.array([[0, 0, 0], tip])), color="tab:red", lw=1)
-    ax.plot(*to_plot(np.vstack([tips, tips[:1]])), color="tab:red", lw=1)
-    ax.set_xlabel("x [m] (right)")
-    ax.set_ylabel("z [m] (forward)")
-    ax.set_zlabel("-y [m] (up)")
-    ax.set_title("Figure 3: board locations relative to the camera" +
-                 (" (dashed: ground truth)" if true_poses is not None else ""))
-    ax.set_box_aspect((1, 1.3, 0.8))
-    ax.view_init(elev=18, azim=-62)
-    return ax.figure
+    camera_label = "camera" + (", field of view dotted" if hfov else "")
+    handles = [Patch(facecolor="tab:blue", alpha=0.5, edgecolor="tab:blue", label="estimated board (seen from above)"),
+               Line2D([], [], color="tab:orange", lw=2.5, label="its first row of corners (+X)"),
+               Line2D([], [], marker="^", ls="none", color="tab:red", label=camera_label)]
+    if truths is not None:
+        handles.insert(1, Line2D([], [], ls="--", color="k", label="ground truth"))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9, frameon=False)
+    fig.suptitle("Figure 3: board locations relative to the camera, seen from above"
+                 + ("; in each title the board's position and rotation error against the ground truth"
+                    if truths is not None else ""), fontsize=11)
+    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
+    return fig
 
 
 def outer_corner_lines(corners, n_cols: int, n_rows: int):
@@ -138,7 +195,8 @@ def outer_corner_lines(corners, n_cols: int, n_rows: int):
 
 
 def plot_undistortion_triples(triples, titles=None, corners=None, A=None, dist_k=None, n_cols: int = 7,
-                            n_rows: int = 9, A_new=None, exaggerate: float = 20.0):
+                              n_rows: int = 9, A_new=None, exaggerate: float = 20.0,
+                              figure_title: str = "Figure 4: undistortion"):
     """Figure 4: per image, original / undistorted with A only (k = 0) / undistorted with A and k.
 
     With `corners` (per image, the corners detected in the original, (n_rows * n_cols, 2)) and the
@@ -179,7 +237,7 @@ def plot_undistortion_triples(triples, titles=None, corners=None, A=None, dist_k
             ax.set_title(name + head, fontsize=9)
             ax.set_xticks([])
             ax.set_yticks([])
-    title = "Figure 4: undistortion"
+    title = figure_title
     if corners is not None:
         title += (f" (orange: straight lines fitted to the outer corner rows and columns; cyan: the corners, "
                   f"their distance from the line x {exaggerate:g})")
@@ -188,16 +246,36 @@ def plot_undistortion_triples(triples, titles=None, corners=None, A=None, dist_k
     return fig
 
 
-def plot_per_image_rms(per_image_rms, names, outliers=(), ax=None):
-    """Bar chart of the refined reprojection RMS per view; flagged outliers in red."""
+def plot_per_image_rms(per_image_rms, names, outliers=(), ax=None, title=None, n_worst: int = 0):
+    """Bar chart of the refined reprojection RMS per view, with the median as a dashed line; flagged
+    outliers (left out) in red, and the `n_worst` largest of the views used in orange with their
+    names and RMS written on top."""
     if ax is None:
-        _, ax = plt.subplots(figsize=(10, 2.6))
+        _, ax = plt.subplots(figsize=(10, 2.8))
+    rms = np.asarray(per_image_rms, float)
     bad = {o["index"] for o in outliers}
-    colours = ["tab:red" if i in bad else "tab:blue" for i in range(len(per_image_rms))]
-    ax.bar(range(len(per_image_rms)), per_image_rms, color=colours)
+    used = [i for i in range(len(rms)) if i not in bad]
+    worst = sorted(used, key=lambda i: -rms[i])[:n_worst]
+    colours = ["tab:red" if i in bad else "tab:orange" if i in worst else "tab:blue" for i in range(len(rms))]
+    ax.bar(range(len(rms)), rms, color=colours)
+    median = float(np.median(rms[used]))
+    ax.axhline(median, ls="--", color="k", lw=1, label=f"median {median:.2f} px")
+    for i in worst:
+        ax.annotate(f"{names[i]}\n{rms[i]:.2f} px", (i, rms[i]), xytext=(0, 3), textcoords="offset points",
+                    ha="center", va="bottom", fontsize=8, color="tab:orange")
+    if worst:  # room for the names above the bars
+        ax.set_ylim(0, rms.max() * 1.3)
     ax.set_xticks(range(len(names)))
     ax.set_xticklabels(names, rotation=60, fontsize=7)
     ax.set_ylabel("RMS [px]")
-    ax.set_title("reprojection RMS per view (red: flagged outlier, left out)")
+    from matplotlib.patches import Patch
+
+    handles = [ax.get_legend_handles_labels()[0][0], Patch(color="tab:blue", label="view used")]
+    if worst:
+        handles.append(Patch(color="tab:orange", label=f"the {len(worst)} worst views used"))
+    if bad:
+        handles.append(Patch(color="tab:red", label="flagged outlier, left out"))
+    ax.legend(handles=handles, fontsize=8, loc="upper left", ncol=len(handles))
+    ax.set_title(title or "reprojection RMS per view")
     ax.figure.tight_layout()
     return ax.figure
