@@ -33,17 +33,18 @@ def draw_world(ax, sim, title: str | None = None, goal=None):
     ax.set_ylabel("y (m)")
     ax.grid(alpha=0.3)
     if goal is not None:
-        draw_pose(ax, goal, colour="tab:green", label="goal")
+        draw_pose(ax, goal, colour="tab:green", label="goal (arrow: its heading)")
     if title:
         ax.set_title(title)
     return ax
 
 
-def draw_pose(ax, pose, colour="tab:green", label=None, size=0.3):
+def draw_pose(ax, pose, colour="tab:green", label=None, size=0.3, marker="o"):
+    """A pose: a dot at the position and an arrow along the heading; `label` names both in a legend."""
     x, y, th = pose
     ax.annotate("", (x + size * np.cos(th), y + size * np.sin(th)), (x, y),
                 arrowprops={"arrowstyle": "->", "color": colour, "lw": 2})
-    ax.plot(x, y, "o", color=colour, ms=6, label=label)
+    ax.plot(x, y, marker, color=colour, ms=6, label=label)
 
 
 def draw_robot(ax, pose, colour="tab:blue", label="robot"):
@@ -62,17 +63,26 @@ def draw_scan(ax, pose, ranges, angles, lidar_offset=-0.032, **kw):
     ok = np.isfinite(ranges)
     ox, oy = x + lidar_offset * np.cos(th), y + lidar_offset * np.sin(th)
     a = th + np.asarray(angles)[ok]
-    kw = {"s": 4, "c": "tab:red", "label": "/scan"} | kw
+    kw = {"s": 4, "c": "tab:cyan", "label": "/scan returns"} | kw  # not red: the stop sign is red
     return ax.scatter(ox + ranges[ok] * np.cos(a), oy + ranges[ok] * np.sin(a), **kw)
 
 
-def plot_trajectory(ax, trajectory: dict, odometry: bool = True):
+def plot_trajectory(ax, trajectory: dict, odometry: bool = True, start: bool = True):
+    """The ground-truth path (and the /odom estimate), the start pose marked; the legend goes beside
+    the map, off the walls."""
     pose = trajectory["pose"]
-    ax.plot(pose[:, 0], pose[:, 1], "-", color="tab:blue", lw=2, label="ground truth")
+    ax.plot(pose[:, 0], pose[:, 1], "-", color="tab:blue", lw=2, label="ground truth path")
     if odometry:
         odom = trajectory["odom"]
-        ax.plot(odom[:, 0], odom[:, 1], "--", color="tab:orange", lw=1.5, label="/odom")
-    ax.legend(loc="best", fontsize=8)
+        ax.plot(odom[:, 0], odom[:, 1], "--", color="tab:orange", lw=1.5, label="/odom estimate")
+    if start and len(pose):
+        draw_pose(ax, pose[0], colour="k", label="start pose (arrow: heading)", size=0.25, marker="s")
+    outside_legend(ax)
+
+
+def outside_legend(ax, fontsize: int = 8):
+    """The axes' legend beside it, on the right, so that it covers no wall."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=fontsize, borderaxespad=0.0)
 
 
 def plot_velocity_profile(axes, trajectory: dict, limits=(0.2, 1.0)):
@@ -89,13 +99,33 @@ def plot_velocity_profile(axes, trajectory: dict, limits=(0.2, 1.0)):
     axes[-1].set_xlabel("sim time (s)")
 
 
-def show_frames(frames, times, n: int = 6, title: str = "/camera/image_raw"):
-    """A row of n camera frames evenly spread over the run."""
-    idx = np.linspace(0, len(frames) - 1, n).round().astype(int)
+def red_pixels(frame) -> int:
+    """Pixels with R > G + B (the course's stop-sign colour test)."""
+    f = np.asarray(frame).astype(int)
+    return int((f[..., 0] > f[..., 1] + f[..., 2]).sum())
+
+
+def show_frames(frames, times, n: int = 6, title: str = "/camera/image_raw", where: str = "even",
+                min_gap: float = 1.0):
+    """A row of n camera frames: evenly spread over the run (`where="even"`), or where the stop sign
+    is largest (`where="sign"`: the frames with the most red pixels, at least `min_gap` seconds apart,
+    in time order); each title gives the time and the sign's size in pixels."""
+    if where == "sign":
+        order = np.argsort([-red_pixels(f) for f in frames], kind="stable")
+        chosen = []
+        for i in order:
+            if all(abs(times[i] - times[j]) >= min_gap for j in chosen):
+                chosen.append(int(i))
+            if len(chosen) == n:
+                break
+        idx = np.array(sorted(chosen))
+    else:
+        idx = np.linspace(0, len(frames) - 1, n).round().astype(int)
+    n = len(idx)
     fig, axes = plt.subplots(1, n, figsize=(2.2 * n, 2.5))
     for ax, i in zip(np.atleast_1d(axes), idx, strict=True):
         ax.imshow(frames[i])
-        ax.set_title(f"t = {times[i]:.1f} s", fontsize=9)
+        ax.set_title(f"t = {times[i]:.1f} s, sign {red_pixels(frames[i])} px", fontsize=9)
         ax.axis("off")
     fig.suptitle(title)
     fig.tight_layout()
@@ -132,6 +162,9 @@ class NavGoalTool:
 
     def click(self, x: float, y: float, theta: float = 0.0):
         self.goals.append((float(x), float(y), float(theta)))
-        draw_pose(self.ax, (x, y, theta), colour="tab:purple")
+        first = not self.goals[:-1]
+        draw_pose(self.ax, (x, y, theta), colour="tab:purple", label="clicked goal (arrow: heading)" if first else None)
+        if first:
+            outside_legend(self.ax)
         self.ax.figure.canvas.draw_idle()
         self.send(float(x), float(y), float(theta))
