@@ -3,7 +3,9 @@
     python -m hw2lib.build [--out build] [--only P2]
 
 Each notebook records its key figures with `hw2lib.report.key_figures`; they are collected into
-build/summary.json and printed as one table.
+build/summary.json and printed as one table. The HTML pages typeset their equations with a MathJax
+copied into build/mathjax/ from the pinned `jupyter-server-mathjax` package, so they show equations
+without a network.
 """
 
 import argparse
@@ -18,7 +20,24 @@ from hw2lib.paths import REPO_ROOT
 NOTEBOOK_DIR = REPO_ROOT / "notebooks"
 
 
-def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800) -> dict:
+MATHJAX_CONFIG = "TeX-AMS-MML_HTMLorMML-full,Safe"
+
+
+def bundle_mathjax(out_dir: Path) -> str:
+    """Copy MathJax (2.7, from the jupyter-server-mathjax package) into out_dir/mathjax once; returns
+    the URL the HTML pages load it from, relative to out_dir."""
+    import shutil
+
+    import jupyter_server_mathjax
+
+    source = Path(jupyter_server_mathjax.__file__).parent / "static"
+    target = out_dir / "mathjax"
+    if not (target / "MathJax.js").exists():
+        shutil.copytree(source, target, dirs_exist_ok=True)
+    return f"mathjax/MathJax.js?config={MATHJAX_CONFIG}"
+
+
+def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800, mathjax_url: str | None = None) -> dict:
     import nbformat
     from nbclient import NotebookClient
     from nbconvert import HTMLExporter
@@ -37,7 +56,9 @@ def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800) -> dict:
             error = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
     seconds = time.perf_counter() - start
     nbformat.write(nb, out_dir / path.name)
-    html, _ = HTMLExporter(embed_images=True).from_notebook_node(nb)
+    exporter = HTMLExporter(embed_images=True)
+    exporter.mathjax_url = mathjax_url or bundle_mathjax(out_dir)
+    html, _ = exporter.from_notebook_node(nb)
     (out_dir / path.with_suffix(".html").name).write_text(html)
     return {"notebook": path.name, "seconds": round(seconds, 1), "ok": error is None, "error": error}
 
@@ -74,9 +95,10 @@ def main(argv=None) -> int:
     if args.only:
         notebooks = [nb for nb in notebooks if nb.name.split("_")[0] in args.only]
     runs = []
+    mathjax_url = bundle_mathjax(out_dir)
     for nb in notebooks:
         print(f"running {nb.name} ...", flush=True)
-        runs.append(execute_notebook(nb, out_dir))
+        runs.append(execute_notebook(nb, out_dir, mathjax_url=mathjax_url))
 
     figures = {p.stem: json.loads(p.read_text()) for p in sorted(summary_dir.glob("*.json"))}
     (out_dir / "summary.json").write_text(json.dumps({"notebooks": runs, "figures": figures}, indent=2))

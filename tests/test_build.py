@@ -28,7 +28,11 @@ def test_build_executes_writes_html_and_collects_figures(tmp_path, capsys):
     runs = {r["notebook"]: r for r in summary["notebooks"]}
     assert runs["P9_demo.ipynb"]["ok"] and not runs["P8_broken.ipynb"]["ok"]
     assert "ValueError" in runs["P8_broken.ipynb"]["error"]
-    assert (out / "P9_demo.html").read_text().count("<html") == 1
+    html = (out / "P9_demo.html").read_text()
+    assert html.count("<html") == 1
+    # equations without a network: the page loads the MathJax copied beside it, no CDN
+    assert 'src="mathjax/MathJax.js?config=' in html and "libs/mathjax" not in html
+    assert (out / "mathjax" / "MathJax.js").is_file() and (out / "mathjax" / "jax" / "output" / "HTML-CSS").is_dir()
     executed = nbformat.read(out / "P9_demo.ipynb", as_version=4)
     assert executed.cells[0].outputs, "executed notebook keeps its outputs"
     printed = capsys.readouterr().out
