@@ -10,11 +10,11 @@ from hw2lib.viz import draw_room
 
 
 def params_text(params) -> str:
-    text = (f"threshold {params['LINE_POINT_DIST_THRESHOLD']:.3g} m, min points "
-            f"{params['MIN_POINTS_PER_SEGMENT']}, min length {params['MIN_SEG_LENGTH']:.3g} m, "
-            f"max p2p {params['MAX_P2P_DIST']:.3g} m")
-    if params.get("MAX_GAP_BEAMS") is not None:
-        text += f", gap test {params['MAX_GAP_BEAMS']:.3g} beams"
+    """The parameters of a panel, on two lines."""
+    text = (f"threshold {params['LINE_POINT_DIST_THRESHOLD']:.3g} m, min points {params['MIN_POINTS_PER_SEGMENT']}, "
+            f"min length {params['MIN_SEG_LENGTH']:.3g} m\nmax p2p {params['MAX_P2P_DIST']:.3g} m")
+    text += (f", gap test {params['MAX_GAP_BEAMS']:.3g} beams" if params.get("MAX_GAP_BEAMS") is not None
+             else ", no gap test")
     if params.get("ADAPTIVE_LAMBDA") is not None:
         text += f", adaptive lambda {math.degrees(params['ADAPTIVE_LAMBDA']):.0f} deg"
     return text
@@ -44,17 +44,19 @@ def draw_scan_lines(ax, lines, params, quality=None, title=None):
     if quality is not None:
         heading += (f"\non boundary {quality.on_boundary:.0%}, coverage {quality.coverage:.1%}, "
                     f"bridging {quality.n_bridging}")
-    ax.set_title(heading, fontsize=9)
-    ax.text(0.5, -0.13, params_text(params), transform=ax.transAxes, ha="center", va="top", fontsize=7)
+    ax.set_title(heading, fontsize=10)
+    ax.text(0.5, -0.11, params_text(params), transform=ax.transAxes, ha="center", va="top", fontsize=9)
     ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
 
 
 def plot_scan_lines(extracted, params, qualities=None, out=None, titles=None):
-    """Side-by-side panels, one per scan (the handout's Problem 2 figures). Saves to `out` if given."""
+    """Side-by-side panels, one per scan (the handout's Problem 2 figures); `params` one dict or one
+    per panel. Saves to `out` if given."""
     n = len(extracted)
-    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 5.6), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(5.4 * n, 6.0), squeeze=False)
+    per_panel = params if isinstance(params, (list, tuple)) else [params] * n
     for i, (ax, lines) in enumerate(zip(axes[0], extracted, strict=True)):
-        draw_scan_lines(ax, lines, params, None if qualities is None else qualities[i],
+        draw_scan_lines(ax, lines, per_panel[i], None if qualities is None else qualities[i],
                         None if titles is None else titles[i])
     fig.tight_layout()
     if out is not None:
@@ -90,7 +92,7 @@ def draw_real_scan_lines(ax, lines, params, quality=None, title=None):
         ax.set_ylim(min(lo[1], lines.y_r) - pad, max(hi[1], lines.y_r) + pad)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.text(0.5, -0.2, params_text(params), transform=ax.transAxes, ha="center", va="top", fontsize=7)
+    ax.text(0.5, -0.17, params_text(params), transform=ax.transAxes, ha="center", va="top", fontsize=8)
     ax.legend(loc="best", fontsize=7, framealpha=0.9)
 
 
