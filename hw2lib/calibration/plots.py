@@ -112,6 +112,27 @@ def _pose_errors(R, t, R_true, t_true):
     return 1e3 * float(np.linalg.norm(np.ravel(t) - np.ravel(t_true))), float(np.degrees(np.arccos(cos)))
 
 
+def _board_locations_legend(fig, with_truth: bool, hfov) -> None:
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    camera_label = "camera" + (", field of view dotted" if hfov else "")
+    handles = [Patch(facecolor="tab:blue", alpha=0.5, edgecolor="tab:blue", label="estimated board (seen from above)"),
+               Line2D([], [], color="tab:orange", lw=2.5, label="its first row of corners (+X)"),
+               Line2D([], [], marker="^", ls="none", color="tab:red", label=camera_label)]
+    if with_truth:
+        handles.insert(1, Line2D([], [], ls="--", color="k", label="ground truth"))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9, frameon=False)
+
+
+def _camera_in_plan(ax, hfov, z_far) -> None:
+    """The camera at the origin of a plan view, with its horizontal field of view dotted."""
+    ax.plot(0, 0, "^", color="tab:red", ms=7)
+    if hfov is not None:
+        ax.plot([-z_far * np.tan(hfov / 2), 0, z_far * np.tan(hfov / 2)], [z_far, 0, z_far], ":", color="tab:red",
+                lw=0.8)
+
+
 def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, labels=None,
                        true_poses=None, ncols: int = 7, hfov: float | None = None):
     """Figure 3: where the calibration puts every board relative to the camera, as small multiples:
@@ -135,21 +156,15 @@ def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, 
     for ax in axes.ravel()[n + 1:]:
         ax.axis("off")
 
-    def camera(ax):
-        ax.plot(0, 0, "^", color="tab:red", ms=7)
-        if hfov is not None:
-            z = zlim[1]
-            ax.plot([-z * np.tan(hfov / 2), 0, z * np.tan(hfov / 2)], [z, 0, z], ":", color="tab:red", lw=0.8)
-
     ax0 = axes.ravel()[0]
-    camera(ax0)
+    _camera_in_plan(ax0, hfov, zlim[1])
     for P in boards:
         ax0.fill(P[:4, 0], P[:4, 2], color="tab:blue", alpha=0.12, lw=0)
         ax0.plot(P[:, 0], P[:, 2], "-", color="tab:blue", lw=0.6)
     ax0.set_title(f"all {n} boards", fontsize=9)
     for i, (P, lab) in enumerate(zip(boards, labels, strict=True)):
         ax = axes.ravel()[i + 1]
-        camera(ax)
+        _camera_in_plan(ax, hfov, zlim[1])
         ax.fill(P[:4, 0], P[:4, 2], color="tab:blue", alpha=0.35, lw=0)
         ax.plot(P[:, 0], P[:, 2], "-", color="tab:blue", lw=1.5)
         ax.plot(P[:2, 0], P[:2, 2], "-", color="tab:orange", lw=2.5)  # the first row, +X
@@ -170,16 +185,7 @@ def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, 
             ax.set_xlabel("x [m] (right)", fontsize=8)
     for ax in axes[:, 0]:
         ax.set_ylabel("z [m] (forward)", fontsize=8)
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
-    camera_label = "camera" + (", field of view dotted" if hfov else "")
-    handles = [Patch(facecolor="tab:blue", alpha=0.5, edgecolor="tab:blue", label="estimated board (seen from above)"),
-               Line2D([], [], color="tab:orange", lw=2.5, label="its first row of corners (+X)"),
-               Line2D([], [], marker="^", ls="none", color="tab:red", label=camera_label)]
-    if truths is not None:
-        handles.insert(1, Line2D([], [], ls="--", color="k", label="ground truth"))
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9, frameon=False)
+    _board_locations_legend(fig, truths is not None, hfov)
     fig.suptitle("Figure 3: board locations relative to the camera, seen from above"
                  + ("; in each title the board's position and rotation error against the ground truth"
                     if truths is not None else ""), fontsize=11)
