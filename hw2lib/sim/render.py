@@ -280,6 +280,8 @@ class RayCastCamera:
         self._light_diffuse = model.light_diffuse[:, 0].astype(np.float32)
         self._threads = 2 if (os.cpu_count() or 1) > 1 else 1
         self._pool = None
+        self._visible = np.flatnonzero(visible_groups[np.clip(model.geom_group, 0, 5)] > 0)
+        self._last_state, self._last_image = None, None
 
     def _textured_geoms(self, texture_maps):
         """geom id -> (texture image, local xyz -> uv, the box face axis or None, whether uv needs x, y only)."""
@@ -411,7 +413,26 @@ class RayCastCamera:
         the mean colour of those rays' pixels (bilinear upsampling within a face: tiled floor and wall
         textures at half the resolution), except on geoms with a detailed texture (`texture_maps`,
         such as a sign's lettering), which are shaded per pixel from the interpolated hit; every other
-        pixel is shaded from its own ray."""
+        pixel is shaded from its own ray. When neither the camera nor any visible geom nor a light has
+        moved since the last frame (a parked robot), the last image is returned without casting."""
+        state = self._scene_state(data)
+        if self._last_state is not None and np.abs(state - self._last_state).max() < self.STILL:
+            self.n_rays = 0  # nothing visible moved: the last image again
+            return self._last_image.copy()
+        image = self._render(data)
+        self._last_state, self._last_image = state, image
+        return image.copy()
+
+    STILL = 1e-7  # m (and rad): camera and visible geoms that moved less than this are still
+
+    def _scene_state(self, data) -> np.ndarray:
+        """Everything the image depends on that can change: the camera pose, the visible geoms' poses
+        and the lights' directions."""
+        v = self._visible
+        return np.concatenate([data.cam_xpos[self.camera_id], data.cam_xmat[self.camera_id],
+                               data.geom_xpos[v].ravel(), data.geom_xmat[v].ravel(), data.light_xdir.ravel()])
+
+    def _render(self, data):
         # Copies: numpy's matmul on views of MuJoCo's buffers takes a slow path (~100x slower).
         R_T = np.ascontiguousarray(data.cam_xmat[self.camera_id].reshape(3, 3).T)
         origin = data.cam_xpos[self.camera_id].copy()

@@ -35,3 +35,21 @@ def test_two_by_two_rays_give_the_image_of_a_ray_per_pixel(pose):
 def test_bad_ray_stride_is_a_clear_error():
     with pytest.raises(ValueError, match="ray_stride 3"):
         Camera(signs_world().model(), backend="raycast", ray_stride=3)
+
+
+def test_a_still_scene_reuses_the_last_image_and_a_move_renders_anew():
+    world = signs_world()
+    sim = TurtleBotSim(world)
+    sim.reset((0.15, -1.0, -np.pi / 2))
+    cam = Camera(sim.model, backend="raycast", texture_maps=world.texture_maps)
+    first = cam.render(sim.data)
+    again = cam.render(sim.data)
+    assert cam._impl.n_rays == 0 and np.array_equal(first, again), "a still scene should reuse the last image"
+    sim.reset((0.15, -1.0, -np.pi / 2 + 0.05))
+    turned = cam.render(sim.data)
+    assert cam._impl.n_rays > 0 and not np.array_equal(turned, first), "a turned camera must render anew"
+    fresh = Camera(sim.model, backend="raycast", texture_maps=world.texture_maps)
+    assert np.array_equal(fresh.render(sim.data), turned)
+    for c in (cam, fresh):
+        c.close()
+    sim.close()
