@@ -15,7 +15,7 @@ COMMANDS = {
     "data": "hw2lib.cli.data",
     "calibrate": "hw2lib.cli.calibrate",
     "lines": "hw2lib.cli.lines",
-    "svm": "hw2lib.cli.later",
+    "svm": "hw2lib.cli.svm",
     "retrain": "hw2lib.cli.later",
     "classify": "hw2lib.cli.later",
     "detect": "hw2lib.cli.later",

@@ -3,7 +3,6 @@
 HELP = "not yet built"
 
 PLANNED = {
-    "svm": "Problem 3 (HOG + linear SVM)",
     "retrain": "Problem 4 (transfer learning)",
     "classify": "Problem 4 (transfer learning)",
     "detect": "Problem 4 (sliding-window / convolutional detection, saliency)",

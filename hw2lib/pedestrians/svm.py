@@ -237,7 +237,7 @@ def _summary(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer) -> 
         if eval_accuracy is not None:
             writer.add_scalar("eval/accuracy", eval_accuracy, step)
             writer.add_histogram("svm/weights", model.W.detach().reshape(-1), step)
-            writer.add_scalar("svm/bias", float(model.b), step)
+            writer.add_scalar("svm/bias", float(model.b.detach()), step)
     return row
 
 

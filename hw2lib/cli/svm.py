@@ -1,0 +1,152 @@
+"""`hw2 svm --type toy|hog`: the soft-margin linear SVM of Problem 3 on the toy data or on HOG windows."""
+
+from pathlib import Path
+
+HELP = "train the soft-margin linear SVM of Problem 3 on the toy data or on HOG features of pedestrian windows"
+KEYS = ("train_pos", "train_neg", "eval_pos", "eval_neg", "test_pos", "test_neg")
+
+
+def add_arguments(parser):
+    parser.add_argument("--type", required=True, choices=["toy", "hog"],
+                        help="toy: 2-D points with a quadratic boundary; hog: HOG descriptors of pedestrian windows")
+    parser.add_argument("--feature", choices=["identity", "custom"], default="identity",
+                        help="toy features: x itself, or the custom features of part (iv)")
+    parser.add_argument("--hog", choices=["original", "dalal-triggs"], default="original",
+                        help="HOG variant: the original's 1152-d (1-cell blocks, L2) or Dalal-Triggs' 3780-d "
+                             "(2x2-cell blocks, L2-Hys)")
+    parser.add_argument("--data", type=Path, default=None, metavar="NPZ",
+                        help="pedestrian windows in the course's npz layout (train_pos, train_neg, eval_pos, ...); "
+                             "default: the rendered set data/generated/pedestrian_dataset.npz")
+    parser.add_argument("--test-data", type=Path, default=None, metavar="NPZ",
+                        help="test on this npz's test split instead of --data's (e.g. real windows)")
+    parser.add_argument("--logdir", type=Path, default=None, metavar="DIR",
+                        help="TensorBoard logs and checkpoints (default: data/generated/training_checkpoints/<type>/)")
+    parser.add_argument("--lr", type=float, default=None, help="learning rate (default: 0.1 toy, 0.05 hog)")
+    parser.add_argument("--lam", type=float, default=None, help="lambda of lambda ||W||^2 (default: 1e-4 toy, 1e-3 hog)")
+    parser.add_argument("--steps", type=int, default=10000, help="minibatch steps (batch 32)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the toy data, the initial W and the batches")
+    parser.add_argument("--plot", type=Path, default=None, metavar="OUT.png",
+                        help="toy: where to save the decision-boundary plot (default: data/generated/plots/svm_toy_<feature>.png)")
+
+
+def load_windows(path: Path, role: str) -> dict:
+    """The six arrays of a pedestrian npz, checked; a CommandError names what is wrong."""
+    import numpy as np
+
+    from hw2lib.cli import CommandError
+
+    if not path.exists():
+        raise CommandError(f"{role} {path}: no such file")
+    try:
+        with np.load(path) as npz:
+            missing = [k for k in KEYS if k not in npz.files]
+            if missing:
+                raise CommandError(f"{role} {path}: missing keys {', '.join(missing)} (need {', '.join(KEYS)})")
+            data = {k: npz[k] for k in KEYS}
+    except (OSError, ValueError) as err:
+        raise CommandError(f"{role} {path}: not a readable npz file ({err})") from None
+    for k, a in data.items():
+        if a.dtype != np.uint8 or a.ndim != 4 or a.shape[1:] != (128, 64, 3):
+            raise CommandError(f"{role} {path}: {k} is {a.dtype} {a.shape}, expected uint8 (N, 128, 64, 3)")
+        if len(a) == 0:
+            raise CommandError(f"{role} {path}: {k} is empty")
+    return data
+
+
+def run(args) -> dict:
+    from hw2lib.cli import CommandError
+
+    if args.steps < 1:
+        raise CommandError(f"--steps must be at least 1, got {args.steps}")
+    for name in ("lr", "lam"):
+        value = getattr(args, name)
+        if value is not None and not value >= 0:
+            raise CommandError(f"--{name} must be a non-negative number, got {value}")
+    try:
+        return _run(args)
+    except NotImplementedError as err:
+        raise CommandError(f"student part not written yet: {err}") from None
+
+
+def _run(args) -> dict:
+    import shutil
+    import time
+
+    import numpy as np
+    import torch
+
+    from hw2lib.cli import CommandError
+    from hw2lib.paths import GENERATED_DIR
+    from hw2lib.pedestrians import svm
+
+    torch.set_num_threads(1)  # minibatch SGD with batch 32 is fastest on one thread
+    default_logdir = svm.CHECKPOINTS_DIR / args.type
+    logdir = args.logdir or default_logdir
+    if args.type == "toy":
+        if args.data or args.test_data:
+            raise CommandError("--data and --test-data are for --type hog; the toy data is generated")
+        data = svm.toy_data(args.seed)
+        feature = svm.FEATURES[args.feature]
+        test_source = "toy"
+    else:
+        path = args.data or GENERATED_DIR / "pedestrian_dataset.npz"
+        if args.data is None and not path.exists():
+            raise CommandError(f"no rendered pedestrian set at {path}: run `hw2 data pedestrians` first "
+                               "(or pass --data NPZ)")
+        t0 = time.perf_counter()
+        data = svm.get_hog_data(load_windows(path, "--data"), args.hog, progress=True)
+        test_source = str(path)
+        if args.test_data:
+            test = svm.get_hog_data(load_windows(args.test_data, "--test-data"), args.hog, progress=True)
+            data["x_test"], data["y_test"] = test["x_test"], test["y_test"]
+            test_source = str(args.test_data)
+        hog_seconds = time.perf_counter() - t0
+        feature = svm.identity_features
+    base = svm.DEFAULTS[args.type]
+    params = svm.SVMParams(lr=base.lr if args.lr is None else args.lr, lam=base.lam if args.lam is None else args.lam,
+                           steps=args.steps, seed=args.seed)
+    if logdir == default_logdir:
+        shutil.rmtree(logdir, ignore_errors=True)  # as the original: training starts afresh
+    logdir.mkdir(parents=True, exist_ok=True)
+    x = {s: feature(data[f"x_{s}"]) for s in svm.SPLITS}
+    trained = svm.train(x["train"], data["y_train"], params, x["eval"], data["y_eval"], logdir=logdir,
+                        checkpoint_dir=logdir, progress=True)
+    pred = trained.predict(x["test"])
+    y_test = data["y_test"][:, 0]
+    result = {"type": args.type, "feature": args.feature if args.type == "toy" else f"hog:{args.hog}",
+              "train_accuracy": trained.evaluate(x["train"], data["y_train"]),
+              "eval_accuracy": trained.evaluate(x["eval"], data["y_eval"]),
+              "test_accuracy": float(np.mean(pred == y_test)),
+              "test_balanced_accuracy": svm.balanced_accuracy(y_test, pred),
+              "test_data": test_source, "lambda": params.lam, "lr": params.lr, "steps": params.steps,
+              "seconds": round(trained.seconds, 3), "margin": trained.margin,
+              "misclassified": np.flatnonzero(pred != y_test).tolist(), "logdir": str(logdir)}
+    if args.type == "toy":
+        from hw2lib.pedestrians.plots import plot_toy
+
+        out = args.plot or GENERATED_DIR / "plots" / f"svm_toy_{args.feature}.png"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        plot_toy(data, trained, feature, args.feature, out=out)
+        result["plot"] = str(out)
+    else:
+        out = logdir / "hog_misclass_idx.npy"
+        np.save(out, np.asarray(result["misclassified"], dtype=np.int64))
+        result["misclassified_file"] = str(out)
+        result["hog_seconds"] = round(hog_seconds, 3)
+        result["test_size"] = int(len(y_test))
+    return result
+
+
+def describe(result) -> str:
+    lines = [f"SVM on {result['type']} data with {result['feature']} features "
+             f"(lambda {result['lambda']:g}, lr {result['lr']:g}, {result['steps']} steps in {result['seconds']:.2f} s)",
+             f"accuracy: train {result['train_accuracy']:.2%}, eval {result['eval_accuracy']:.2%}, "
+             f"test {result['test_accuracy']:.2%} (balanced {result['test_balanced_accuracy']:.2%}) on "
+             f"{result['test_data']}",
+             f"margin 2/||W|| = {result['margin']:.4g}; {len(result['misclassified'])} test points misclassified",
+             f"TensorBoard: tensorboard --logdir {result['logdir']}"]
+    if "plot" in result:
+        lines.append(f"decision boundary plot: {result['plot']}")
+    if "misclassified_file" in result:
+        lines.append(f"misclassified test indices (positives first): {result['misclassified_file']}")
+    return "\n".join(lines)
