@@ -202,6 +202,20 @@ def train(x_train, y_train, params: SVMParams | None = None, x_eval=None, y_eval
 
         steps = tqdm(steps, desc="SVM", unit="step", mininterval=0.5, leave=False)
     history, t0 = {}, time.perf_counter()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # batches of 32: thread hand-offs cost more than they save (10x on a busy machine)
+    try:
+        _descend(model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir)
+    finally:
+        torch.set_num_threads(threads)
+    seconds = time.perf_counter() - t0
+    if writer:
+        writer.close()
+    return TrainedSVM(model, p, seconds, history, checkpoint_dir)
+
+
+def _descend(model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir):
+    """The SGD loop of `train`."""
     W, b = model.W, model.b
     for step in steps:
         xb, yb = x[idx[step - 1]], y[idx[step - 1]]
@@ -216,10 +230,6 @@ def train(x_train, y_train, params: SVMParams | None = None, x_eval=None, y_eval
         if checkpoint_dir and (step % p.checkpoint_every == 0 or step == p.steps):
             torch.save({"W": W.detach().clone(), "b": b.detach().clone(), "step": step, "params": vars(p)},
                        checkpoint_dir / ("model.pt" if step == p.steps else f"ckpt-{step}.pt"))
-    seconds = time.perf_counter() - t0
-    if writer:
-        writer.close()
-    return TrainedSVM(model, p, seconds, history, checkpoint_dir)
 
 
 def _summary(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer) -> tuple:
