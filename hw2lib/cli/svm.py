@@ -20,13 +20,16 @@ def add_arguments(parser):
     parser.add_argument("--test-data", type=Path, default=None, metavar="NPZ",
                         help="test on this npz's test split instead of --data's (e.g. real windows)")
     parser.add_argument("--logdir", type=Path, default=None, metavar="DIR",
-                        help="TensorBoard logs and checkpoints (default: data/generated/training_checkpoints/<type>/)")
+                        help="TensorBoard logs and checkpoints "
+                             "(default: data/generated/training_checkpoints/<type>/)")
     parser.add_argument("--lr", type=float, default=None, help="learning rate (default: 0.1 toy, 0.05 hog)")
-    parser.add_argument("--lam", type=float, default=None, help="lambda of lambda ||W||^2 (default: 1e-4 toy, 1e-3 hog)")
+    parser.add_argument("--lam", type=float, default=None,
+                        help="lambda of lambda ||W||^2 (default: 1e-4 toy, 1e-3 hog)")
     parser.add_argument("--steps", type=int, default=10000, help="minibatch steps (batch 32)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the toy data, the initial W and the batches")
     parser.add_argument("--plot", type=Path, default=None, metavar="OUT.png",
-                        help="toy: where to save the decision-boundary plot (default: data/generated/plots/svm_toy_<feature>.png)")
+                        help="toy: where to save the decision-boundary plot "
+                             "(default: data/generated/plots/svm_toy_<feature>.png)")
 
 
 def load_windows(path: Path, role: str) -> dict:
@@ -138,8 +141,8 @@ def _run(args) -> dict:
 
 
 def describe(result) -> str:
-    lines = [f"SVM on {result['type']} data with {result['feature']} features "
-             f"(lambda {result['lambda']:g}, lr {result['lr']:g}, {result['steps']} steps in {result['seconds']:.2f} s)",
+    lines = [f"SVM on {result['type']} data with {result['feature']} features (lambda {result['lambda']:g}, "
+             f"lr {result['lr']:g}, {result['steps']} steps in {result['seconds']:.2f} s)",
              f"accuracy: train {result['train_accuracy']:.2%}, eval {result['eval_accuracy']:.2%}, "
              f"test {result['test_accuracy']:.2%} (balanced {result['test_balanced_accuracy']:.2%}) on "
              f"{result['test_data']}",

@@ -123,7 +123,7 @@ def get_hog_data(dataset, variant: str = "original", progress: bool = False) -> 
     data = {"name": "hog", "variant": variant}
     for split in SPLITS:
         pos, neg = dataset[f"{split}_pos"], dataset[f"{split}_neg"]
-        ### BEGIN SOLUTION [P3 (vi) get_hog_data] HOG descriptors of the positives then the negatives, labels +1 / -1 as (N, 1)
+        ### BEGIN SOLUTION [P3 (vi) get_hog_data] HOG rows of the positives, then the negatives; labels +1 / -1, (N, 1)
         data[f"x_{split}"] = hog_descriptor(np.concatenate([pos, neg]), variant, progress=progress)
         data[f"y_{split}"] = np.concatenate([np.ones(len(pos)), -np.ones(len(neg))]).astype(np.float32)[:, None]
         ### END SOLUTION
