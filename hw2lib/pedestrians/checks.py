@@ -1,0 +1,141 @@
+"""Checks of Problem 3's student parts, for the notebook's check cells and `hw2 grade`.
+
+Each builds its own ground truth: hand-computed hinge losses, the geometry of intensity ramps
+(whose gradient is known exactly), skimage's HOG, libsvm-free separable data and the toy
+generator's noise-free boundary. None compares with a copy of the solution.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from hw2lib.handout.checks import CheckFailed, check
+
+
+@check("P3 (iii) svm", timeout=60)
+def check_svm() -> str:
+    from hw2lib.pedestrians import svm
+
+    rng = np.random.default_rng(11)
+    x, y = rng.normal(size=(9, 4)).astype(np.float32), np.sign(rng.normal(size=(9, 1))).astype(np.float32)
+    W, b = rng.normal(size=(4, 1)).astype(np.float32), rng.normal(size=1).astype(np.float32)
+    model = svm.LinearSVM(4)
+    with torch.no_grad():
+        model.W.copy_(torch.from_numpy(W))
+        model.b.copy_(torch.from_numpy(b))
+    y_est = model(torch.from_numpy(x))
+    if tuple(y_est.shape) != (9, 1):
+        raise CheckFailed(f"LinearSVM.forward should return y_est of shape (N, 1), got {tuple(y_est.shape)}")
+    if not np.allclose(y_est.detach().numpy(), x @ W - b, atol=1e-5):
+        raise CheckFailed("y_est should be x W - b (note the minus sign on b, as in the problem statement)")
+    lam = 0.25
+    hinge = float(np.mean(np.maximum(0.0, 1.0 - y * (x @ W - b))))
+    loss, h = svm.svm_loss(y_est, torch.from_numpy(y), model.W, lam)
+    if not math.isclose(float(h.detach()), hinge, rel_tol=1e-4):
+        raise CheckFailed("the hinge part should be the mean over the batch of max(0, 1 - y * y_est)")
+    if not math.isclose(float(loss.detach()), hinge + lam * float(np.sum(W**2)), rel_tol=1e-4):
+        raise CheckFailed("the loss should be the hinge part plus lambda * ||W||^2 (the squared norm)")
+    if not loss.requires_grad:
+        raise CheckFailed("the loss must stay a torch expression of W and b (no numpy), or it cannot be trained")
+    labels = svm.predict_labels(y_est).detach().numpy()
+    if not np.array_equal(labels, np.where(x @ W - b >= 0, 1.0, -1.0)):
+        raise CheckFailed("predict_labels should give +1 where y_est >= 0 and -1 elsewhere")
+    return "y_est = xW - b, hinge + lambda ||W||^2 and sign(y_est) agree with a hand computation"
+
+
+@check("P3 (iv) features", timeout=60)
+def check_features(test_accuracy: float | None = None) -> str:
+    from hw2lib.pedestrians import svm
+
+    d = svm.toy_data(5, sizes={"train": 3000, "eval": 10, "test": 2000})
+    phi = svm.custom_features(d["x_train"])
+    if phi.ndim != 2 or len(phi) != 3000:
+        raise CheckFailed(f"custom_features should return an (N, M) array, got shape {np.shape(phi)}")
+    trained = svm.train(phi, d["y_train"], svm.SVMParams(lr=0.1, lam=1e-4, steps=4000))
+    x = d["x_test"]
+    x1, x2 = x[:, 0], x[:, 1]
+    truth = np.where(np.stack([np.ones(len(x)), x1, x2, x1**2, x2**2, x1 * x2], 1) @ svm.TOY_W >= 0, 1, -1)
+    agree = float(np.mean(trained.predict(svm.custom_features(x)) == truth))
+    if agree < 0.97:
+        raise CheckFailed(f"with your features the SVM agrees with the true (noise-free) boundary on {agree:.1%} "
+                          "of new points; a quadratic boundary needs features in which it is a plane (>= 97%)")
+    if test_accuracy is not None and test_accuracy < 0.92:
+        raise CheckFailed(f"test accuracy {test_accuracy:.1%} is below the noise floor of the toy labels (~93%)")
+    return f"an SVM on your features finds the true quadratic boundary on {agree:.1%} of new points"
+
+
+def _ramp(a: float, b: float, size: int = 32) -> np.ndarray:
+    """An RGB window whose red channel is the ramp 120 + a r + b c; green and blue are half as steep."""
+    rr, cc = np.mgrid[:size, :size].astype(float)
+    red = 120 + a * (rr - size / 2) + b * (cc - size / 2)
+    weak = 120 + 0.5 * a * (rr - size / 2) + 0.5 * b * (cc - size / 2)
+    return np.clip(np.stack([red, weak, weak[::-1, ::-1]], -1), 0, 255).round().astype(np.uint8)
+
+
+@check("P3 (v) hog", timeout=60)
+def check_hog() -> str:
+    from hw2lib.pedestrians.hog import cell_histograms
+
+    bins = 9
+    for a, b in [(3, 5), (-4, 1), (2, -3), (0, 6), (5, 0), (-3, -3)]:
+        cells = np.asarray(cell_histograms(_ramp(a, b)))
+        if cells.shape != (1, 4, 4, bins):
+            raise CheckFailed(f"a (1, 32, 32, 3) window should give cell histograms (1, 4, 4, 9), got {cells.shape}")
+        # interior pixels see g_row = 2a, g_col = 2b in the strongest (red) channel
+        theta = math.atan2(2 * a, 2 * b) % math.pi
+        pos = theta / (math.pi / bins)
+        k, f = int(pos) % bins, pos - int(pos)
+        expected = np.zeros(bins)
+        expected[k] += 64 * 2 * math.hypot(a, b) * (1 - f)
+        expected[(k + 1) % bins] += 64 * 2 * math.hypot(a, b) * f
+        for r, c in [(1, 1), (1, 2), (2, 1), (2, 2)]:  # cells away from the window border
+            got = cells[0, r, c]
+            if not np.allclose(got, expected, rtol=1e-3, atol=1e-2):
+                raise CheckFailed(
+                    f"an intensity ramp with gradient (g_row, g_col) = ({2 * a}, {2 * b}) should put 64 |g| into "
+                    f"the bins nearest theta = atan2(g_row, g_col) mod pi = {math.degrees(theta):.1f} deg, split "
+                    "linearly between bin centres k * 20 deg (use the strongest colour channel)")
+    _check_against_skimage()
+    return "ramps of six orientations vote exactly as expected; hard-binned grey windows match skimage.feature.hog"
+
+
+def _check_against_skimage():
+    try:
+        from skimage.feature import hog as skimage_hog
+    except ImportError:  # test-only dependency
+        return
+    from hw2lib.pedestrians.hog import hog
+
+    grey = np.random.default_rng(2).integers(0, 256, (2, 64, 32), dtype=np.uint8)
+    ours = hog(np.repeat(grey[..., None], 3, -1), interpolate=False)[1].numpy()
+    theirs = np.stack([skimage_hog(g, 9, (8, 8), (1, 1), block_norm="L2") for g in grey])
+    inner = np.zeros((8, 4, 9), bool)
+    inner[1:-1, 1:-1] = True  # border cells depend on how the window edge is padded
+    if not np.allclose(ours[:, inner.ravel()], theirs[:, inner.ravel()], atol=1e-3):
+        raise CheckFailed("on grey windows, with interpolate=False (each pixel wholly into bin floor(theta / 20 deg)) "
+                          "and L2-normalised 1-cell blocks, the descriptor should equal skimage.feature.hog's")
+
+
+@check("P3 (vi) get_hog_data", timeout=60)
+def check_get_hog_data() -> str:
+    from hw2lib.pedestrians.hog import hog_descriptor
+    from hw2lib.pedestrians.svm import get_hog_data
+
+    rng = np.random.default_rng(4)
+    sizes = {"train": (3, 2), "eval": (1, 2), "test": (2, 1)}
+    dataset = {f"{s}_{kind}": rng.integers(0, 256, (n, 128, 64, 3), dtype=np.uint8)
+               for s, ns in sizes.items() for kind, n in zip(("pos", "neg"), ns, strict=True)}
+    data = get_hog_data(dataset)
+    for s, (n_pos, n_neg) in sizes.items():
+        x, y = np.asarray(data[f"x_{s}"]), np.asarray(data[f"y_{s}"])
+        if x.shape != (n_pos + n_neg, 1152) or y.shape != (n_pos + n_neg, 1):
+            raise CheckFailed(f"x_{s} should be (N, 1152) and y_{s} (N, 1); got {x.shape} and {y.shape}")
+        if not (np.all(y[:n_pos] == 1) and np.all(y[n_pos:] == -1)):
+            raise CheckFailed(f"y_{s} should be +1 for the positives (first) and -1 for the negatives")
+        expected = hog_descriptor(np.concatenate([dataset[f"{s}_pos"], dataset[f"{s}_neg"]]))
+        if not np.allclose(x, expected, atol=1e-5):
+            raise CheckFailed(f"x_{s} should hold the HOG descriptors of {s}_pos then {s}_neg, row by row")
+    return "HOG rows and +-1 labels of each split, positives first"
