@@ -78,19 +78,18 @@ def cell_histograms(images, pixels_in_cell: int = PIXELS_IN_CELL, n_angle_bins: 
     magnitude = best.sqrt_()  # (N, H, W)
     # 3. unsigned orientation in bin units, theta * B / pi in [0, B), split between two bins
     position = torch.atan2(gr, gc).mul_(n_angle_bins / math.pi).remainder_(n_angle_bins)
-    lo = position.floor()
-    hi_weight = (position - lo).mul_(magnitude) if interpolate else torch.zeros_like(magnitude)
+    lo = position.long()  # floor, as position >= 0
+    hi_weight = position.frac_().mul_(magnitude) if interpolate else torch.zeros_like(magnitude)
     lo_weight = magnitude - hi_weight
-    lo = lo.long().remainder_(n_angle_bins)  # theta = pi - tiny can round to bin B: that is bin 0
-    hi = (lo + 1).remainder_(n_angle_bins)
-    # 4. sum the votes of the p x p pixels of each cell: rows of (cells, p * p) scattered into bins
-    def by_cell(t):
-        return t.reshape(n, H // p, p, W // p, p).transpose(2, 3).reshape(-1, p * p)
-
-    hist = torch.zeros(n * (H // p) * (W // p), n_angle_bins)
-    hist.scatter_add_(1, by_cell(lo), by_cell(lo_weight))
-    hist.scatter_add_(1, by_cell(hi), by_cell(hi_weight))
-    return hist.reshape(n, H // p, W // p, n_angle_bins)
+    # 4. sum the votes over each cell's p x p pixels: scatter into the bins along each cell row of p
+    #    pixels, then add the p rows. Bin B (from k + 1 = B, or theta rounding up to pi) is bin 0.
+    cell_rows = (n, H // p, p, W // p, p)
+    hist = torch.zeros(n, H // p, p, W // p, n_angle_bins + 1)
+    hist.scatter_add_(4, lo.view(cell_rows), lo_weight.view(cell_rows))
+    hist.scatter_add_(4, lo.add_(1).view(cell_rows), hi_weight.view(cell_rows))
+    hist = hist.sum(2)
+    hist[..., 0] += hist[..., n_angle_bins]
+    return hist[..., :n_angle_bins].contiguous()
     ### END SOLUTION
 
 
