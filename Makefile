@@ -25,8 +25,13 @@ lab: venv
 test: venv
 	MPLBACKEND=Agg $(PY) -m pytest
 
-bench: venv
+bench: venv build/bench-cv4/.installed
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+# OpenCV 4.x (HOGDescriptor, gone in OpenCV 5) for benchmarks/bench_hog.py only, kept out of .venv
+build/bench-cv4/.installed: benchmarks/requirements-bench.txt
+	$(PY) -m pip install --quiet --no-deps --target build/bench-cv4 -r benchmarks/requirements-bench.txt
+	touch $@
 
 handout: venv
 	rm -rf build/handout

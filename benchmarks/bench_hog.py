@@ -1,0 +1,140 @@
+"""HOG speed (windows per second) against skimage and OpenCV's C++ HOGDescriptor; SVM training time.
+
+    python benchmarks/bench_hog.py [--windows 2048] [--threads 2] [--repeat 3]
+
+Ours: the batched torch HOG of hw2lib.pedestrians (1152-d original, 3780-d Dalal-Triggs), on
+`--threads` threads. References, in the same run on the same windows: skimage.feature.hog (one window
+at a time, with matching settings) and cv2.HOGDescriptor.compute (OpenCV's C++, one window at a time,
+16x16 blocks = 3780-d and 8x8 blocks = 1152-d). OpenCV 5 dropped HOGDescriptor: `make bench`
+installs the OpenCV 4.x of benchmarks/requirements-bench.txt into build/bench-cv4, and only this
+script imports it from there (the project's OpenCV 5 is untouched). The figures are the best of
+`--repeat` interleaved runs (the machine is shared). Then the SVM: 10000 minibatch steps on the HOG
+rows at 1 thread, and its accuracy on the real Penn-Fudan windows when they are here.
+"""
+
+import argparse
+import importlib
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parent.parent
+CV4 = ROOT / "build" / "bench-cv4"
+
+
+def opencv4():
+    """cv2 from build/bench-cv4 (OpenCV 4.x with HOGDescriptor), or None with the reason."""
+    if not CV4.exists():
+        return None, f"{CV4} missing (make bench installs benchmarks/requirements-bench.txt there)"
+    sys.path.insert(0, str(CV4))
+    try:
+        for name in [m for m in sys.modules if m == "cv2" or m.startswith("cv2.")]:
+            del sys.modules[name]
+        cv2 = importlib.import_module("cv2")
+    finally:
+        sys.path.remove(str(CV4))
+    if not hasattr(cv2, "HOGDescriptor"):
+        return None, f"cv2 {cv2.__version__} from {cv2.__file__} has no HOGDescriptor"
+    return cv2, f"OpenCV {cv2.__version__}"
+
+
+def windows_for_bench(n):
+    from hw2lib.paths import REAL_PEDESTRIANS
+
+    if REAL_PEDESTRIANS.exists():
+        with np.load(REAL_PEDESTRIANS) as z:
+            real = np.concatenate([z[k] for k in ("train_pos", "train_neg", "eval_pos", "eval_neg")])
+        return np.resize(real, (n, 128, 64, 3)), "real Penn-Fudan windows (repeated)"
+    return np.random.default_rng(0).integers(0, 256, (n, 128, 64, 3), dtype=np.uint8), "random windows"
+
+
+def best_rate(fn, n, repeat):
+    fn()
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return n / best
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--windows", type=int, default=2048)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args(argv)
+
+    from hw2lib.pedestrians import hog_descriptor
+
+    torch.set_num_threads(args.threads)
+    x, source = windows_for_bench(args.windows)
+    print(f"{args.windows} windows 128x64 ({source}), torch on {args.threads} threads")
+    small = x[: max(64, args.windows // 16)]
+    cv2, cv_note = opencv4()
+    runs = {
+        "ours 1152-d (original)": (lambda: hog_descriptor(x, "original"), len(x)),
+        "ours 3780-d (Dalal-Triggs)": (lambda: hog_descriptor(x, "dalal-triggs"), len(x)),
+    }
+    try:
+        from skimage.feature import hog as sk_hog
+
+        runs["skimage 1152-d"] = (lambda: [sk_hog(w, 9, (8, 8), (1, 1), "L2", channel_axis=-1) for w in small],
+                                  len(small))
+        runs["skimage 3780-d"] = (lambda: [sk_hog(w, 9, (8, 8), (2, 2), "L2-Hys", channel_axis=-1) for w in small],
+                                  len(small))
+    except ImportError:
+        print("skimage not installed: skipped")
+    if cv2 is not None:
+        cv2.setNumThreads(args.threads)
+        bgr = np.ascontiguousarray(x[..., ::-1])
+        dt = cv2.HOGDescriptor((64, 128), (16, 16), (8, 8), (8, 8), 9)
+        orig = cv2.HOGDescriptor((64, 128), (8, 8), (8, 8), (8, 8), 9)
+        assert dt.getDescriptorSize() == 3780 and orig.getDescriptorSize() == 1152
+        runs["OpenCV 3780-d"] = (lambda: [dt.compute(w) for w in bgr], len(bgr))
+        runs["OpenCV 1152-d"] = (lambda: [orig.compute(w) for w in bgr], len(bgr))
+    else:
+        print(f"OpenCV HOGDescriptor skipped: {cv_note}")
+    rates = {name: 0.0 for name in runs}
+    for _ in range(args.repeat):  # interleaved, so a busy moment hurts every contender alike
+        for name, (fn, n) in runs.items():
+            rates[name] = max(rates[name], best_rate(fn, n, 1))
+    ref = rates.get("OpenCV 3780-d") or rates.get("skimage 1152-d")
+    ref_name = "OpenCV 3780-d" if "OpenCV 3780-d" in rates else "skimage 1152-d"
+    print(f"\n{'HOG':<28}{'windows/s':>12}{'x ' + ref_name:>20}")
+    for name, rate in rates.items():
+        print(f"{name:<28}{rate:>12.0f}{rate / ref:>20.2f}")
+    if cv2 is not None:
+        ours = rates["ours 1152-d (original)"]
+        print(f"\nours 1152-d / OpenCV (the target: >= 1): 3780-d config {ours / rates['OpenCV 3780-d']:.2f}, "
+              f"1152-d config {ours / rates['OpenCV 1152-d']:.2f} ({cv_note})")
+    bench_svm(x)
+
+
+def bench_svm(x):
+    from hw2lib.paths import REAL_PEDESTRIANS
+    from hw2lib.pedestrians import DEFAULTS, balanced_accuracy, get_hog_data, hog_descriptor, train
+
+    rng = np.random.default_rng(0)
+    if REAL_PEDESTRIANS.exists():
+        with np.load(REAL_PEDESTRIANS) as z:
+            real = {k: z[k] for k in ("train_pos", "train_neg", "eval_pos", "eval_neg", "test_pos", "test_neg")}
+        data = get_hog_data(real)
+        xs, ys = data["x_train"], data["y_train"]
+    else:
+        xs = hog_descriptor(x[:1000])
+        ys = np.where(rng.random((1000, 1)) < 0.5, 1.0, -1.0).astype(np.float32)
+    trained = train(xs, ys, DEFAULTS["hog"])
+    print(f"\nSVM: {trained.params.steps} steps of batch {trained.params.batch_size} on {xs.shape[1]}-d HOG rows "
+          f"in {trained.seconds:.2f} s at 1 thread ({trained.params.steps / trained.seconds:.0f} steps/s)")
+    if REAL_PEDESTRIANS.exists():
+        pred = trained.predict(data["x_test"])
+        print(f"real Penn-Fudan, trained and tested on its own splits: test accuracy "
+              f"{np.mean(pred == data['y_test'][:, 0]):.1%}, balanced {balanced_accuracy(data['y_test'], pred):.1%}")
+
+
+if __name__ == "__main__":
+    main()
