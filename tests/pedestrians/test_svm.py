@@ -143,3 +143,19 @@ def test_hog_svm_on_real_windows(real_windows):
     h = svm.get_hog_data(real_windows)
     trained = svm.train(h["x_train"], h["y_train"], svm.DEFAULTS["hog"])
     assert trained.evaluate(h["x_test"], h["y_test"]) >= 0.90
+
+
+def test_hog_svm_on_the_rendered_set():
+    from hw2lib.paths import GENERATED_DIR
+
+    path = GENERATED_DIR / "pedestrian_dataset.npz"
+    if not path.exists():
+        pytest.skip(f"no rendered set at {path} (`hw2 data pedestrians` makes it)")
+    with np.load(path) as z:
+        h = svm.get_hog_data({k: z[k] for k in ("train_pos", "train_neg", "eval_pos", "eval_neg", "test_pos",
+                                                 "test_neg")})
+    if len(h["x_train"]) < 3000:
+        pytest.skip(f"{path} is a quick set ({len(h['x_train'])} training windows); the figures are for the full one")
+    ours = svm.train(h["x_train"], h["y_train"], svm.DEFAULTS["hog"]).evaluate(h["x_test"], h["y_test"])
+    assert ours >= 0.95
+    assert ours >= _sklearn_accuracy(h) - 0.01
