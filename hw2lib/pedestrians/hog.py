@@ -60,7 +60,7 @@ def cell_histograms(images, pixels_in_cell: int = PIXELS_IN_CELL, n_angle_bins: 
     p = pixels_in_cell
     if H % p or W % p:
         raise ValueError(f"HOG: window {H}x{W} is not a whole number of {p}x{p}-pixel cells")
-    ### BEGIN SOLUTION [P3 (iv) hog] gradients with [-1,0,1], strongest channel, 9 unsigned bins interpolated, 8x8 cells
+    ### BEGIN SOLUTION [P3 (v) hog] gradients with [-1,0,1], strongest channel, 9 unsigned bins interpolated, 8x8 cells
     # 1. per-channel gradients, channels first so that every slice below is contiguous
     x = x.permute(0, 3, 1, 2).contiguous().float()  # (N, 3, H, W)
     g_row = torch.zeros_like(x)
