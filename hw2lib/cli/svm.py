@@ -71,40 +71,45 @@ def run(args) -> dict:
         raise CommandError(f"student part not written yet: {err}") from None
 
 
+def _data(args):
+    """(data splits, feature function, test source, seconds spent on HOG) of the run."""
+    import time
+
+    from hw2lib.cli import CommandError
+    from hw2lib.paths import GENERATED_DIR
+    from hw2lib.pedestrians import svm
+
+    if args.type == "toy":
+        if args.data or args.test_data:
+            raise CommandError("--data and --test-data are for --type hog; the toy data is generated")
+        return svm.toy_data(args.seed), svm.FEATURES[args.feature], "toy", 0.0
+    path = args.data or GENERATED_DIR / "pedestrian_dataset.npz"
+    if args.data is None and not path.exists():
+        raise CommandError(f"no rendered pedestrian set at {path}: run `hw2 data pedestrians` first "
+                           "(or pass --data NPZ)")
+    t0 = time.perf_counter()
+    data = svm.get_hog_data(load_windows(path, "--data"), args.hog, progress=True)
+    test_source = str(path)
+    if args.test_data:
+        test = svm.get_hog_data(load_windows(args.test_data, "--test-data"), args.hog, progress=True)
+        data["x_test"], data["y_test"] = test["x_test"], test["y_test"]
+        test_source = str(args.test_data)
+    return data, svm.identity_features, test_source, time.perf_counter() - t0
+
+
 def _run(args) -> dict:
     import shutil
-    import time
 
     import numpy as np
     import torch
 
-    from hw2lib.cli import CommandError
     from hw2lib.paths import GENERATED_DIR
     from hw2lib.pedestrians import svm
 
     torch.set_num_threads(1)  # minibatch SGD with batch 32 is fastest on one thread
     default_logdir = svm.CHECKPOINTS_DIR / args.type
     logdir = args.logdir or default_logdir
-    if args.type == "toy":
-        if args.data or args.test_data:
-            raise CommandError("--data and --test-data are for --type hog; the toy data is generated")
-        data = svm.toy_data(args.seed)
-        feature = svm.FEATURES[args.feature]
-        test_source = "toy"
-    else:
-        path = args.data or GENERATED_DIR / "pedestrian_dataset.npz"
-        if args.data is None and not path.exists():
-            raise CommandError(f"no rendered pedestrian set at {path}: run `hw2 data pedestrians` first "
-                               "(or pass --data NPZ)")
-        t0 = time.perf_counter()
-        data = svm.get_hog_data(load_windows(path, "--data"), args.hog, progress=True)
-        test_source = str(path)
-        if args.test_data:
-            test = svm.get_hog_data(load_windows(args.test_data, "--test-data"), args.hog, progress=True)
-            data["x_test"], data["y_test"] = test["x_test"], test["y_test"]
-            test_source = str(args.test_data)
-        hog_seconds = time.perf_counter() - t0
-        feature = svm.identity_features
+    data, feature, test_source, hog_seconds = _data(args)
     base = svm.DEFAULTS[args.type]
     params = svm.SVMParams(lr=base.lr if args.lr is None else args.lr, lam=base.lam if args.lam is None else args.lam,
                            steps=args.steps, seed=args.seed)

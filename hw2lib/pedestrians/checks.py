@@ -15,8 +15,8 @@ import torch
 from hw2lib.handout.checks import CheckFailed, check
 
 
-@check("P3 (iii) svm", timeout=60)
-def check_svm() -> str:
+def _svm_problem():
+    """A small random problem with W, b set by hand: (model, x, y, W, b)."""
     from hw2lib.pedestrians import svm
 
     rng = np.random.default_rng(11)
@@ -26,11 +26,26 @@ def check_svm() -> str:
     with torch.no_grad():
         model.W.copy_(torch.from_numpy(W))
         model.b.copy_(torch.from_numpy(b))
+    return model, x, y, W, b
+
+
+@check("P3 (iii) score", timeout=30)
+def check_score() -> str:
+    model, x, y, W, b = _svm_problem()
     y_est = model(torch.from_numpy(x))
     if tuple(y_est.shape) != (9, 1):
         raise CheckFailed(f"LinearSVM.forward should return y_est of shape (N, 1), got {tuple(y_est.shape)}")
     if not np.allclose(y_est.detach().numpy(), x @ W - b, atol=1e-5):
         raise CheckFailed("y_est should be x W - b (note the minus sign on b, as in the problem statement)")
+    return "y_est = xW - b, shape (N, 1), agrees with a hand computation"
+
+
+@check("P3 (iii) loss", timeout=30)
+def check_loss() -> str:
+    from hw2lib.pedestrians import svm
+
+    model, x, y, W, b = _svm_problem()
+    y_est = torch.from_numpy(x @ W - b).requires_grad_()
     lam = 0.25
     hinge = float(np.mean(np.maximum(0.0, 1.0 - y * (x @ W - b))))
     loss, h = svm.svm_loss(y_est, torch.from_numpy(y), model.W, lam)
@@ -40,10 +55,18 @@ def check_svm() -> str:
         raise CheckFailed("the loss should be the hinge part plus lambda * ||W||^2 (the squared norm)")
     if not loss.requires_grad:
         raise CheckFailed("the loss must stay a torch expression of W and b (no numpy), or it cannot be trained")
-    labels = svm.predict_labels(y_est).detach().numpy()
-    if not np.array_equal(labels, np.where(x @ W - b >= 0, 1.0, -1.0)):
-        raise CheckFailed("predict_labels should give +1 where y_est >= 0 and -1 elsewhere")
-    return "y_est = xW - b, hinge + lambda ||W||^2 and sign(y_est) agree with a hand computation"
+    return "hinge + lambda ||W||^2 agrees with a hand computation and can be differentiated"
+
+
+@check("P3 (iii) labels", timeout=30)
+def check_labels() -> str:
+    from hw2lib.pedestrians import svm
+
+    y_est = torch.tensor([[-2.0], [-1e-6], [0.0], [3e-7], [5.0]])
+    labels = np.asarray(svm.predict_labels(y_est)).reshape(-1)
+    if not np.array_equal(labels, [-1, -1, 1, 1, 1]):
+        raise CheckFailed("predict_labels should give +1 where y_est >= 0 and -1 elsewhere, shape (N, 1)")
+    return "sign(y_est) with +1 at 0, as the labels +-1"
 
 
 @check("P3 (iv) features", timeout=60)

@@ -43,14 +43,14 @@ class LinearSVM(torch.nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """y_est (N, 1): the signed score of each row of x (N, d)."""
-        ### BEGIN SOLUTION [P3 (iii) svm] the SVM's score y_est = x W - b
+        ### BEGIN SOLUTION [P3 (iii) score] the SVM's score y_est = x W - b
         return x @ self.W - self.b
         ### END SOLUTION
 
 
 def svm_loss(y_est: torch.Tensor, y: torch.Tensor, W: torch.Tensor, lam: float) -> tuple[torch.Tensor, torch.Tensor]:
     """(loss, hinge): loss = hinge + lam ||W||^2 with hinge = mean(max(0, 1 - y y_est)); y, y_est (N, 1)."""
-    ### BEGIN SOLUTION [P3 (iii) svm] the soft-margin loss: mean hinge of y * y_est plus lam * ||W||^2
+    ### BEGIN SOLUTION [P3 (iii) loss] the soft-margin loss: mean hinge of y * y_est plus lam * ||W||^2
     hinge = torch.clamp(1.0 - y * y_est, min=0.0).mean()
     return hinge + lam * W.square().sum(), hinge
     ### END SOLUTION
@@ -58,7 +58,7 @@ def svm_loss(y_est: torch.Tensor, y: torch.Tensor, W: torch.Tensor, lam: float) 
 
 def predict_labels(y_est: torch.Tensor) -> torch.Tensor:
     """The predicted labels (+1 / -1) of scores y_est."""
-    ### BEGIN SOLUTION [P3 (iii) svm] the label of a score (+1 or -1)
+    ### BEGIN SOLUTION [P3 (iii) labels] the label of a score (+1 or -1)
     return torch.where(y_est >= 0, 1.0, -1.0)
     ### END SOLUTION
 

@@ -11,7 +11,8 @@ from hw2lib.pedestrians import checks, svm
 hog = importlib.import_module("hw2lib.pedestrians.hog")  # the module (the package's `hog` is the function)
 
 
-@pytest.mark.parametrize("part", ["P3 (iii) svm", "P3 (iv) features", "P3 (v) hog", "P3 (vi) get_hog_data"])
+@pytest.mark.parametrize("part", ["P3 (iii) score", "P3 (iii) loss", "P3 (iii) labels", "P3 (iv) features",
+                                  "P3 (v) hog", "P3 (vi) get_hog_data"])
 def test_solution_passes(part, capsys):
     verify(part)
     assert capsys.readouterr().out.startswith(f"\u2713 {part}: ")
@@ -24,7 +25,7 @@ def test_plain_norm_instead_of_squared_is_caught(monkeypatch):
 
     monkeypatch.setattr(svm, "svm_loss", wrong)
     with pytest.raises(CheckFailed, match="squared norm"):
-        checks.check_svm()
+        checks.check_loss()
 
 
 def test_identity_as_custom_features_is_caught(monkeypatch):
