@@ -204,6 +204,8 @@ def perturb(value):
         return {k: perturb(v) for k, v in value.items()}
     if isinstance(value, str):
         return value + "\\nwrong: 1\\n"
+    if type(value).__module__.startswith("torch") and getattr(value, "is_floating_point", lambda: False)():
+        return value + 0.37 * (1 + value.abs())  # a torch tensor (Problem 3's SVM)
     return value
 '''
 
