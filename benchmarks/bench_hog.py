@@ -66,6 +66,8 @@ def main(argv=None):
     parser.add_argument("--windows", type=int, default=2048)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--compile", action="store_true",
+                        help="also time the same HOG through torch.compile (inductor; compiling takes a minute)")
     args = parser.parse_args(argv)
 
     from hw2lib.pedestrians import hog_descriptor
@@ -79,6 +81,8 @@ def main(argv=None):
         "ours 1152-d (original)": (lambda: hog_descriptor(x, "original"), len(x)),
         "ours 3780-d (Dalal-Triggs)": (lambda: hog_descriptor(x, "dalal-triggs"), len(x)),
     }
+    if args.compile:
+        runs["ours 1152-d, torch.compile"] = (compiled_hog(x), len(x))
     try:
         from skimage.feature import hog as sk_hog
 
@@ -112,6 +116,21 @@ def main(argv=None):
         print(f"\nours 1152-d / OpenCV (the target: >= 1): 3780-d config {ours / rates['OpenCV 3780-d']:.2f}, "
               f"1152-d config {ours / rates['OpenCV 1152-d']:.2f} ({cv_note})")
     bench_svm(x)
+
+
+def compiled_hog(x, batch_size=128):
+    """Our 1152-d HOG with the cell histograms compiled by torch.compile (fixed batch shape)."""
+    hog_module = importlib.import_module("hw2lib.pedestrians.hog")
+    cells = torch.compile(hog_module.cell_histograms, dynamic=False)
+    xt = torch.from_numpy(x[: len(x) // batch_size * batch_size])
+    t = time.perf_counter()
+    cells(xt[:batch_size])
+    print(f"torch.compile of the cell histograms: {time.perf_counter() - t:.0f} s")
+
+    def run():
+        return [hog_module.normalize_blocks(cells(xt[s:s + batch_size])) for s in range(0, len(xt), batch_size)]
+
+    return run
 
 
 def bench_svm(x):
