@@ -131,14 +131,18 @@ def hog(images, pixels_in_cell: int = PIXELS_IN_CELL, cells_in_block: int = 1, n
     return cells, blocks.reshape(blocks.shape[0], -1)
 
 
-def hog_descriptor(images, variant: str = "original", batch_size: int = 128, progress: bool = False) -> np.ndarray:
+def hog_descriptor(images, variant: str = "original", batch_size: int | None = None,
+                   progress: bool = False) -> np.ndarray:
     """HOG descriptors of many windows, ``variant`` "original" (1152-d) or "dalal-triggs" (3780-d).
 
-    Works through the windows ``batch_size`` at a time (batches that fit in the CPU cache are the
-    fastest) and returns a float32 numpy array (N, d).
+    Works through the windows ``batch_size`` at a time and returns a float32 numpy array (N, d).
+    The default batch is 16 windows on one torch thread (small temporaries, reused by the allocator)
+    and 128 on more (enough work per operation to share out).
     """
     if variant not in VARIANTS:
         raise ValueError(f"HOG: unknown variant {variant!r} (one of {', '.join(VARIANTS)})")
+    if batch_size is None:
+        batch_size = 16 if torch.get_num_threads() == 1 else 128
     x = as_batch(images)
     starts = range(0, len(x), batch_size)
     if progress:
