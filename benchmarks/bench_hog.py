@@ -89,8 +89,8 @@ def main(argv=None):
     kept = not args.no_mallopt and keep_freed_memory()
     x, source = windows_for_bench(args.windows)
     print(f"{args.windows} windows 128x64 ({source}); glibc keeps freed memory: {kept}")
-    small = x[: max(64, args.windows // 16)]
     cv2, cv_note = opencv4()
+
     def ours(variant, threads, batch):
         def run():
             torch.set_num_threads(threads)
@@ -103,6 +103,34 @@ def main(argv=None):
     if args.compile:
         torch.set_num_threads(args.threads)
         runs["ours 1152-d, torch.compile"] = (compiled_hog(x), len(x))
+    runs.update(reference_runs(x, cv2, cv_note))
+    rates = {name: 0.0 for name in runs}
+    for _ in range(args.repeat):  # interleaved, so a busy moment hurts every contender alike
+        for name, (fn, n) in runs.items():
+            rates[name] = max(rates[name], best_rate(fn, n, 1))
+    print_rates(rates, cv_note)
+    bench_svm(x)
+
+
+def compiled_hog(x, batch_size=128):
+    """Our 1152-d HOG with the cell histograms compiled by torch.compile (fixed batch shape)."""
+    hog_module = importlib.import_module("hw2lib.pedestrians.hog")
+    cells = torch.compile(hog_module.cell_histograms, dynamic=False)
+    xt = torch.from_numpy(x[: len(x) // batch_size * batch_size])
+    t = time.perf_counter()
+    cells(xt[:batch_size])
+    print(f"torch.compile of the cell histograms: {time.perf_counter() - t:.0f} s")
+
+    def run():
+        return [hog_module.normalize_blocks(cells(xt[s:s + batch_size])) for s in range(0, len(xt), batch_size)]
+
+    return run
+
+
+def reference_runs(x, cv2, cv_note) -> dict:
+    """skimage (on a sixteenth of the windows: it is slow) and OpenCV's HOGDescriptor, one window a call."""
+    runs = {}
+    small = x[: max(64, len(x) // 16)]
     try:
         from skimage.feature import hog as sk_hog
 
@@ -122,35 +150,20 @@ def main(argv=None):
         runs["OpenCV 1152-d"] = (lambda: [orig.compute(w) for w in bgr], len(bgr))
     else:
         print(f"OpenCV HOGDescriptor skipped: {cv_note}")
-    rates = {name: 0.0 for name in runs}
-    for _ in range(args.repeat):  # interleaved, so a busy moment hurts every contender alike
-        for name, (fn, n) in runs.items():
-            rates[name] = max(rates[name], best_rate(fn, n, 1))
+    return runs
+
+
+def print_rates(rates, cv_note):
+    """The rates side by side, as multiples of OpenCV's (or skimage's), and the target ratio."""
     ref = rates.get("OpenCV 3780-d") or rates.get("skimage 1152-d")
     ref_name = "OpenCV 3780-d" if "OpenCV 3780-d" in rates else "skimage 1152-d"
     print(f"\n{'HOG':<36}{'windows/s':>12}{'x ' + ref_name:>20}")
     for name, rate in rates.items():
         print(f"{name:<36}{rate:>12.0f}{rate / ref:>20.2f}")
-    if cv2 is not None:
-        ours = max(v for k, v in rates.items() if k.startswith("ours 1152-d"))
-        print(f"\nours 1152-d / OpenCV (the target: >= 1): 3780-d config {ours / rates['OpenCV 3780-d']:.2f}, "
-              f"1152-d config {ours / rates['OpenCV 1152-d']:.2f} ({cv_note})")
-    bench_svm(x)
-
-
-def compiled_hog(x, batch_size=128):
-    """Our 1152-d HOG with the cell histograms compiled by torch.compile (fixed batch shape)."""
-    hog_module = importlib.import_module("hw2lib.pedestrians.hog")
-    cells = torch.compile(hog_module.cell_histograms, dynamic=False)
-    xt = torch.from_numpy(x[: len(x) // batch_size * batch_size])
-    t = time.perf_counter()
-    cells(xt[:batch_size])
-    print(f"torch.compile of the cell histograms: {time.perf_counter() - t:.0f} s")
-
-    def run():
-        return [hog_module.normalize_blocks(cells(xt[s:s + batch_size])) for s in range(0, len(xt), batch_size)]
-
-    return run
+    if "OpenCV 3780-d" in rates:
+        best = max(v for k, v in rates.items() if k.startswith("ours 1152-d"))
+        print(f"\nours 1152-d / OpenCV (the target: >= 1): 3780-d config {best / rates['OpenCV 3780-d']:.2f}, "
+              f"1152-d config {best / rates['OpenCV 1152-d']:.2f} ({cv_note})")
 
 
 def bench_svm(x):
