@@ -55,11 +55,11 @@ def keep_freed_memory():
 
 
 def windows_for_bench(n):
-    from hw2lib.paths import REAL_PEDESTRIANS
+    from hw2lib.pedestrians.data import load_npz, real_dev_path
 
-    if REAL_PEDESTRIANS.exists():
-        with np.load(REAL_PEDESTRIANS) as z:
-            real = np.concatenate([z[k] for k in ("train_pos", "train_neg", "eval_pos", "eval_neg")])
+    if real_dev_path().exists():
+        z = load_npz(real_dev_path())
+        real = np.concatenate([z[k] for k in ("train_pos", "train_neg", "eval_pos", "eval_neg")])
         return np.resize(real, (n, 128, 64, 3)), "real Penn-Fudan windows (repeated)"
     return np.random.default_rng(0).integers(0, 256, (n, 128, 64, 3), dtype=np.uint8), "random windows"
 
@@ -167,14 +167,12 @@ def print_rates(rates, cv_note):
 
 
 def bench_svm(x):
-    from hw2lib.paths import REAL_PEDESTRIANS
     from hw2lib.pedestrians import DEFAULTS, balanced_accuracy, get_hog_data, hog_descriptor, train
+    from hw2lib.pedestrians.data import load_npz, real_dev_path
 
     rng = np.random.default_rng(0)
-    if REAL_PEDESTRIANS.exists():
-        with np.load(REAL_PEDESTRIANS) as z:
-            real = {k: z[k] for k in ("train_pos", "train_neg", "eval_pos", "eval_neg", "test_pos", "test_neg")}
-        data = get_hog_data(real)
+    if real_dev_path().exists():
+        data = get_hog_data(load_npz(real_dev_path()))
         xs, ys = data["x_train"], data["y_train"]
     else:
         xs = hog_descriptor(x[:1000])
@@ -182,7 +180,7 @@ def bench_svm(x):
     trained = train(xs, ys, DEFAULTS["hog"])
     print(f"\nSVM: {trained.params.steps} steps of batch {trained.params.batch_size} on {xs.shape[1]}-d HOG rows "
           f"in {trained.seconds:.2f} s at 1 thread ({trained.params.steps / trained.seconds:.0f} steps/s)")
-    if REAL_PEDESTRIANS.exists():
+    if real_dev_path().exists():
         pred = trained.predict(data["x_test"])
         print(f"real Penn-Fudan, trained and tested on its own splits: test accuracy "
               f"{np.mean(pred == data['y_test'][:, 0]):.1%}, balanced {balanced_accuracy(data['y_test'], pred):.1%}")

@@ -23,6 +23,3 @@ def shared_path(*parts: str) -> Path | None:
     """Path to original course data under SHARED_DATA, or None when it is not on this machine."""
     path = SHARED_DATA.joinpath(*parts)
     return path if path.exists() else None
-# Real pedestrian windows (Penn-Fudan, course npz layout) beside the course data: development and tests only.
-REAL_PEDESTRIANS = Path(os.environ.get("HW2_PEDESTRIANS_REAL",
-                                       SHARED_DATA.parent / "pedestrians_real_dev" / "pennfudan_pedestrians.npz"))

@@ -3,7 +3,6 @@
 from pathlib import Path
 
 HELP = "train the soft-margin linear SVM of Problem 3 on the toy data or on HOG features of pedestrian windows"
-KEYS = ("train_pos", "train_neg", "eval_pos", "eval_neg", "test_pos", "test_neg")
 
 
 def add_arguments(parser):
@@ -33,27 +32,14 @@ def add_arguments(parser):
 
 
 def load_windows(path: Path, role: str) -> dict:
-    """The six arrays of a pedestrian npz, checked; a CommandError names what is wrong."""
-    import numpy as np
-
+    """The six arrays of a pedestrian npz, checked by the dataset's loader; a CommandError names what is wrong."""
     from hw2lib.cli import CommandError
+    from hw2lib.pedestrians.data import DatasetError, load_npz
 
-    if not path.exists():
-        raise CommandError(f"{role} {path}: no such file")
     try:
-        with np.load(path) as npz:
-            missing = [k for k in KEYS if k not in npz.files]
-            if missing:
-                raise CommandError(f"{role} {path}: missing keys {', '.join(missing)} (need {', '.join(KEYS)})")
-            data = {k: npz[k] for k in KEYS}
-    except (OSError, ValueError) as err:
-        raise CommandError(f"{role} {path}: not a readable npz file ({err})") from None
-    for k, a in data.items():
-        if a.dtype != np.uint8 or a.ndim != 4 or a.shape[1:] != (128, 64, 3):
-            raise CommandError(f"{role} {path}: {k} is {a.dtype} {a.shape}, expected uint8 (N, 128, 64, 3)")
-        if len(a) == 0:
-            raise CommandError(f"{role} {path}: {k} is empty")
-    return data
+        return load_npz(path)
+    except DatasetError as err:
+        raise CommandError(f"{role} {err}") from None
 
 
 def run(args) -> dict:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hw2lib.paths import REAL_PEDESTRIANS
+from hw2lib.pedestrians.data import load_npz, real_dev_path
 
 
 def _background(rng, n):
@@ -64,8 +64,6 @@ def window_npz(tmp_path_factory, window_set):
 
 @pytest.fixture(scope="session")
 def real_windows():
-    if not REAL_PEDESTRIANS.exists():
-        pytest.skip(f"real pedestrian windows not found at {REAL_PEDESTRIANS} "
-                    "(set HW2_PEDESTRIANS_REAL or HW2_SHARED_DATA)")
-    with np.load(REAL_PEDESTRIANS) as z:
-        return {k: z[k] for k in ("train_pos", "train_neg", "eval_pos", "eval_neg", "test_pos", "test_neg")}
+    if not real_dev_path().exists():
+        pytest.skip(f"real pedestrian windows not found at {real_dev_path()} (HW2_SHARED_DATA moves it)")
+    return load_npz(real_dev_path())

@@ -56,10 +56,10 @@ def test_bad_input_is_one_line_exit_2(capsys, tmp_path, window_set, monkeypatch)
     assert "no such file" in _error(capsys, "--type", "hog", "--data", str(tmp_path / "absent.npz"))
     partial = tmp_path / "partial.npz"
     np.savez(partial, train_pos=window_set["train_pos"][:3])
-    assert "missing keys train_neg" in _error(capsys, "--type", "hog", "--data", str(partial))
+    assert "missing key(s) train_neg" in _error(capsys, "--type", "hog", "--data", str(partial))
     floats = tmp_path / "floats.npz"
     np.savez(floats, **{k: v[:3].astype(np.float32) for k, v in window_set.items()})
-    assert "expected uint8 (N, 128, 64, 3)" in _error(capsys, "--type", "hog", "--data", str(floats))
+    assert "expected uint8" in _error(capsys, "--type", "hog", "--data", str(floats))
     junk = tmp_path / "junk.npz"
     junk.write_text("not a zip")
     assert "not a readable npz" in _error(capsys, "--type", "hog", "--data", str(junk))
