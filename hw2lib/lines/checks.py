@@ -209,10 +209,33 @@ CRITERIA = ("every segment within 5 cm of a true boundary, no segment bridging t
             "boundary covered")
 
 
+# The knobs of the original handout; part (ii) tunes these, starting from HANDOUT_PARAMS.
+HANDOUT_KNOBS = ("LINE_POINT_DIST_THRESHOLD", "MIN_POINTS_PER_SEGMENT", "MIN_SEG_LENGTH", "MAX_P2P_DIST")
+
+
+def _handout_tuned(name: str, params) -> sm.LineParams:
+    """A student's parameter dict on the handout's algorithm: keys other than HANDOUT_KNOBS must keep
+    their HANDOUT_PARAMS values (no gap test, no adaptive threshold), missing keys come from it."""
+    try:
+        params = dict(params)
+    except (TypeError, ValueError):
+        raise CheckFailed(f"{name}: each entry of `tuned` should be a parameter dict") from None
+    changed = sorted(k for k, v in params.items() if k not in HANDOUT_KNOBS and k in sm.HANDOUT_PARAMS
+                     and v != sm.HANDOUT_PARAMS[k])
+    if changed:
+        raise CheckFailed(f"{name}: part (ii) tunes the handout's algorithm: start from HANDOUT_PARAMS and change "
+                          f"only {', '.join(HANDOUT_KNOBS)}; these differ from HANDOUT_PARAMS: {', '.join(changed)}")
+    try:
+        return sm.line_params({**sm.HANDOUT_PARAMS, **params})
+    except sm.LineParamsError as err:
+        raise CheckFailed(f"{name}: {err}") from None
+
+
 @check("P2 (ii) parameters", timeout=60)
 def check_parameters(tuned=None) -> str:
     """The parameters chosen per scan (the notebook's `tuned`, one dict per committed scan) meet the
-    three quality criteria on every scan."""
+    three quality criteria on every scan with the handout's algorithm: only HANDOUT_KNOBS may differ
+    from HANDOUT_PARAMS (the gap test and the adaptive threshold of the library's default stay off)."""
     from hw2lib.lines.pipeline import extract_scan_lines
     from hw2lib.lines.quality import assess_lines
     from hw2lib.lines.scans import course_scan_paths, read_scan_csv
@@ -230,17 +253,14 @@ def check_parameters(tuned=None) -> str:
         raise CheckFailed(f"`tuned` should hold {len(paths)} parameter dicts, one per scan in the order "
                           f"{[p.name for p in paths]}; got {len(tuned)}")
     for path, params in zip(paths, tuned, strict=True):
-        try:
-            params = sm.line_params(params)
-        except sm.LineParamsError as err:
-            raise CheckFailed(f"{path.name}: {err}") from None
+        params = _handout_tuned(path.name, params)
         lines = extract_scan_lines(read_scan_csv(path), params)
         q = assess_lines(lines.segend, lines.x_r, lines.y_r, lines.theta, params["MIN_POINTS_PER_SEGMENT"])
         if q.on_boundary < 1.0 or q.n_bridging or q.coverage < 0.90:
             raise CheckFailed(f"with your parameters for {path.name}: {q.n_segments} segments, "
                               f"{q.on_boundary:.0%} on a true boundary, {q.n_bridging} bridging, {q.coverage:.0%} "
                               f"of the boundary covered; expected {CRITERIA}")
-    return f"on all {len(paths)} scans: {CRITERIA}"
+    return f"on all {len(paths)} scans, the handout's algorithm with your {', '.join(HANDOUT_KNOBS)}: {CRITERIA}"
 
 
 ### BEGIN HIDDEN TESTS

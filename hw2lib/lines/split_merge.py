@@ -40,14 +40,24 @@ DEFAULT_PARAMS = {
     # their neighbours: a doorway, an occlusion gap or a run of invalid beams ends a segment; a
     # scattered invalid beam, a sparse scan (the course's 90 beams) or a wall seen at a grazing angle
     # (whose returns thin out smoothly) does not. MAX_GAP_BEAMS None switches it off.
-    "MAX_GAP_BEAMS": 3.0,
-    "GAP_RATIO": 2.5,                   # None: the beam-spacing bound alone
+    "MAX_GAP_BEAMS": 1.5,
+    "GAP_RATIO": 2.0,                   # None: the beam-spacing bound alone
     "BEAM_SPACING": None,               # rad between neighbouring beams; None: from the angles
+    # Absolute cap of the gap test (m): a smoothly thinning stretch (a wall at a grazing angle) is cut
+    # too where consecutive returns are farther apart than this and than MAX_GAP_BEAMS beam spacings.
+    # None (default): off. 0.3 m (twice the 15 cm of the real-scan "unsupported" figure) meets both
+    # real-scan bars but cuts the course 360-beam scan's grazing box face (coverage 96% -> 84%).
+    "MAX_GAP_DIST": None,
+    # Noise-adaptive split threshold (beyond the handout; ExtractLines): the threshold used is
+    # max(LINE_POINT_DIST_THRESHOLD, NOISE_K sigma_hat), sigma_hat the range noise estimated from the
+    # scan itself (`range_noise`), so a real scan with 1-3 cm noise or 5 cm range steps is not cut into
+    # pieces too short to keep; the handout's threshold stays the floor. None switches it off.
+    "NOISE_K": 3.0,
 }
 
 
-# The original handout's algorithm: the defaults without the gap test.
-HANDOUT_PARAMS = {**DEFAULT_PARAMS, "MAX_GAP_BEAMS": None}
+# The original handout's algorithm: the defaults without the gap test and the adaptive threshold.
+HANDOUT_PARAMS = {**DEFAULT_PARAMS, "MAX_GAP_BEAMS": None, "NOISE_K": None}
 
 
 class LineParamsError(ValueError):
@@ -71,7 +81,7 @@ def line_params(params: Mapping | None = None) -> LineParams:
     for key in ("LINE_POINT_DIST_THRESHOLD", "MIN_SEG_LENGTH", "MAX_P2P_DIST", "RANGE_SIGMA"):
         if not merged[key] >= 0:
             raise LineParamsError(f"{key} must be >= 0, got {merged[key]}")
-    for key in ("MAX_GAP_BEAMS", "BEAM_SPACING", "GAP_RATIO"):
+    for key in ("MAX_GAP_BEAMS", "BEAM_SPACING", "GAP_RATIO", "MAX_GAP_DIST", "NOISE_K"):
         if merged[key] is not None and not merged[key] > 0:
             raise LineParamsError(f"{key} must be > 0 or None, got {merged[key]}")
     if int(merged["MIN_POINTS_PER_SEGMENT"]) < 2:
@@ -265,7 +275,9 @@ def find_breakpoints(theta, rho, params=None) -> np.ndarray:
     two consecutive returns are farther apart than the gap test allows,
         g_i = |p_i+1 - p_i| > MAX_GAP_BEAMS max(rho_i, rho_i+1) dphi_beam   and   g_i > GAP_RATIO median(g_i-3..g_i+3)
     (dphi_beam = BEAM_SPACING, else estimated from theta; the returns are the valid ones, so a run of
-    invalid beams between two returns is a gap, and a single one, doubling one gap, is not); and, with
+    invalid beams between two returns is a gap, and a single one, doubling one gap, is not; with
+    MAX_GAP_DIST set, g_i > MAX_GAP_DIST replaces the second condition's exemption of smooth thinning);
+    and, with
     ADAPTIVE_LAMBDA set, where neighbours are farther apart than the adaptive distance of Borges &
     Aldon (2004), eq. (4): D_max = rho_{i-1} sin(dphi) / sin(lambda - dphi) + 3 sigma_r.
     """
@@ -282,13 +294,53 @@ def find_breakpoints(theta, rho, params=None) -> np.ndarray:
         hole = gap > params["MAX_GAP_BEAMS"] * np.maximum(rho[:-1], rho[1:]) * spacing
         if params["GAP_RATIO"] is not None and len(gap) >= 7:  # the gaps around it, itself included
             local = np.median(np.lib.stride_tricks.sliding_window_view(np.pad(gap, 3, mode="edge"), 7), axis=1)
-            hole &= gap > params["GAP_RATIO"] * local
+            cap = np.inf if params["MAX_GAP_DIST"] is None else params["MAX_GAP_DIST"]
+            hole &= (gap > params["GAP_RATIO"] * local) | (gap > cap)
         breaks |= hole
     lam = params["ADAPTIVE_LAMBDA"]
     if lam is not None:
         d_max = rho[:-1] * np.sin(dphi) / np.sin(np.maximum(lam - dphi, 1e-9)) + 3 * params["RANGE_SIGMA"]
         breaks |= gap > d_max
     return np.flatnonzero(breaks) + 1
+
+
+def range_noise(theta, rho, spacing: float | None = None, max_gap_beams: float = 3.0) -> float:
+    """The scan's own range noise sigma_hat (m), for the noise-adaptive threshold (NOISE_K).
+
+    Each return p_i is compared with the chord of its neighbours p_i-1, p_i+1: on a straight surface
+    with independent perpendicular noise sigma its signed distance e_i to the chord has variance
+    1.5 sigma^2. Only smooth triplets count (both gaps within max_gap_beams beam spacings at the range
+    and within a factor 2 of each other), so corners, range jumps and clutter are mostly left out, and
+    sigma_hat = 1.4826 MAD(e) / sqrt(1.5) (robust to the rest). Quantised ranges count as noise (5 cm
+    steps: sigma ~ 1.4 cm). 0 when fewer than 10 smooth triplets.
+    """
+    theta, rho = np.asarray(theta, dtype=float), np.asarray(rho, dtype=float)
+    if len(rho) < 12:
+        return 0.0
+    x, y = rho * np.cos(theta), rho * np.sin(theta)
+    gap = np.hypot(np.diff(x), np.diff(y))
+    step = spacing or beam_steps(theta)[1]
+    g1, g2 = gap[:-1], gap[1:]
+    smooth = (np.maximum(g1, g2) <= max_gap_beams * rho[1:-1] * step) & (np.maximum(g1, g2) <= 2 * np.minimum(g1, g2))
+    tx, ty = x[2:] - x[:-2], y[2:] - y[:-2]
+    e = ((x[1:-1] - x[:-2]) * ty - (y[1:-1] - y[:-2]) * tx) / np.maximum(np.hypot(tx, ty), 1e-12)
+    e = e[smooth]
+    if len(e) < 10:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(e - np.median(e))) / np.sqrt(1.5))
+
+
+def adapted_params(theta, rho, params=None) -> LineParams:
+    """`params` with the noise-adaptive split threshold applied (NOISE_K; the handout's threshold is
+    the floor): LINE_POINT_DIST_THRESHOLD = max(LINE_POINT_DIST_THRESHOLD, NOISE_K range_noise)."""
+    params = line_params(params)
+    if params["NOISE_K"] is None:
+        return params
+    sigma = range_noise(theta, rho, params["BEAM_SPACING"])
+    adapted = LineParams(params)
+    adapted["LINE_POINT_DIST_THRESHOLD"] = max(params["LINE_POINT_DIST_THRESHOLD"], params["NOISE_K"] * sigma)
+    adapted["NOISE_K"] = None  # applied once
+    return adapted
 
 
 def segment_endpoints(x, y, alpha, r, pointIdx) -> np.ndarray:
@@ -304,6 +356,8 @@ def segment_endpoints(x, y, alpha, r, pointIdx) -> np.ndarray:
 def ExtractLines(theta, rho, params=None):
     """Split-and-merge line extraction from valid range returns (theta, rho), robot-centred.
 
+    0. With NOISE_K set, raise the split threshold to NOISE_K times the scan's own range noise
+       (adapted_params; the handout's LINE_POINT_DIST_THRESHOLD is the floor).
     1. Pre-split the scan at breakpoints (find_breakpoints: range jumps > MAX_P2P_DIST, ...).
     2. SplitLinesRecursive on every run, then MergeColinearNeighbors within the run.
     3. Drop lines shorter than MIN_SEG_LENGTH or with fewer than MIN_POINTS_PER_SEGMENT points.
@@ -317,6 +371,7 @@ def ExtractLines(theta, rho, params=None):
     if not np.all(np.isfinite(rho) & (rho > 0)):
         raise ValueError("ExtractLines takes valid returns only (finite, > 0); drop the others first "
                          "(extract_scan_lines does)")
+    params = adapted_params(theta, rho, params)
     sums = PointSums(theta, rho)
     bounds = np.concatenate([[0], find_breakpoints(theta, rho, params), [len(rho)]])
     runs = []
