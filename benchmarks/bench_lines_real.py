@@ -6,8 +6,10 @@ Reads the five logs of ../shared/data/lidar_real_dev (HW2_REAL_LIDAR), takes --p
 over each log, and judges the segments against the scan's own valid returns:
     on: the share of the valid returns within 5 cm of a segment (median over the scans);
     unsupported: the share of segments with a stretch farther than 15 cm from every return.
-Bars (issue 12): on >= 75%, unsupported <= 5%, over all scans. Also prints the course scans' figures
-against the true room with both parameter sets. Not a test.
+Bars (issue 12): on >= 75%, unsupported <= 5%, over all scans. Sets: the handout's algorithm; the
+default (noise-adaptive threshold, gap test); the default with MAX_GAP_DIST = 0.3 m (meets both bars,
+cuts the course 360-beam scan's grazing box face). Also prints the course scans' figures against the
+true room with each set. Not a test.
 """
 
 import argparse
@@ -17,7 +19,7 @@ from hw2lib.lines.quality import assess_lines, scan_returns_quality, summarise_r
 from hw2lib.lines.scans import course_scan_paths, read_carmen_log, read_scan_csv
 from hw2lib.paths import REAL_LIDAR_DIR
 
-SETS = {"handout": HANDOUT_PARAMS, "ours (gap test)": line_params()}
+SETS = {"handout": HANDOUT_PARAMS, "default": line_params(), "+max gap 0.3": line_params({"MAX_GAP_DIST": 0.3})}
 
 
 def main() -> int:
@@ -28,7 +30,7 @@ def main() -> int:
     if not logs:
         print(f"no CARMEN logs in {REAL_LIDAR_DIR} (set HW2_REAL_LIDAR); skipped")
         return 0
-    print(f"{'log':<32}{'beams':>6}{'scans':>6}" + "".join(f"{name + ' on':>22}{'unsupported':>13}" for name in SETS))
+    print(f"{'log':<32}{'beams':>6}{'scans':>6}" + "".join(f"{name + ' on':>20}{'unsup.':>8}" for name in SETS))
     pooled = {name: [] for name in SETS}
     for path in logs:
         scans = read_carmen_log(path)
@@ -38,12 +40,12 @@ def main() -> int:
             qs = [scan_returns_quality(extract_scan_lines(s, params)) for s in scans]
             pooled[name] += qs
             fig = summarise_returns_quality(qs)
-            row += f"{fig['median_returns_on_segments']:>22.1%}{fig['unsupported_segments']:>13.1%}"
+            row += f"{fig['median_returns_on_segments']:>20.1%}{fig['unsupported_segments']:>8.1%}"
         print(row)
     row = f"{'all logs':<32}{'':>6}{len(pooled['handout']):>6}"
     for name in SETS:
         fig = summarise_returns_quality(pooled[name])
-        row += f"{fig['median_returns_on_segments']:>22.1%}{fig['unsupported_segments']:>13.1%}"
+        row += f"{fig['median_returns_on_segments']:>20.1%}{fig['unsupported_segments']:>8.1%}"
     print(row + "   (bars: on >= 75%, unsupported <= 5%)")
     print("\ncourse scans against the true room (on boundary, coverage, bridging):")
     for path in course_scan_paths():

@@ -31,10 +31,17 @@ def add_arguments(parser):
                         help="MIN_SEG_LENGTH: shortest segment kept (m)")
     parser.add_argument("--max-p2p", type=float, default=1.0,
                         help="MAX_P2P_DIST: a range jump larger than this pre-splits the scan (m)")
-    parser.add_argument("--gap-beams", type=float, default=3.0, metavar="B",
+    parser.add_argument("--gap-beams", type=float, default=2.0, metavar="B",
                         help="MAX_GAP_BEAMS of the gap test: no segment spans two consecutive returns farther "
                              "apart than B beam spacings at their range and 2.5x their neighbours' spacing "
                              "(doorways, runs of invalid beams); 0 switches it off (the handout's algorithm)")
+    parser.add_argument("--max-gap", type=float, default=0.0, metavar="M",
+                        help="MAX_GAP_DIST: also cut a smoothly thinning stretch (a wall at a grazing angle) "
+                             "where consecutive returns are more than M metres (and B beam spacings) apart; "
+                             "0.3 meets both real-scan bars but cuts grazing faces of the course scans; 0: off")
+    parser.add_argument("--noise-k", type=float, default=3.0, metavar="K",
+                        help="NOISE_K: the split threshold is max(--threshold, K x the range noise estimated "
+                             "from the scan itself); 0 switches it off (the handout's fixed threshold)")
     parser.add_argument("--adaptive-lambda", type=float, default=None, metavar="DEG",
                         help="switch on the range-adaptive breakpoint test of Borges & Aldon (2004) with "
                              "this grazing angle in degrees: about 10 for 1-degree beams, 30 for 4-degree "
@@ -54,6 +61,8 @@ def _params(args):
             "LINE_POINT_DIST_THRESHOLD": args.threshold, "MIN_POINTS_PER_SEGMENT": args.min_points,
             "MIN_SEG_LENGTH": args.min_length, "MAX_P2P_DIST": args.max_p2p,
             "MAX_GAP_BEAMS": args.gap_beams if args.gap_beams > 0 else None,
+            "MAX_GAP_DIST": args.max_gap if args.max_gap > 0 else None,
+            "NOISE_K": args.noise_k if args.noise_k > 0 else None,
             "ADAPTIVE_LAMBDA": None if args.adaptive_lambda is None else math.radians(args.adaptive_lambda)})
     except LineParamsError as err:
         raise CommandError(str(err)) from None

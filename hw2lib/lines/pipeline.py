@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hw2lib.angles import wrap_angle
-from hw2lib.lines.split_merge import ExtractLines, beam_steps, line_params
+from hw2lib.lines.split_merge import ExtractLines, LineParams, beam_steps, line_params
 
 
 def start_at_breakpoint(theta, rho):
@@ -66,7 +66,7 @@ def extract_scan_lines(scan, params=None, range_min: float | None = None,
     full-circle scan is first rolled to start at its largest range jump (`start_at_breakpoint`), so
     `theta`, `rho` of the result are the valid returns in the order used, which `pointIdx` indexes.
     """
-    params = line_params(params)
+    params = LineParams(line_params(params))  # a copy: the caller's parameters are not changed
     if params["BEAM_SPACING"] is None:  # the spacing of all beams, before invalid ones are dropped
         params["BEAM_SPACING"] = scan.spacing or None
     start = time.perf_counter()

@@ -40,8 +40,8 @@ DEFAULT_PARAMS = {
     # their neighbours: a doorway, an occlusion gap or a run of invalid beams ends a segment; a
     # scattered invalid beam, a sparse scan (the course's 90 beams) or a wall seen at a grazing angle
     # (whose returns thin out smoothly) does not. MAX_GAP_BEAMS None switches it off.
-    "MAX_GAP_BEAMS": 1.5,
-    "GAP_RATIO": 2.0,                   # None: the beam-spacing bound alone
+    "MAX_GAP_BEAMS": 2.0,
+    "GAP_RATIO": 2.5,                   # None: the beam-spacing bound alone
     "BEAM_SPACING": None,               # rad between neighbouring beams; None: from the angles
     # Absolute cap of the gap test (m): a smoothly thinning stretch (a wall at a grazing angle) is cut
     # too where consecutive returns are farther apart than this and than MAX_GAP_BEAMS beam spacings.
@@ -312,7 +312,7 @@ def range_noise(theta, rho, spacing: float | None = None, max_gap_beams: float =
     1.5 sigma^2. Only smooth triplets count (both gaps within max_gap_beams beam spacings at the range
     and within a factor 2 of each other), so corners, range jumps and clutter are mostly left out, and
     sigma_hat = 1.4826 MAD(e) / sqrt(1.5) (robust to the rest). Quantised ranges count as noise (5 cm
-    steps: sigma ~ 1.4 cm). 0 when fewer than 10 smooth triplets.
+    steps alone give sigma_hat ~ 2.3 cm, between q / sqrt(12) and q / 2). 0 when fewer than 10 smooth triplets.
     """
     theta, rho = np.asarray(theta, dtype=float), np.asarray(rho, dtype=float)
     if len(rho) < 12:

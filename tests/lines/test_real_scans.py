@@ -4,6 +4,7 @@ The five CARMEN logs are read from ../shared/data/lidar_real_dev (never copied i
 those tests skip with a reason when the folder is absent. Everything else builds its own scans.
 """
 
+import functools
 import gzip
 import os
 from pathlib import Path
@@ -106,26 +107,49 @@ def test_carmen_format_errors_name_the_file_and_line(tmp_path):
         read_carmen_log(empty)
 
 
-def test_real_scans_meet_the_quality_bars():
+@functools.lru_cache(maxsize=1)
+def real_scans():
+    """25 scans spread over each of the five logs (8 with HW2_QUICK=1)."""
+    per_log = 8 if os.environ.get("HW2_QUICK") else 25
+    scans = []
+    for name in LOGS:
+        log = read_carmen_log(log_path(name))
+        scans += log[:: max(1, len(log) // per_log)][:per_log]
+    return scans
+
+
+def real_figures(params=None):
+    fig = summarise_returns_quality([scan_returns_quality(extract_scan_lines(s, params)) for s in real_scans()])
+    print(f"{fig['n_scans']} real scans, {params or 'default'}: median {fig['median_returns_on_segments']:.1%} of "
+          f"returns within 5 cm of a segment, {fig['unsupported_segments']:.1%} of segments with a stretch > 15 cm "
+          "from every return")
+    return fig["median_returns_on_segments"], fig["unsupported_segments"]
+
+
+def test_real_scans_with_the_default_parameters():
     """>= 100 scans from the five logs with the default parameters, judged against their own returns.
 
-    Bars (issue 12): returns within 5 cm of a segment (median over scans) and segments with a stretch
-    farther than 15 cm from every return. HW2_QUICK=1 takes fewer scans."""
-    per_log = 8 if os.environ.get("HW2_QUICK") else 25
-    qualities = []
-    for name in LOGS:
-        scans = read_carmen_log(log_path(name))
-        qualities += [scan_returns_quality(extract_scan_lines(s))
-                      for s in scans[:: max(1, len(scans) // per_log)][:per_log]]
-    fig = summarise_returns_quality(qualities)
-    median_on, unsupported = fig["median_returns_on_segments"], fig["unsupported_segments"]
-    print(f"{len(qualities)} real scans: median {median_on:.1%} of returns within 5 cm of a segment, "
-          f"{unsupported:.1%} of segments with a stretch > 15 cm from every return")
-    # Measured on these 125 scans with the gap test: 71.1% / 7.4% (the handout's parameters: 71.7% /
-    # 10.4%). The issue's bars, 75% / 5%, are not met yet (benchmarks/bench_lines_real.py prints them
-    # per log); these asserts guard the measured level.
-    assert median_on >= 0.68, f"median {median_on:.1%} of returns on segments, measured 71.1%"
-    assert unsupported <= 0.085, f"{unsupported:.1%} unsupported segments, measured 7.4%"
+    Bars (issue 12): >= 75% of the returns within 5 cm of a segment (median over scans), <= 5% of the
+    segments with a stretch farther than 15 cm from every return. The noise-adaptive threshold meets
+    the first (measured 77.8%; 71.1% without it); the default leaves smoothly thinning stretches (walls
+    at grazing angles, returns 0.3-0.9 m apart) whole, because the course's 360-beam scan needs one
+    (a box face seen by five beams), so the second is not met (measured 14.1%): see the next test."""
+    median_on, unsupported = real_figures()
+    assert median_on >= 0.75, f"median {median_on:.1%} of returns on segments, bar 75% (measured 77.8%)"
+    assert unsupported <= 0.16, f"{unsupported:.1%} unsupported segments, measured 14.1%"
+
+
+def test_real_scans_meet_both_bars_with_the_gap_cap():
+    """MAX_GAP_DIST = 0.3 m (no segment spans consecutive returns more than 0.3 m and 2 beam spacings
+    apart) meets both bars on the real logs (measured 76.0% / 5.0%), and costs the course's 360-beam
+    scan its grazing box face: the trade-off that keeps it out of the default."""
+    median_on, unsupported = real_figures({"MAX_GAP_DIST": 0.3})
+    assert median_on >= 0.75, f"median {median_on:.1%} of returns on segments, bar 75%"
+    assert unsupported <= 0.05, f"{unsupported:.1%} unsupported segments, bar 5%"
+    scan = read_scan_csv(course_scan_paths()[0])
+    L = extract_scan_lines(scan, {"MAX_GAP_DIST": 0.3})
+    q = assess_lines(L.segend, scan.x_r, scan.y_r, L.theta)
+    assert q.on_boundary == 1.0 and q.n_bridging == 0 and q.coverage < 0.90, q.as_dict()
 
 
 def test_laserscan_bag_round_trip(tmp_path):
@@ -150,3 +174,11 @@ def test_laserscan_bag_round_trip(tmp_path):
         read_laserscan_bag(tmp_path / "run", "/nope")
     with pytest.raises(ScanFormatError, match="no such bag"):
         read_laserscan_bag(Path(tmp_path / "missing"), "/scan")
+
+
+def test_extract_scan_lines_leaves_the_callers_parameters_alone():
+    from hw2lib.lines import line_params
+
+    params = line_params()
+    extract_scan_lines(wall_scan(), params)
+    assert params["BEAM_SPACING"] is None, "one scan's beam spacing leaked into the shared parameters"

@@ -281,3 +281,42 @@ def test_the_fast_paths_give_the_plain_functions_results():
     alpha, r, idx = SplitLinesRecursive(theta, rho, 0, len(rho))  # no sums: computes its own
     merged = MergeColinearNeighbors(theta, rho, alpha, r, idx)
     assert len(merged[0]) <= len(alpha) and len(segments[0]) <= len(merged[0])
+
+
+def test_range_noise_recovers_the_noise_of_simulated_scans():
+    """range_noise against the generator's sigma (ground truth), and 5 cm range steps counted as noise:
+    between q / sqrt(12) (the spread of a uniform rounding error) and q / 2 (its largest value)."""
+    from hw2lib.lines.scans import simulate_scan
+    from hw2lib.lines.split_merge import range_noise
+
+    for sigma in (0.005, 0.01, 0.03):
+        est = [range_noise(s.theta, s.rho) for s in (simulate_scan(5, 5, 360, sigma=sigma, seed=k) for k in range(3))]
+        assert np.allclose(est, sigma, rtol=0.3), (sigma, est)
+    s = simulate_scan(5, 5, 360, sigma=0.0, seed=0)
+    stepped = np.round(s.rho / 0.05) * 0.05
+    assert 0.05 / np.sqrt(12) < range_noise(s.theta, stepped) < 0.05 / 2
+
+
+def test_the_adaptive_threshold_keeps_the_handout_threshold_as_floor():
+    from hw2lib.lines.scans import simulate_scan
+    from hw2lib.lines.split_merge import adapted_params
+
+    quiet = simulate_scan(5, 5, 360, sigma=0.002, seed=0)
+    noisy = simulate_scan(5, 5, 360, sigma=0.02, seed=0)
+    assert adapted_params(quiet.theta, quiet.rho)["LINE_POINT_DIST_THRESHOLD"] == 0.02
+    assert 0.045 < adapted_params(noisy.theta, noisy.rho)["LINE_POINT_DIST_THRESHOLD"] < 0.08
+    assert adapted_params(noisy.theta, noisy.rho, HANDOUT_PARAMS)["LINE_POINT_DIST_THRESHOLD"] == 0.02
+
+
+def test_the_parameter_check_wants_the_handout_algorithm():
+    """P2 (ii): the library's defaults (gap test, adaptive threshold) are not an answer; the handout's
+    parameters alone leave the 90-beam scan's bridge; the handout's algorithm with MAX_P2P_DIST lowered
+    on that scan passes."""
+    from hw2lib.handout import CheckFailed
+    from hw2lib.lines.checks import check_parameters
+
+    with pytest.raises(CheckFailed, match="MAX_GAP_BEAMS, NOISE_K"):
+        check_parameters(tuned=[line_params()] * 3)
+    with pytest.raises(CheckFailed, match="1 bridging"):
+        check_parameters(tuned=[HANDOUT_PARAMS] * 3)
+    assert "on all 3 scans" in check_parameters(tuned=[{}, {}, {"MAX_P2P_DIST": 0.3}])
