@@ -1,11 +1,14 @@
-"""`hw2 sim`: the signs world with the pose controller driving the TurtleBot to a goal."""
+"""`hw2 sim`: the signs world with Problem 5's nodes: the detector, the supervisor FSM and the pose
+controller drive the TurtleBot to a goal, stopping at the stop sign (`--detector none`: Problem 0's
+pose controller alone)."""
 
 import math
 import os
+import sys
 
 from hw2lib.cli import CommandError, parse_pose
 
-HELP = "run the TurtleBot in the MuJoCo signs world with the pose controller to --goal"
+HELP = "run the TurtleBot in the MuJoCo signs world to --goal: detector, supervisor FSM, pose controller"
 
 
 def check_rate(value: float, option: str) -> float | None:
@@ -28,8 +31,6 @@ def check_output_file(path: str, option: str) -> None:
 
 def select_renderer(name: str | None) -> None:
     """Ask for an OpenGL platform before MuJoCo is imported (it reads MUJOCO_GL once, at import)."""
-    import sys
-
     if name in ("egl", "osmesa") and "mujoco" not in sys.modules:
         os.environ["MUJOCO_GL"] = name
 
@@ -48,6 +49,12 @@ def add_arguments(parser):
                         help="camera backend (default: automatic, or HW2_RENDERER)")
     parser.add_argument("--odom", action="store_true", help="control from wheel odometry (sim:=false)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and odometry drift")
+    parser.add_argument("--detector", choices=["color", "cnn", "none"], default="color",
+                        help="stop-sign detector: colour threshold, Problem 4's CNN, or none (P0: pose controller "
+                             "alone, no supervisor)")
+    parser.add_argument("--detector-hz", type=float, default=0.0,
+                        help="run the detector at this rate on the latest image (0: every image; the CNN is slow)")
+    parser.add_argument("--model", metavar="PATH", help="--detector cnn: Problem 4's retrained classifier")
 
 
 def run(args) -> dict:
@@ -68,15 +75,29 @@ def run(args) -> dict:
     if args.video:
         check_output_file(args.video, "--video")
     select_renderer(args.renderer)
-    from hw2lib.robot.run import run_to_goal
-
+    detector_hz = check_rate(args.detector_hz, "--detector-hz")
+    if args.detector == "cnn" and not camera_hz:
+        raise CommandError("--detector cnn needs the camera: give --camera-hz > 0")
     try:
-        summary, _ = run_to_goal(goal, args.seconds, start=start, video=args.video, bag=args.bag, seed=args.seed,
-                                 camera_hz=camera_hz, lidar_hz=lidar_hz,
-                                 renderer=args.renderer, sim_param=not args.odom,
-                                 bag_storage=args.bag_storage)
-    except ValueError as err:  # e.g. a renderer that cannot be had in this process
+        if args.detector == "none":
+            from hw2lib.robot.run import run_to_goal
+
+            summary, _ = run_to_goal(goal, args.seconds, start=start, video=args.video, bag=args.bag,
+                                     seed=args.seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=args.renderer,
+                                     sim_param=not args.odom, bag_storage=args.bag_storage)
+        else:
+            from hw2lib.robot.mission import run_mission
+
+            options = {"model": args.model} if args.detector == "cnn" and args.model else {}
+            summary, _ = run_mission(goal, args.seconds, video=args.video, start=start, bag=args.bag, seed=args.seed,
+                                     camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=args.renderer,
+                                     sim_param=not args.odom, bag_storage=args.bag_storage, detector=args.detector,
+                                     detector_rate=detector_hz, detector_options=options)
+    except (ValueError, FileNotFoundError) as err:  # a renderer that cannot be had here, a missing model, ...
         raise CommandError(str(err)) from None
+    if not summary["reached_goal"]:
+        print(f"hw2 sim: the run ended after {summary['sim_seconds']:.1f} s of sim time before the goal "
+              f"{tuple(summary['goal'])} was reached (final pose {tuple(summary['final_pose'])})", file=sys.stderr)
     return summary
 
 
@@ -87,6 +108,11 @@ def describe(result: dict) -> str:
              f"error {result['position_error']:.3f} m / {result['heading_error']:.3f} rad",
              f"{result['sim_seconds']:.1f} s simulated in {result['wall_seconds']:.1f} s "
              f"({result['real_time_factor']:.1f}x real time, renderer {result['renderer']})"]
+    for stop in result.get("stops", []):
+        lines.append(f"stopped at the sign from t = {stop['t_start']:.1f} s for {stop['duration'] or 0:.1f} s, "
+                     f"{stop['distance_to_sign']:.2f} m from its centre")
+    if "modes" in result:
+        lines.append("modes: " + " -> ".join(f"{m} ({t:.1f} s)" for t, m in result["modes"]))
     for key in ("video", "bag"):
         if key in result:
             lines.append(f"{key}: {result[key]}")

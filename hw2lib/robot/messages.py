@@ -41,6 +41,8 @@ Image = T["sensor_msgs/msg/Image"]
 CameraInfo = T["sensor_msgs/msg/CameraInfo"]
 RegionOfInterest = T["sensor_msgs/msg/RegionOfInterest"]
 DetectedObject = T[DETECTED_OBJECT]
+String = T["std_msgs/msg/String"]
+Bool = T["std_msgs/msg/Bool"]
 
 
 def stamp(t: float) -> Time:

@@ -69,13 +69,22 @@ class PoseController(Node):
     place to the goal heading (`turn_in_place_rate`) before it parks, because the pure law stops with
     heading errors of 0.06-0.70 rad and so can miss THETA_EPS. `align_heading=False` is the HW1 law
     exactly: it parks (V = om = 0) as soon as rho < RHO_STOP, whatever the heading.
+
+    `goal_timeout` (s, default None: a goal holds until the next one, as `rostopic pub` sends it once)
+    is how the course's controller obeyed the supervisor: a goal is followed only while it keeps
+    coming; once the last /cmd_pose is older than `goal_timeout` the node publishes one zero twist
+    and then stays silent (so a supervisor in STOP, or teleop in MANUAL, has /cmd_vel to itself).
     """
 
     name = "pose_controller"
     rate = RATE
 
-    def __init__(self, name=None, rate=None, gains=(K1, K2, K3), align_heading: bool = True):
+    def __init__(self, name=None, rate=None, gains=(K1, K2, K3), align_heading: bool = True,
+                 goal_timeout: float | None = None):
         super().__init__(name, rate)
+        self.goal_timeout = goal_timeout
+        self.goal_time = -np.inf
+        self.stale = False
         self.gains = gains
         self.align_heading = align_heading
         self.goal = None
@@ -86,13 +95,16 @@ class PoseController(Node):
     def setup(self):
         self.use_ground_truth = bool(self.graph.get_param("sim", True))
         pose_topic = "/ground_truth/pose" if self.use_ground_truth else "/odom"
-        self.subscribe("/cmd_pose", self.on_goal, "geometry_msgs/msg/Pose2D")
         self.subscribe(pose_topic, self.on_pose)
         self.advertise("/cmd_vel", "geometry_msgs/msg/Twist")
+        ### BEGIN SOLUTION [P5 (ii) controller subscription] subscribe on_goal to the supervisor's goal topic
+        self.subscribe("/cmd_pose", self.on_goal, "geometry_msgs/msg/Pose2D")
+        ### END SOLUTION
 
     def on_goal(self, msg):
         self.goal = (msg.x, msg.y, msg.theta)
-        self.parked = False
+        self.goal_time = self.now
+        self.parked = self.stale = False
 
     def on_pose(self, msg):
         if msg.__msgtype__ == "nav_msgs/msg/Odometry":
@@ -100,9 +112,11 @@ class PoseController(Node):
         self.pose = (msg.x, msg.y, msg.theta)
 
     def tick(self, t):
-        if self.goal is None or self.pose is None:
+        if self.goal is None or self.pose is None or self.stale:
             return
-        if self.parked:
+        if self.goal_timeout is not None and t - self.goal_time > self.goal_timeout:
+            self.stale, self.last_cmd = True, (0.0, 0.0)
+        elif self.parked:
             self.last_cmd = (0.0, 0.0)
         elif np.hypot(self.goal[0] - self.pose[0], self.goal[1] - self.pose[1]) < RHO_STOP:
             om = turn_in_place_rate(self.pose, self.goal, self.gains[1]) if self.align_heading else 0.0

@@ -83,10 +83,12 @@ class Robot:
 
     def __init__(self, world=None, seed: int = 0, camera_hz: float | None = 10.0, lidar_hz: float | None = 5.0,
                  renderer: str | None = None, params: dict | None = None, keep_frames: bool = False,
-                 bag=None, start=None, bag_storage: str = "sqlite3"):
+                 bag=None, start=None, bag_storage: str = "sqlite3", camera_size: int | None = None,
+                 camera_noise: float = 0.0):
         from hw2lib.sim.simulator import TurtleBotSim
+        from hw2lib.sim.turtlebot import CAMERA_SIZE
 
-        self.sim = TurtleBotSim(world, seed=seed, renderer=renderer)
+        self.sim = TurtleBotSim(world, seed=seed, renderer=renderer, camera_size=camera_size or CAMERA_SIZE)
         self.sim.reset(start)
         self.graph = Graph({"sim": True, **(params or {})})
         self.scheduler = Scheduler(self.sim, self.graph)
@@ -100,7 +102,7 @@ class Robot:
         if lidar_hz:
             self.add(LidarNode(self.sim, rate=lidar_hz))
         if camera_hz:
-            self.add(CameraNode(self.sim, rate=camera_hz))
+            self.add(CameraNode(self.sim, rate=camera_hz, noise_std=camera_noise, seed=seed + 2))
         self.add(self.recorder)
         self.wall_seconds = 0.0
 

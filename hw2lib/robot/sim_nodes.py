@@ -1,5 +1,7 @@
 """Nodes that stand in for the TurtleBot's drivers (and Gazebo's plugins) on a `TurtleBotSim`."""
 
+import numpy as np
+
 from hw2lib.robot import messages as M
 from hw2lib.robot.graph import Node
 
@@ -53,10 +55,19 @@ class LidarNode(SimNode):
 
 
 class CameraNode(SimNode):
-    """/camera/image_raw (Image, rgb8) and /camera/camera_info (CameraInfo) at `rate` Hz."""
+    """/camera/image_raw (Image, rgb8) and /camera/camera_info (CameraInfo) at `rate` Hz.
+
+    `noise_std` > 0 adds seeded Gaussian pixel noise (in grey levels, per channel) to every frame,
+    the sensor noise of a real camera (Problem 5's robustness scenarios vary it).
+    """
 
     name = "camera"
     rate = 10.0
+
+    def __init__(self, sim, name=None, rate=None, noise_std: float = 0.0, seed: int = 0):
+        super().__init__(sim, name, rate)
+        self.noise_std = float(noise_std)
+        self.rng = np.random.default_rng(seed)
 
     def setup(self):
         self.advertise("/camera/image_raw", "sensor_msgs/msg/Image")
@@ -64,6 +75,9 @@ class CameraNode(SimNode):
 
     def tick(self, t):
         rgb = self.sim.image()
+        if self.noise_std > 0:
+            noise = self.rng.normal(0.0, self.noise_std, rgb.shape).astype(np.float32)
+            rgb = np.clip(rgb + noise, 0, 255).astype(np.uint8)
         h, w = rgb.shape[:2]
         self.publish("/camera/camera_info", M.camera_info(t, self.sim.K, w, h))
         self.publish("/camera/image_raw", M.image(t, rgb))

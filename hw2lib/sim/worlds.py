@@ -181,11 +181,28 @@ def floor_geom_xml(centre_xy, half_xy, material="floor") -> str:
             f'size="{half_xy[0]} {half_xy[1]} 0.1" material="{material}" group="1"/>')
 
 
-def signs_world(start=(0.0, 0.0, 0.0), stop_sign=STOP_SIGN_POSE, goal=SIGNS_GOAL) -> World:
+def sun_light_xml(diffuse: float = 0.7, ambient: float = 0.35, direction=(0.3, 0.2, -1.0)) -> str:
+    """One directional light, no shadows: the signs world's sun (defaults) or a dimmer / brighter one."""
+    d = " ".join(f"{float(v):g}" for v in direction)
+    return (f'<light name="sun" directional="true" pos="0 0 5" dir="{d}" diffuse="{diffuse:g} {diffuse:g} '
+            f'{diffuse:g}" ambient="{ambient:g} {ambient:g} {ambient:g}" castshadow="false"/>')
+
+
+RED_BOX_RGBA = (0.8, 0.08, 0.08, 1.0)
+
+
+def signs_world(start=(0.0, 0.0, 0.0), stop_sign=STOP_SIGN_POSE, goal=SIGNS_GOAL, stop_signs=None,
+                red_boxes=(), light: dict | None = None) -> World:
     """The course's signs world: robot at the origin, a stop sign at (0.15, -2) facing it, goal (1.5, -4, 0).
 
     A low-walled yard (x in [-1.5, 3.5], y in [-5.5, 1.5]) gives the lidar something to see.
+    Variations for Problem 5's scenarios: `stop_signs` (a list of (x, y, yaw); replaces `stop_sign`),
+    `red_boxes` (a list of (x, y, yaw, size): plain red cubes that are not signs) and `light`
+    (keyword arguments of `sun_light_xml`: diffuse, ambient, direction). `world.info["stop_signs"]` and
+    `world.info["red_boxes"]` list them; `world.stop_sign` is the first sign (or None).
     """
+    signs = [tuple(map(float, s)) for s in (stop_signs if stop_signs is not None else [stop_sign])]
+    boxes = [tuple(map(float, b)) for b in red_boxes]
     xmin, xmax, ymin, ymax = -1.5, 3.5, -5.5, 1.5
     floor_xml, assets = floor_assets("floor", textures.checker_texture(
         FLOOR_TEXTURE_SIZE, 8, (150, 150, 145), (120, 122, 118), seed=0, grain=4), repeat=0.5)
@@ -197,12 +214,17 @@ def signs_world(start=(0.0, 0.0, 0.0), stop_sign=STOP_SIGN_POSE, goal=SIGNS_GOAL
     walls = "\n    ".join(
         wall_on_segment_xml(f"wall{i}", [*corners[i], *corners[(i + 1) % 4]], interior, "wall")
         for i in range(4))
-    geoms = "\n    ".join([floor_geom_xml(interior, ((xmax - xmin) / 2 + 0.3, (ymax - ymin) / 2 + 0.3)),
-                           walls, stop_sign_body_xml(stop_sign)])
-    xml = world_xml("signs", floor_xml + wall_xml + sign_xml, geoms, start)
-    return World("signs", xml, assets, tuple(start), tuple(goal), tuple(stop_sign),
+    names = ["stop_sign" if i == 0 else f"stop_sign{i}" for i in range(len(signs))]
+    parts = [floor_geom_xml(interior, ((xmax - xmin) / 2 + 0.3, (ymax - ymin) / 2 + 0.3)), walls]
+    parts += [stop_sign_body_xml(pose, name) for pose, name in zip(signs, names, strict=True)]
+    parts += [box_geom_xml(f"red_box{i}", (x, y), (size, size), size, yaw, rgba=RED_BOX_RGBA)
+              for i, (x, y, yaw, size) in enumerate(boxes)]
+    xml = world_xml("signs", floor_xml + wall_xml + sign_xml, "\n    ".join(parts), start,
+                    light_xml=sun_light_xml(**light) if light else None)
+    return World("signs", xml, assets, tuple(start), tuple(goal), signs[0] if signs else None,
                  (xmin - 0.2, xmax + 0.2, ymin - 0.2, ymax + 0.2),
-                 {"stop_sign_board": sign_texture_map()})
+                 {f"{name}_board": sign_texture_map() for name in names},
+                 {"stop_signs": signs, "red_boxes": boxes})
 
 
 def _box_edges(corners: np.ndarray) -> np.ndarray:
