@@ -2,7 +2,8 @@
 
 Subscribes /camera/image_raw, /camera/camera_info and /scan; for each image it runs a detection
 method (a function image -> `Detection` or None), turns the box's left and right edges into
-heading angles through the pinhole model, reads the distance off the lidar between those angles,
+heading angles through the pinhole model, reads the distance off the lidar between those angles
+(the middle half of that arc, see `estimate_distance`),
 and publishes a DetectedObject on /detector/stop_sign.
 
 Pinhole model (OpenCV pixel convention, u right, v down): a pixel (u, v) is the direction
@@ -32,6 +33,7 @@ from hw2lib.robot.graph import Node
 STOP_SIGN = "stop_sign"
 COLOR_SCORE = 0.99
 MIN_SIGN_PIXELS = 30  # red pixels of a region before it can be a sign
+DISTANCE_MIDDLE = 0.5  # fraction of the box's arc whose lidar beams give the distance
 MIN_LETTER_FRACTION = 0.03  # enclosed non-red pixels / filled region: the sign's white letters and ring
 
 
@@ -53,11 +55,28 @@ def red_mask(rgb: np.ndarray) -> np.ndarray:
     return rgb[..., 0] > rgb[..., 1] + rgb[..., 2]
 
 
-def letter_fraction(region: np.ndarray) -> float:
-    """Fraction of a region's filled outline that is enclosed non-region pixels (holes)."""
+def letter_fraction(region: np.ndarray, cut=(False, False, False, False)) -> float:
+    """Fraction of a region's filled outline that is enclosed non-region pixels (holes: the sign's letters).
+
+    `cut` says which sides of the crop (top, bottom, left, right) are the image border: there the
+    region goes on beyond the image, so the border is closed between the region's first and last
+    pixel on it (letters cut by the image edge still count as enclosed).
+    """
     from scipy.ndimage import binary_fill_holes
 
-    filled = binary_fill_holes(region)
+    padded = np.pad(region, 1)
+    for side, is_cut in enumerate(cut):
+        if not is_cut:
+            continue
+        edge = [region[0], region[-1], region[:, 0], region[:, -1]][side]
+        touch = np.flatnonzero(edge)
+        if len(touch):
+            span = slice(touch[0] + 1, touch[-1] + 2)
+            if side < 2:
+                padded[0 if side == 0 else -1, span] = True
+            else:
+                padded[span, 0 if side == 2 else -1] = True
+    filled = binary_fill_holes(padded)[1:-1, 1:-1]
     return float((filled & ~region).sum() / max(filled.sum(), 1))
 
 
@@ -81,7 +100,8 @@ def color_detector(rgb: np.ndarray, require_letters: bool = True) -> Detection |
     for k in order[stats[order, cv2.CC_STAT_AREA] >= MIN_SIGN_PIXELS]:
         x, y, w, h = stats[k, :4]
         region = labels[y:y + h, x:x + w] == k
-        if letter_fraction(region) >= MIN_LETTER_FRACTION:
+        cut = (y == 0, y + h == mask.shape[0], x == 0, x + w == mask.shape[1])
+        if letter_fraction(region, cut) >= MIN_LETTER_FRACTION:
             return Detection((float(y), float(x), float(y + h - 1), float(x + w - 1)), COLOR_SCORE)
     return None
 
@@ -111,11 +131,20 @@ def beams_between(angles: np.ndarray, thetaleft: float, thetaright: float) -> np
 
 
 def estimate_distance(thetaleft: float, thetaright: float, ranges, angle_min: float = 0.0,
-                      angle_increment: float = np.pi / 180) -> float:
-    """Mean of the valid lidar ranges between the two headings (REP 117: finite and > 0), NaN if none."""
+                      angle_increment: float = np.pi / 180, middle: float = DISTANCE_MIDDLE) -> float:
+    """Mean of the valid lidar ranges (REP 117: finite and > 0) between the two headings, NaN if none.
+
+    The course took every beam between the box's edges. Its beams at the edges pass beside the sign
+    (the lidar plane cuts the octagon below its widest row, and a 5 Hz scan lags the image), and a
+    few returns from the wall behind pull the mean up by 0.3 m and more in about one frame in ten
+    (measured on the signs world). So only the `middle` fraction of the arc (default the middle half)
+    is used; `middle=1` is the course's estimate.
+    """
     ranges = np.asarray(ranges, float)
     angles = angle_min + angle_increment * np.arange(len(ranges))
-    inside = beams_between(angles, thetaleft, thetaright) & np.isfinite(ranges) & (ranges > 0)
+    span = float(np.mod(thetaleft - thetaright, 2 * np.pi))
+    trim = (1.0 - middle) / 2 * span
+    inside = beams_between(angles, thetaleft - trim, thetaright + trim) & np.isfinite(ranges) & (ranges > 0)
     return float(ranges[inside].mean()) if inside.any() else float("nan")
 
 

@@ -170,4 +170,5 @@ class Scheduler:
             target = min([self.next_step[i] for i in periodic] + [end])
             self.clock.step_n(target - self.step)
             self.step = target
-        return self.step * self.clock.timestep
+        self.graph.time = self.step * self.clock.timestep  # messages published between runs carry this time
+        return self.graph.time

@@ -85,9 +85,9 @@ def build_mission(goal, world=None, start=None, detector="color", detector_rate=
 def stop_records(mission: Mission) -> list[dict]:
     """Each stop: t_start, t_end, duration, and the true planar distance base -> nearest sign centre."""
     signs = mission.signs()
-    starts = [(t, pose) for t, mode, pose in mission.modes.changes if mode == Mode.STOP.name]
     out = []
-    for (t_start, t_end), (_, pose) in zip(mission.supervisor.stops, starts, strict=True):
+    for t_start, t_end in mission.supervisor.stops:
+        pose = next(p for t, mode, p in mission.modes.changes if mode == Mode.STOP.name and abs(t - t_start) < 1e-9)
         d = np.hypot(signs[:, 0] - pose[0], signs[:, 1] - pose[1]) if len(signs) else np.array([np.nan])
         ended = bool(np.isfinite(t_end))
         out.append({"t_start": round(t_start, 3), "t_end": round(t_end, 3) if ended else None,

@@ -100,12 +100,11 @@ def stop_sign_close(distance: float, stop_min_dist: float = STOP_MIN_DIST) -> bo
 def table_lookup(table) -> dict[tuple[Mode, Event], Mode]:
     """{(mode, event): next mode} of a transition table; two rows for one (mode, event) is an error."""
     lookup: dict[tuple[Mode, Event], Mode] = {}
-    for row in table:
-        key = (row.source, row.event)
-        if key in lookup and lookup[key] != row.target:
-            raise ValueError(f"transition table: {row.source.name} on {row.event.name} goes to both "
-                             f"{lookup[key].name} and {row.target.name}")
-        lookup[key] = row.target
+    for source, event, target in table:
+        if (source, event) in lookup and lookup[source, event] != target:
+            raise ValueError(f"transition table: {source.name} on {event.name} goes to both "
+                             f"{lookup[source, event].name} and {target.name}")
+        lookup[source, event] = target
     return lookup
 
 
@@ -204,6 +203,7 @@ class Supervisor(Node):
             self.stops.append([t, float("nan")])
         self.mode, self.entered = mode, t
         self.log.append((t, mode))
+        self.announced = True
         self.publish("/supervisor/mode", M.String(data=mode.name))
         if self.verbose:
             print(f"[supervisor] t = {t:6.2f} s: {mode.name}")

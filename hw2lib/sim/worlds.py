@@ -192,18 +192,18 @@ RED_BOX_RGBA = (0.8, 0.08, 0.08, 1.0)
 
 
 def signs_world(start=(0.0, 0.0, 0.0), stop_sign=STOP_SIGN_POSE, goal=SIGNS_GOAL, stop_signs=None,
-                red_boxes=(), light: dict | None = None) -> World:
+                red_boxes=(), light: dict | None = None, yard=(-1.5, 3.5, -5.5, 1.5)) -> World:
     """The course's signs world: robot at the origin, a stop sign at (0.15, -2) facing it, goal (1.5, -4, 0).
 
-    A low-walled yard (x in [-1.5, 3.5], y in [-5.5, 1.5]) gives the lidar something to see.
-    Variations for Problem 5's scenarios: `stop_signs` (a list of (x, y, yaw); replaces `stop_sign`),
+    A low-walled yard (x in [-1.5, 3.5], y in [-5.5, 1.5]; `yard` = (xmin, xmax, ymin, ymax)) gives the
+    lidar something to see. Variations for Problem 5's scenarios: `stop_signs` (a list of (x, y, yaw); replaces `stop_sign`),
     `red_boxes` (a list of (x, y, yaw, size): plain red cubes that are not signs) and `light`
     (keyword arguments of `sun_light_xml`: diffuse, ambient, direction). `world.info["stop_signs"]` and
     `world.info["red_boxes"]` list them; `world.stop_sign` is the first sign (or None).
     """
     signs = [tuple(map(float, s)) for s in (stop_signs if stop_signs is not None else [stop_sign])]
     boxes = [tuple(map(float, b)) for b in red_boxes]
-    xmin, xmax, ymin, ymax = -1.5, 3.5, -5.5, 1.5
+    xmin, xmax, ymin, ymax = yard
     floor_xml, assets = floor_assets("floor", textures.checker_texture(
         FLOOR_TEXTURE_SIZE, 8, (150, 150, 145), (120, 122, 118), seed=0, grain=4), repeat=0.5)
     wall_xml, wall_png = wall_assets("wall", textures.noise_texture(256, (200, 196, 185), seed=1))
