@@ -1,14 +1,19 @@
-"""Problem 0's checks, one set for the notebook's check cells and `hw2 grade P0`.
+"""Problem 0's and Problem 5's checks, one set for the notebooks' check cells and `hw2 grade P0 P5`.
 
 The parking law is judged by geometry and by its closed loop on the unicycle x' = V cos th,
 y' = V sin th, th' = om (the robot's kinematics, integrated exactly over each 0.1 s control period as
 the 10 Hz node holds its command), never against a copy of the law: it must bring the robot within
 RHO_STOP of the goal from every start, within the saturation limits, with the signs geometry gives.
+
+Problem 5's ground truth comes from the workbook's camera model (`hw2lib.camera`: K of the simulator's
+camera, points projected by `camera.project`), and its FSM is checked by its behaviour on a scripted
+graph, so any correct solution passes.
 """
 
 import numpy as np
 
 from hw2lib.handout import CheckFailed, check
+from hw2lib.robot import messages as M
 from hw2lib.robot import pose_controller as pc
 
 STARTS = [(-1.0, 0.0, 0.0), (2.0, 1.0, np.pi), (0.5, -1.5, 1.0), (-2.0, -2.0, -2.5), (0.0, 2.5, -np.pi / 2),
@@ -73,3 +78,154 @@ def check_parking_law() -> str:
     times = [_drive(start) for start in STARTS]
     return (f"reaches within {pc.RHO_STOP} m of the goal from {len(STARTS)} starts (unicycle, 10 Hz) in at most "
             f"{max(times):.0f} s, saturated, signs as geometry gives")
+
+
+# -- Problem 5 ---------------------------------------------------------------------------------
+
+class _Clock:
+    timestep = 0.01
+
+    def step_n(self, n):
+        pass
+
+
+@check("P5 (ii) controller subscription", timeout=10)
+def check_controller_subscription() -> str:
+    from hw2lib.robot.graph import Graph
+    from hw2lib.robot.pose_controller import PoseController
+
+    graph = Graph()
+    controller = PoseController()
+    controller.connect(graph)
+    info = graph.info("/cmd_pose") if "/cmd_pose" in graph.topics else {"subscribers": [], "type": ""}
+    if controller.name not in info["subscribers"]:
+        raise CheckFailed("the pose controller does not subscribe to the topic the supervisor publishes its goal on")
+    if info["type"] not in ("", "geometry_msgs/msg/Pose2D"):
+        raise CheckFailed(f"/cmd_pose is declared as {info['type']}; the supervisor sends geometry_msgs/Pose2D")
+    sent = []
+    graph.subscribe("/cmd_vel", sent.append)
+    graph.publish("/ground_truth/pose", M.pose2d(0.0, 0.0, 0.0))
+    graph.publish("/cmd_pose", M.pose2d(1.0, 0.0, 0.0))
+    controller.tick(0.0)
+    if not sent or sent[-1].linear.x <= 0:
+        raise CheckFailed("a goal 1 m straight ahead on /cmd_pose should make the controller drive forward")
+    return "the controller follows goals on /cmd_pose (Pose2D)"
+
+
+def _detector():
+    from hw2lib.robot.detector import Detector
+    from hw2lib.robot.graph import Graph
+
+    det = Detector()
+    det.connect(Graph())
+    return det
+
+
+def _intrinsics(rng) -> tuple[np.ndarray, int, int]:
+    """A camera matrix of the simulator's model at a random size and field of view, then made non-square."""
+    from hw2lib.sim.render import intrinsics
+
+    width, height = int(rng.integers(80, 640)), int(rng.integers(60, 480))
+    K = intrinsics(width, height, rng.uniform(0.6, 1.6))
+    K[0, 0] *= rng.uniform(0.9, 1.1)  # fx != fy
+    K[:2, 2] += rng.uniform(-5, 5, 2)  # a principal point off the centre
+    return K, width, height
+
+
+@check("P5 (iii) camera_info_callback", timeout=10)
+def check_camera_info_callback() -> str:
+    rng = np.random.default_rng(274)
+    for _ in range(5):
+        K, width, height = _intrinsics(rng)
+        det = _detector()
+        det.camera_info_callback(M.camera_info(0.0, K, width, height))
+        got = [getattr(det, name, None) for name in ("fx", "fy", "cx", "cy")]
+        if any(g is None for g in got):
+            raise CheckFailed("camera_info_callback must set self.fx, self.fy, self.cx and self.cy")
+        if not np.allclose(got, [K[0, 0], K[1, 1], K[0, 2], K[1, 2]]):
+            raise CheckFailed("fx, fy, cx, cy do not match the CameraInfo's K = [fx 0 cx; 0 fy cy; 0 0 1] "
+                              "(a flat 9-array in ROS 2's msg.k, ROS 1's msg.K)")
+    return "fx, fy, cx, cy read from 5 CameraInfo messages of different cameras"
+
+
+@check("P5 (iv) project_pixel_to_ray", timeout=10)
+def check_project_pixel_to_ray() -> str:
+    rng = np.random.default_rng(5)
+    K, width, height = _intrinsics(rng)
+    det = _detector()
+    det.fx, det.fy, det.cx, det.cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    points = rng.uniform([-2, -1.5, 0.2], [2, 1.5, 8], (40, 3))  # optical frame: x right, y down, z forward
+    for P in points:
+        u, v = K[0, 0] * P[0] / P[2] + K[0, 2], K[1, 1] * P[1] / P[2] + K[1, 2]
+        ray = np.asarray(det.project_pixel_to_ray(u, v), float).ravel()
+        if ray.shape != (3,):
+            raise CheckFailed(f"project_pixel_to_ray returned shape {ray.shape}; expected a 3-vector (x, y, z)")
+        if abs(np.linalg.norm(ray) - 1) > 1e-6:
+            raise CheckFailed("the ray should be a unit vector")
+        if not np.allclose(ray, P / np.linalg.norm(P), atol=1e-6):
+            raise CheckFailed("the ray does not point at the 3-D point that projects to (u, v): "
+                              "check the signs and which of fx, fy, cx, cy goes with u and with v")
+    return "rays through 40 projected points are unit vectors pointing at those points"
+
+
+@check("P5 (vi) stop sign close", timeout=10)
+def check_stop_sign_close() -> str:
+    from hw2lib.robot.supervisor import STOP_MIN_DIST, stop_sign_close
+
+    for d, want in [(0.3, True), (STOP_MIN_DIST * 0.99, True), (STOP_MIN_DIST * 1.5, False), (float("nan"), False),
+                    (float("inf"), False), (0.0, False), (-0.1, False)]:
+        if bool(stop_sign_close(d)) is not want:
+            raise CheckFailed(f"stop_sign_close({d}) should be {want}: obey only valid distances < STOP_MIN_DIST")
+    return "close, far, NaN, infinite and non-positive distances"
+
+
+def _scripted_supervisor():
+    from hw2lib.robot.graph import Scheduler
+    from hw2lib.robot.supervisor import Supervisor
+
+    sched = Scheduler(_Clock())
+    sup = sched.add(Supervisor())
+    graph = sched.graph
+    graph.publish("/ground_truth/pose", M.pose2d(0.0, 0.0, 0.0))
+    return sched, graph, sup
+
+
+def _sign(graph, distance):
+    graph.publish("/detector/stop_sign", M.detected_object(1, "stop_sign", 0.99, distance, 0.1, -0.1, [0, 0, 1, 1]))
+
+
+@check("P5 (vi) transition table", timeout=20)
+def check_transition_table() -> str:
+    from hw2lib.robot.supervisor import CROSSING_TIME, STOP_TIME, Mode
+
+    sched, graph, sup = _scripted_supervisor()
+    _sign(graph, 0.3)
+    if sup.mode is not Mode.IDLE:
+        raise CheckFailed("a stop sign seen in IDLE should change nothing")
+    graph.publish("/nav_pose", M.pose2d(3.0, 0.0, 0.0))
+    if sup.mode is not Mode.NAV:
+        raise CheckFailed("a goal on /nav_pose should start NAV")
+    sched.run(0.5)
+    _sign(graph, float("nan"))
+    if sup.mode is not Mode.NAV:
+        raise CheckFailed("a detection with NaN distance is no stop sign: NAV should go on")
+    _sign(graph, 0.4)
+    if sup.mode is not Mode.STOP:
+        raise CheckFailed("NAV should go to STOP on a stop sign closer than STOP_MIN_DIST")
+    sched.run(STOP_TIME - 0.25)
+    if sup.mode is not Mode.STOP:
+        raise CheckFailed("STOP should last STOP_TIME")
+    sched.run(0.5)
+    if sup.mode is not Mode.CROSS:
+        raise CheckFailed("STOP should go to CROSS after STOP_TIME")
+    _sign(graph, 0.3)
+    if sup.mode is not Mode.CROSS:
+        raise CheckFailed("CROSS should ignore stop signs")
+    sched.run(CROSSING_TIME)
+    if sup.mode is not Mode.NAV:
+        raise CheckFailed("CROSS should go back to NAV after CROSSING_TIME")
+    graph.publish("/ground_truth/pose", M.pose2d(3.0, 0.05, 0.1))
+    sched.run(0.2)
+    if sup.mode is not Mode.IDLE:
+        raise CheckFailed("NAV should go to IDLE within POS_EPS and THETA_EPS of the goal")
+    return "IDLE -> NAV -> STOP (STOP_TIME) -> CROSS (CROSSING_TIME) -> NAV -> IDLE; NaN and IDLE/CROSS signs ignored"
