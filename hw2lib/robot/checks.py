@@ -123,10 +123,10 @@ def _detector():
 
 def _intrinsics(rng) -> tuple[np.ndarray, int, int]:
     """A camera matrix of the simulator's model at a random size and field of view, then made non-square."""
-    from hw2lib.sim.render import intrinsics
+    from hw2lib import camera
 
     width, height = int(rng.integers(80, 640)), int(rng.integers(60, 480))
-    K = intrinsics(width, height, rng.uniform(0.6, 1.6))
+    K = camera.intrinsics_from_fov(width, height, rng.uniform(0.6, 1.6))
     K[0, 0] *= rng.uniform(0.9, 1.1)  # fx != fy
     K[:2, 2] += rng.uniform(-5, 5, 2)  # a principal point off the centre
     return K, width, height
@@ -150,13 +150,15 @@ def check_camera_info_callback() -> str:
 
 @check("P5 (iv) project_pixel_to_ray", timeout=10)
 def check_project_pixel_to_ray() -> str:
+    from hw2lib import camera
+
     rng = np.random.default_rng(5)
     K, width, height = _intrinsics(rng)
     det = _detector()
     det.fx, det.fy, det.cx, det.cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
     points = rng.uniform([-2, -1.5, 0.2], [2, 1.5, 8], (40, 3))  # optical frame: x right, y down, z forward
-    for P in points:
-        u, v = K[0, 0] * P[0] / P[2] + K[0, 2], K[1, 1] * P[1] / P[2] + K[1, 2]
+    pixels = camera.project(points, np.eye(3), np.zeros(3), K)
+    for P, (u, v) in zip(points, pixels, strict=True):
         ray = np.asarray(det.project_pixel_to_ray(u, v), float).ravel()
         if ray.shape != (3,):
             raise CheckFailed(f"project_pixel_to_ray returned shape {ray.shape}; expected a 3-vector (x, y, z)")

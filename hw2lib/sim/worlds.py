@@ -196,8 +196,8 @@ def signs_world(start=(0.0, 0.0, 0.0), stop_sign=STOP_SIGN_POSE, goal=SIGNS_GOAL
     """The course's signs world: robot at the origin, a stop sign at (0.15, -2) facing it, goal (1.5, -4, 0).
 
     A low-walled yard (x in [-1.5, 3.5], y in [-5.5, 1.5]; `yard` = (xmin, xmax, ymin, ymax)) gives the
-    lidar something to see. Variations for Problem 5's scenarios: `stop_signs` (a list of (x, y, yaw); replaces `stop_sign`),
-    `red_boxes` (a list of (x, y, yaw, size): plain red cubes that are not signs) and `light`
+    lidar something to see. Variations for Problem 5's scenarios: `stop_signs` (a list of (x, y, yaw);
+    replaces `stop_sign`), `red_boxes` (a list of (x, y, yaw, size): plain red cubes that are not signs) and `light`
     (keyword arguments of `sun_light_xml`: diffuse, ambient, direction). `world.info["stop_signs"]` and
     `world.info["red_boxes"]` list them; `world.stop_sign` is the first sign (or None).
     """

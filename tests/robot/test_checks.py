@@ -1,4 +1,4 @@
-"""Problem 5's checks pass the solution, fail wrong answers with a hint, and let a stub's NotImplementedError through."""
+"""Problem 5's checks: pass the solution, fail wrong answers with a hint, let a stub's NotImplementedError through."""
 
 import numpy as np
 import pytest
