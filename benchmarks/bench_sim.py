@@ -9,6 +9,13 @@ Targets (2-core CPU): physics alone >= 100x real time; the closed loop (pose con
 (HW2_RAY_STRIDE=1, the renderer before rays were shared by 2 x 2 pixels) in the same process, as a
 reference for the speed-up on a machine whose load changes. Each renderer backend runs in its own
 process, because MuJoCo fixes its OpenGL platform (MUJOCO_GL) at import.
+
+Problem 5: the demo (detector, supervisor and pose controller; 40 s of robot time, camera 300x300 at
+10 Hz, lidar 5 Hz, colour detector) on every backend, target >= 5x real time with EGL; the CNN
+detector (Problem 4's retrained classifier, conv scheme, at --cnn-hz) on the first GL backend: the
+demo and its pass count on the first --cnn-scenarios scenarios of the robustness suite.
+
+    python benchmarks/bench_sim.py --cnn-hz 2 --cnn-scenarios 53 [--model DIR]
 """
 
 import argparse
@@ -20,6 +27,7 @@ import tempfile
 import time
 
 TARGET_PHYSICS, TARGET_LOOP, TARGET_VIDEO = 100.0, 8.0, 5.0
+TARGET_P5 = 5.0  # Problem 5's demo with EGL
 
 
 def measure(backend: str) -> dict:
@@ -67,12 +75,46 @@ def measure(backend: str) -> dict:
            "closed_loop_no_camera_x_real_time": no_camera["real_time_factor"],
            "reached_goal": bool(loop["reached_goal"] and no_camera["reached_goal"] and video["reached_goal"]),
            "numpy": np.__version__}
+    p5 = p5_demo("color")
+    out |= {"p5_demo_x_real_time": p5["real_time_factor"], "p5_demo_wall_s": p5["wall_seconds"],
+            "p5_demo_sim_s": p5["sim_seconds"], "p5_stops": p5["stops"], "p5_reached_goal": p5["reached_goal"]}
     if used == "raycast":  # the reference in the same process: one ray per pixel
         os.environ["HW2_RAY_STRIDE"] = "1"
         ref, _ = run_to_goal(goal, seconds=40, camera_hz=10, lidar_hz=5, stop_when_parked=False)
         del os.environ["HW2_RAY_STRIDE"]
         out["closed_loop_ray_per_pixel_x_real_time"] = ref["real_time_factor"]
     return out
+
+
+def p5_demo(detector: str, detector_rate=None, seconds: float = 40.0, options=None) -> dict:
+    """Problem 5's demo for `seconds` of robot time (it does not stop at the goal: a fixed amount of work)."""
+    from hw2lib.robot.mission import build_mission, summarise
+
+    mission = build_mission((1.5, -4.0, 0.0), detector=detector, detector_rate=detector_rate, camera_hz=10,
+                            lidar_hz=5, detector_options=options)
+    mission.robot.run(1.0)  # renderer context, first upload, model load: not part of the rate
+    mission.robot.wall_seconds = 0.0
+    sim = mission.robot.run(seconds - 1.0)
+    summary = summarise(mission, sim - 1.0)
+    mission.robot.close()
+    return summary
+
+
+def measure_cnn(cnn_hz: float, n_scenarios: int, model=None) -> dict:
+    """The CNN detector: the demo at cnn_hz and the scenario suite's pass count (first n scenarios)."""
+    from hw2lib.robot.scenarios import run_scenario, scenario_suite
+
+    options = {"model": model} if model else {}
+    demo = p5_demo("cnn", detector_rate=cnn_hz, options=options)
+    suite = scenario_suite(0)[:n_scenarios]
+    failures = []
+    for scenario in suite:
+        _, problems = run_scenario(scenario, detector="cnn", detector_rate=cnn_hz, detector_options=options)
+        if problems:
+            failures.append(f"{scenario.name}: {'; '.join(problems)}")
+    return {"cnn_hz": cnn_hz, "demo_x_real_time": demo["real_time_factor"], "demo_wall_s": demo["wall_seconds"],
+            "demo_stops": demo["stops"], "scenarios_passed": len(suite) - len(failures), "scenarios": len(suite),
+            "failures": failures}
 
 
 def available_backends() -> list[str]:
@@ -82,10 +124,10 @@ def available_backends() -> list[str]:
     return found + ["raycast"]
 
 
-def run_child(backend: str) -> dict:
+def run_child(backend: str, *extra) -> dict:
     env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"} | {"HW2_RENDERER": backend}
-    proc = subprocess.run([sys.executable, __file__, "--child", backend], capture_output=True, text=True,
-                          env=env, timeout=600)
+    proc = subprocess.run([sys.executable, __file__, "--child", backend, *extra], capture_output=True, text=True,
+                          env=env, timeout=3600)
     if proc.returncode != 0:
         return {"backend": backend, "error": (proc.stderr.strip().splitlines() or ["failed"])[-1]}
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -94,19 +136,27 @@ def run_child(backend: str) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--cnn-hz", type=float, default=2.0, help="rate of the CNN detector (Hz)")
+    parser.add_argument("--cnn-scenarios", type=int, default=53, help="scenarios run with the CNN (0: none)")
+    parser.add_argument("--model", help="Problem 4's retrained model folder (default: the last `hw2 retrain`)")
     parser.add_argument("--child", help=argparse.SUPPRESS)
+    parser.add_argument("--cnn", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        print(json.dumps(measure(args.child)))
+        print(json.dumps(measure_cnn(args.cnn_hz, args.cnn_scenarios, args.model) if args.cnn else measure(args.child)))
         return 0
     rows = [run_child(b) for b in available_backends()]
     for r in rows:
         if "error" not in r:
             r["closed_loop_target_met"] = (r["closed_loop_x_real_time"] >= TARGET_LOOP
                                            and r["closed_loop_video_with_encoding_x_real_time"] >= TARGET_VIDEO)
+    gl = next((r["backend"] for r in rows if "error" not in r and r["backend"] != "raycast"), "raycast")
+    cnn = run_child(gl, "--cnn", "--cnn-hz", str(args.cnn_hz), "--cnn-scenarios", str(args.cnn_scenarios),
+                    *(["--model", args.model] if args.model else []))
     if args.json:
-        print(json.dumps({"backends": rows, "targets": {"physics": TARGET_PHYSICS, "closed_loop": TARGET_LOOP,
-                                                         "closed_loop_video": TARGET_VIDEO},
+        print(json.dumps({"backends": rows, "p5_cnn": cnn,
+                          "targets": {"physics": TARGET_PHYSICS, "closed_loop": TARGET_LOOP,
+                                      "closed_loop_video": TARGET_VIDEO, "p5_demo_egl": TARGET_P5},
                           "load_average": os.getloadavg()}))
         return 0
     print(f"MuJoCo TurtleBot world on {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} "
@@ -136,7 +186,29 @@ def main() -> int:
             short = TARGET_LOOP - r["closed_loop_x_real_time"]
             print(f"SHORTFALL: {r['backend']} closed loop {r['closed_loop_x_real_time']:.1f}x real time, target "
                   f"{TARGET_LOOP:.0f}x: {short:.1f}x ({short / TARGET_LOOP:.0%}) short")
+    print_p5(rows, cnn, gl)
     return 0
+
+
+def print_p5(rows, cnn, gl) -> None:
+    """Problem 5's figures: the demo per backend (target with EGL), the CNN detector's demo and pass count."""
+    for r in rows:
+        if "error" in r:
+            continue
+        stops = ", ".join(f"{s['duration']:.1f} s at {s['distance_to_sign']:.3f} m" for s in r["p5_stops"])
+        print(f"P5 demo {r['backend']:8s} {r['p5_demo_x_real_time']:5.1f}x real time ({r['p5_demo_sim_s']:.0f} s of "
+              f"robot time in {r['p5_demo_wall_s']:.1f} s), stops: {stops or 'none'}, goal "
+              f"{'reached' if r['p5_reached_goal'] else 'NOT reached'}")
+        if r["backend"] == "egl" and r["p5_demo_x_real_time"] < TARGET_P5:
+            print(f"SHORTFALL: P5 demo on EGL {r['p5_demo_x_real_time']:.1f}x real time, target {TARGET_P5:.0f}x")
+    if "error" in cnn:
+        print(f"P5 CNN detector ({gl}): unavailable: {cnn['error']}")
+        return
+    print(f"P5 CNN detector ({gl}) at {cnn['cnn_hz']:g} Hz: demo {cnn['demo_x_real_time']:.1f}x real time "
+          f"({cnn['demo_wall_s']:.1f} s), stops {[round(s['distance_to_sign'], 3) for s in cnn['demo_stops']]}; "
+          f"scenarios passed {cnn['scenarios_passed']}/{cnn['scenarios']}")
+    for line in cnn["failures"]:
+        print(f"  CNN failure: {line}")
 
 
 if __name__ == "__main__":
