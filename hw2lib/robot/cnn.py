@@ -63,6 +63,7 @@ def load_problem4_classifier(model=None):
 def cnn_detector(model=None, threshold: float = CELL_THRESHOLD, classifier=None, box: str = "cell", threads: int = 2):
     """A detection function image -> Detection | None from Problem 4's classifier (conv scheme)."""
     import torch
+    from scipy.special import expit
 
     torch.set_num_threads(min(threads, torch.get_num_threads()))
     clf = classifier if classifier is not None else load_problem4_classifier(model)
@@ -76,7 +77,7 @@ def cnn_detector(model=None, threshold: float = CELL_THRESHOLD, classifier=None,
             logits = np.asarray(clf.grid_logits(rgb), float)
             others = np.logaddexp.reduce(np.delete(logits, k, axis=-1), axis=-1)
             ranking = logits[..., k] - others  # log-odds of stop_sign: exact where p rounds to 1
-            p = 1.0 / (1.0 + np.exp(-ranking))
+            p = expit(ranking)
         else:
             probabilities, _ = clf.grid_probabilities(rgb)
             p, ranking = probabilities[..., k], None
