@@ -57,7 +57,10 @@ def load_problem4_classifier(model=None):
     except ImportError as err:
         raise ValueError("--detector cnn needs Problem 4's retrained classifier (hw2lib.transfer.load_classifier), "
                          f"which this tree does not have yet ({err}); use --detector color") from None
-    return load_classifier(model) if model is not None else load_classifier()
+    try:
+        return load_classifier(model)
+    except ValueError as err:  # no model retrained yet, or not a model
+        raise ValueError(f"--detector cnn: {err}") from None
 
 
 def cnn_detector(model=None, threshold: float = CELL_THRESHOLD, classifier=None, box: str = "cell", threads: int = 2):
