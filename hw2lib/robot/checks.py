@@ -92,10 +92,10 @@ class _Clock:
 @check("P5 (ii) controller subscription", timeout=10)
 def check_controller_subscription() -> str:
     from hw2lib.robot.graph import Graph
-    from hw2lib.robot.pose_controller import PoseController
+    from hw2lib.robot.pose_controller import SupervisedPoseController
 
     graph = Graph()
-    controller = PoseController()
+    controller = SupervisedPoseController()
     controller.connect(graph)
     info = graph.info("/cmd_pose") if "/cmd_pose" in graph.topics else {"subscribers": [], "type": ""}
     if controller.name not in info["subscribers"]:

@@ -13,11 +13,9 @@ import numpy as np
 from hw2lib.robot import messages as M
 from hw2lib.robot.detector import Detector
 from hw2lib.robot.graph import Node
-from hw2lib.robot.pose_controller import PoseController
+from hw2lib.robot.pose_controller import PoseController, SupervisedPoseController
 from hw2lib.robot.run import Robot, at_goal, goal_errors
-from hw2lib.robot.supervisor import RATE, Mode, Supervisor
-
-GOAL_TIMEOUT = 1.5 / RATE  # s: the controller follows a goal only while the supervisor keeps sending it
+from hw2lib.robot.supervisor import Mode, Supervisor
 
 
 class ModeRecorder(Node):
@@ -75,7 +73,7 @@ def build_mission(goal, world=None, start=None, detector="color", detector_rate=
                   bag_storage=bag_storage, camera_size=camera_size, camera_noise=camera_noise)
     det = robot.add(Detector(detector, rate=detector_rate, drop_rate=drop_rate, seed=seed + 3,
                              **(detector_options or {})))
-    controller = robot.add(PoseController(goal_timeout=GOAL_TIMEOUT))
+    controller = robot.add(SupervisedPoseController())
     supervisor = robot.add(Supervisor())
     modes = robot.add(ModeRecorder(robot.sim))
     robot.publish("/nav_pose", M.pose2d(*goal))

@@ -93,13 +93,15 @@ class PoseController(Node):
         self.parked = False
 
     def setup(self):
+        self.setup_pose_and_output()
+        self.subscribe("/cmd_pose", self.on_goal, "geometry_msgs/msg/Pose2D")  # what `rostopic pub` sends
+
+    def setup_pose_and_output(self):
+        """Subscribe the pose (ground truth or odometry, by the `sim` parameter); advertise /cmd_vel."""
         self.use_ground_truth = bool(self.graph.get_param("sim", True))
         pose_topic = "/ground_truth/pose" if self.use_ground_truth else "/odom"
         self.subscribe(pose_topic, self.on_pose)
         self.advertise("/cmd_vel", "geometry_msgs/msg/Twist")
-        ### BEGIN SOLUTION [P5 (ii) controller subscription] subscribe on_goal to the supervisor's goal topic
-        self.subscribe("/cmd_pose", self.on_goal, "geometry_msgs/msg/Pose2D")
-        ### END SOLUTION
 
     def on_goal(self, msg):
         self.goal = (msg.x, msg.y, msg.theta)
@@ -125,3 +127,25 @@ class PoseController(Node):
         else:
             self.last_cmd = get_ctrl_output(self.pose, self.goal, *self.gains)
         self.publish("/cmd_vel", M.twist(*self.last_cmd))
+
+
+SUPERVISED_GOAL_TIMEOUT = 1.5 / RATE  # s: a goal is followed only while the supervisor keeps sending it
+
+
+class SupervisedPoseController(PoseController):
+    """Problem 5's pose controller: fed by the supervisor, which sends its goal ten times a second.
+
+    It follows a goal only while goals keep coming (`goal_timeout`, 0.15 s: one and a half ticks at
+    10 Hz), so when the supervisor stops sending (STOP, IDLE) the robot stops, and in MANUAL teleop
+    has /cmd_vel to itself. Problem 0's `PoseController` keeps a goal until the next one.
+    """
+
+    def __init__(self, name=None, rate=None, gains=(K1, K2, K3), align_heading: bool = True,
+                 goal_timeout: float | None = SUPERVISED_GOAL_TIMEOUT):
+        super().__init__(name, rate, gains, align_heading, goal_timeout)
+
+    def setup(self):
+        self.setup_pose_and_output()
+        ### BEGIN SOLUTION [P5 (ii) controller subscription] subscribe on_goal to the supervisor's goal topic
+        self.subscribe("/cmd_pose", self.on_goal, "geometry_msgs/msg/Pose2D")
+        ### END SOLUTION

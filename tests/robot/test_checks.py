@@ -7,7 +7,7 @@ from hw2lib.handout.checks import CHECK_MODULES, CheckFailed, load_all
 from hw2lib.robot import checks as C
 from hw2lib.robot import supervisor as S
 from hw2lib.robot.detector import Detector
-from hw2lib.robot.pose_controller import PoseController
+from hw2lib.robot.pose_controller import SupervisedPoseController
 
 PARTS = ["P5 (ii) controller subscription", "P5 (iii) camera_info_callback", "P5 (iv) project_pixel_to_ray",
          "P5 (vi) stop sign close", "P5 (vi) transition table"]
@@ -48,11 +48,9 @@ def test_wrong_camera_info_and_rays_fail_with_hints(monkeypatch):
 
 def test_a_controller_without_the_subscription_fails(monkeypatch):
     def setup(self):
-        self.use_ground_truth = True
-        self.subscribe("/ground_truth/pose", self.on_pose)
-        self.advertise("/cmd_vel", "geometry_msgs/msg/Twist")
+        self.setup_pose_and_output()
 
-    monkeypatch.setattr(PoseController, "setup", setup)
+    monkeypatch.setattr(SupervisedPoseController, "setup", setup)
     with pytest.raises(CheckFailed, match="does not subscribe"):
         C.check_controller_subscription()
 
