@@ -356,7 +356,7 @@ def test_student_cli_stops_at_the_part_it_needs(handout, command, problem):
 
 
 @pytest.mark.parametrize("notebook, problem", [("P0_turtlebot_lab.ipynb", "P0"), ("P1_camera_calibration.ipynb", "P1"),
-                                               ("P2_line_extraction.ipynb", "P2")])
+                                               ("P2_line_extraction.ipynb", "P2"), ("P5_stop_sign_fsm.ipynb", "P5")])
 def test_student_notebook_stops_at_its_first_unsolved_part(handout, notebook, problem, monkeypatch):
     import nbformat
     from nbclient import NotebookClient
