@@ -13,7 +13,7 @@ TARGETS = {
     "scans": ("hw2lib.lines.scans", "write_course_scans"),
     "chessboards": ("hw2lib.calibration.boards", "write_dataset"),
     "pedestrians": ("hw2lib.cli.data", "write_pedestrians"),  # below: P3's file format + the sim's renderer
-    "signs": None,  # Problem 4 (not yet built)
+    "signs": ("hw2lib.sim.sign_dataset", "write_signs"),
 }
 
 

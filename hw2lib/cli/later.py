@@ -3,9 +3,6 @@
 HELP = "not yet built"
 
 PLANNED = {
-    "retrain": "Problem 4 (transfer learning)",
-    "classify": "Problem 4 (transfer learning)",
-    "detect": "Problem 4 (sliding-window / convolutional detection, saliency)",
 }
 
 

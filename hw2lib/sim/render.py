@@ -119,6 +119,10 @@ class Camera:
         """An RGB uint8 image (height x width x 3) from the camera at the state in `data`."""
         return self._impl.render(data)
 
+    def segment(self, data: mujoco.MjData) -> np.ndarray:
+        """(height, width) int array: the id of the geom seen at each pixel, -1 where nothing is hit."""
+        return self._impl.segment(data)
+
     def world_to_optical(self, data: mujoco.MjData, points) -> np.ndarray:
         """(N, 3) world points in the optical frame (x right, y down, z forward) of the camera."""
         R = np.ascontiguousarray(data.cam_xmat[self.camera_id].reshape(3, 3))
@@ -163,6 +167,16 @@ class _GLCamera:
     def render(self, data):
         self.renderer.update_scene(data, self.camera_id, self.option)
         return self.renderer.render().copy()
+
+    def segment(self, data):
+        self.renderer.enable_segmentation_rendering()
+        try:
+            self.renderer.update_scene(data, self.camera_id, self.option)
+            ids = self.renderer.render()
+        finally:
+            self.renderer.disable_segmentation_rendering()
+        geom = int(mujoco.mjtObj.mjOBJ_GEOM)
+        return np.where(ids[..., 1] == geom, ids[..., 0], -1).astype(np.int32)
 
     def close(self):
         self.renderer.close()
@@ -451,6 +465,10 @@ class RayCastCamera:
         _upsample(image, colour[:n_c].reshape((h + 1) // 2, (w + 1) // 2, 3), *self._between)
         image.reshape(-1, 3)[np.concatenate([idx, detail])] = colour[n_c:]
         return (image * 255).astype(np.uint8)
+
+    def segment(self, data):
+        self.render(data)
+        return self.geom_id.reshape(self.shape).copy()
 
     def close(self):
         if self._pool is not None:

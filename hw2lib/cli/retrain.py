@@ -1,0 +1,51 @@
+"""`hw2 retrain --image_dir DIR [--steps 1000] [--logdir DIR] [--model PATH] [--json]` (TF retrain.py's defaults)."""
+
+from pathlib import Path
+
+HELP = "retrain the final layer of EfficientNet-Lite0 on an image folder of <label>/ subfolders (Problem 4)"
+
+
+def add_arguments(parser):
+    from hw2lib.transfer.retrain import DEFAULT_MODEL_DIR, LEARNING_RATE, STEPS, TRAIN_BATCH_SIZE
+
+    parser.add_argument("--image_dir", required=True, type=Path, help="folder of <label>/ subfolders of images")
+    parser.add_argument("--steps", type=int, default=STEPS, help="training steps")
+    parser.add_argument("--learning_rate", type=float, default=LEARNING_RATE, help="gradient-descent step size")
+    parser.add_argument("--train_batch_size", type=int, default=TRAIN_BATCH_SIZE, help="bottlenecks per step")
+    parser.add_argument("--logdir", type=Path, default=None, help="TensorBoard log folder (default: MODEL/logs)")
+    parser.add_argument("--model", type=Path, default=DEFAULT_MODEL_DIR,
+                        help="folder to save the final layer (head.pt) and labels.txt in")
+    parser.add_argument("--seed", type=int, default=0, help="random seed of the initial weights and batches")
+
+
+def run(args) -> dict:
+    from hw2lib.cli import CommandError
+    from hw2lib.transfer.images import DatasetError
+
+    for name, value in (("--steps", args.steps), ("--train_batch_size", args.train_batch_size)):
+        if value < 1:
+            raise CommandError(f"{name} {value}: expected a positive integer")
+    if not args.learning_rate > 0:
+        raise CommandError(f"--learning_rate {args.learning_rate}: expected a positive number")
+    if args.model.exists() and not args.model.is_dir():
+        raise CommandError(f"--model {args.model}: exists and is not a folder")
+    import torch
+
+    from hw2lib.transfer.retrain import retrain
+
+    torch.set_num_threads(min(2, torch.get_num_threads()))
+    try:
+        info = retrain(args.image_dir, args.steps, args.learning_rate, args.train_batch_size, args.logdir,
+                       args.model, args.seed, progress=not args.json)
+    except DatasetError as err:
+        raise CommandError(str(err)) from None
+    info.pop("curves")
+    return info
+
+
+def describe(result) -> str:
+    return (f"retrained the final layer ({result['trained_parameters']} parameters on the {result['bottleneck_dim']}-d "
+            f"bottleneck) on {result['n_images']} images of {', '.join(result['labels'])}\n"
+            f"accuracy: train {result['train_accuracy']:.3f}, validation {result['validation_accuracy']:.3f}, "
+            f"test {result['test_accuracy']:.3f} ({result['seconds']:.1f} s)\n"
+            f"model: {result['model']}   TensorBoard: tensorboard --logdir {result['logdir']}")

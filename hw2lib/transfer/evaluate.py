@@ -1,0 +1,67 @@
+"""Figures of Problem 4 measured against ground truth: hit rates on both/ scenes, transfer to real photos.
+
+Ground truth comes from the generator (the pixel boxes written beside each both/ scene) and from the
+real photos of ../shared/data/stop_signs_real_dev (stop_sign/ vs neg/; never copied into the repo).
+"""
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from hw2lib.paths import SHARED_DATA
+from hw2lib.transfer.classifier import Classifier
+from hw2lib.transfer.data import read_boxes
+from hw2lib.transfer.detect import brute_force_classification, convolutional_classification, hit
+from hw2lib.transfer.images import image_files, load_image
+
+REAL_STOP_SIGNS = Path(os.environ.get("HW2_STOP_SIGNS_REAL", SHARED_DATA.parent / "stop_signs_real_dev"))
+
+
+def real_stop_signs_dir() -> Path | None:
+    """The real stop-sign photos (stop_sign/, neg/), or None when they are not on this machine."""
+    ok = (REAL_STOP_SIGNS / "stop_sign").is_dir() and (REAL_STOP_SIGNS / "neg").is_dir()
+    return REAL_STOP_SIGNS if ok else None
+
+
+def stop_sign_or_not(clf: Classifier, folder=None) -> dict:
+    """Balanced accuracy of "stop sign or not" on real photos: mean of the stop_sign recall and the neg
+    specificity (any label other than stop_sign counts as "not": a street may come out pedestrian)."""
+    folder = Path(folder) if folder else real_stop_signs_dir()
+    if folder is None:
+        raise FileNotFoundError(f"real stop-sign photos not found at {REAL_STOP_SIGNS}")
+    k = clf.labels.index("stop_sign")
+    out = {}
+    for name in ("stop_sign", "neg"):
+        files = image_files(folder / name)
+        probs = clf.probabilities_of_files(files)
+        called = probs.argmax(axis=1) == k
+        out[name] = {"n": len(files), "called_stop_sign": int(called.sum()),
+                     "files_wrong": [f.name for f, c in zip(files, called, strict=True) if c != (name == "stop_sign")],
+                     "p_stop": probs[:, k]}
+    recall = out["stop_sign"]["called_stop_sign"] / out["stop_sign"]["n"]
+    specificity = 1 - out["neg"]["called_stop_sign"] / out["neg"]["n"]
+    from sklearn.metrics import roc_auc_score
+
+    scores = np.concatenate([out["stop_sign"].pop("p_stop"), out["neg"].pop("p_stop")])
+    truth = np.r_[np.ones(out["stop_sign"]["n"]), np.zeros(out["neg"]["n"])]
+    return {"balanced_accuracy": (recall + specificity) / 2, "recall": recall, "specificity": specificity,
+            "auc": float(roc_auc_score(truth, scores)), "folder": str(folder), **out}
+
+
+def hit_rates(clf: Classifier, both_dir, schemes=("brute", "conv"), nH: int = 8, nW: int = 8) -> dict:
+    """Per scheme and class, the fraction of both/ scenes whose highest-probability cell overlaps the object."""
+    both_dir = Path(both_dir)
+    scenes = image_files(both_dir)
+    if not scenes:
+        raise FileNotFoundError(f"{both_dir}: no both/ scenes")
+    run = {"brute": lambda im: brute_force_classification(clf, im, nH, nW),
+           "conv": lambda im: convolutional_classification(clf, im)}
+    hits = {s: {c: [] for c in ("stop_sign", "pedestrian")} for s in schemes}
+    for path in scenes:
+        image, boxes = load_image(path), read_boxes(path.with_suffix(".json"))
+        for s in schemes:
+            probs = run[s](image)
+            for c in hits[s]:
+                hits[s][c].append(hit(probs, clf.labels.index(c), boxes[c], image.shape))
+    return {s: {c: float(np.mean(v)) for c, v in per.items()} | {"n": len(scenes)} for s, per in hits.items()}

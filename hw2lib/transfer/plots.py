@@ -1,0 +1,87 @@
+"""Figures of Problem 4: retraining curves, confusion matrix, misclassified images, heatmaps, saliency."""
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+
+def curves_figure(curves: dict, title: str = "retraining"):
+    """Training accuracy, validation accuracy and cross-entropy against the step (TensorBoard's scalars)."""
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.4))
+    a.plot(curves["step"], curves["train_accuracy"], label="train (batch)")
+    a.plot(curves["step"], curves["validation_accuracy"], label="validation")
+    a.set_xlabel("step")
+    a.set_ylabel("accuracy")
+    a.set_ylim(0, 1.02)
+    a.legend()
+    b.plot(curves["step"], curves["cross_entropy"], color="tab:red")
+    b.set_xlabel("step")
+    b.set_ylabel("cross-entropy (train batch)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def confusion_figure(confusion, labels, title: str = "test confusion"):
+    confusion = np.asarray(confusion)
+    fig, ax = plt.subplots(figsize=(4.2, 3.8))
+    ax.imshow(confusion, cmap="Blues")
+    for (i, j), v in np.ndenumerate(confusion):
+        ax.text(j, i, str(v), ha="center", va="center", color="white" if v > confusion.max() / 2 else "black")
+    ax.set_xticks(range(len(labels)), labels, rotation=30)
+    ax.set_yticks(range(len(labels)), labels)
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("true")
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def images_figure(images, titles, columns: int = 6, size: float = 2.0):
+    """A grid of images with titles (e.g. the misclassified test images, "true -> predicted")."""
+    n = max(len(images), 1)
+    rows = int(np.ceil(n / columns))
+    fig, axes = plt.subplots(rows, columns, figsize=(columns * size, rows * size * 1.1), squeeze=False)
+    for ax in axes.ravel():
+        ax.axis("off")
+    for ax, image, title in zip(axes.ravel(), images, titles, strict=False):
+        ax.imshow(image)
+        ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def heatmaps_figure(image, probs, labels, title: str = "", boxes: dict | None = None):
+    """One panel per class: the image with that class's (nH, nW) probability grid overlaid (alpha 0.5)."""
+    H, W = image.shape[:2]
+    fig, axes = plt.subplots(1, len(labels), figsize=(3.4 * len(labels), 3.6), squeeze=False)
+    for k, (ax, label) in enumerate(zip(axes[0], labels, strict=True)):
+        ax.imshow(image)
+        shown = ax.imshow(probs[..., k], extent=(-0.5, W - 0.5, H - 0.5, -0.5), cmap="jet", alpha=0.45, vmin=0,
+                          vmax=1, interpolation="nearest")
+        i, j = np.unravel_index(np.argmax(probs[..., k]), probs.shape[:2])
+        ch, cw = H / probs.shape[0], W / probs.shape[1]
+        ax.add_patch(plt.Rectangle((j * cw - 0.5, i * ch - 0.5), cw, ch, fill=False, ec="white", lw=2))
+        if boxes and label in boxes:
+            x0, y0, x1, y1 = boxes[label]
+            ax.add_patch(plt.Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0, y1 - y0, fill=False, ec="lime", lw=1.5, ls="--"))
+        ax.set_title(f"{label} (max {probs[i, j, k]:.2f})", fontsize=9)
+        ax.axis("off")
+    fig.colorbar(shown, ax=axes[0].tolist(), fraction=0.02, pad=0.01)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def saliency_figure(image, saliency, label: str, title: str = ""):
+    """The image and its saliency map M (Simonyan et al. 2013, Sec. 3.1) side by side."""
+    import cv2
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(7, 3.5))
+    a.imshow(image)
+    a.set_title(title or f"top class: {label}", fontsize=9)
+    b.imshow(cv2.resize(saliency, (image.shape[1], image.shape[0])), cmap="hot")
+    b.set_title("saliency max_c |dS/dI|", fontsize=9)
+    for ax in (a, b):
+        ax.axis("off")
+    fig.tight_layout()
+    return fig
