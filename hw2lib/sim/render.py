@@ -97,7 +97,7 @@ class Camera:
 
     def __init__(self, model: mujoco.MjModel, camera: str = "camera", width: int = 300, height: int = 300,
                  backend: str | None = None, hidden_groups=(ROBOT_GROUP,), texture_maps=None,
-                 ray_stride: int | None = None):
+                 ray_stride: int | None = None, shared_context: bool = False):
         self.model, self.width, self.height = model, width, height
         self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if self.camera_id < 0:
@@ -112,6 +112,8 @@ class Camera:
                 ray_stride = int(os.environ.get("HW2_RAY_STRIDE", "2"))
             self._impl = RayCastCamera(model, self.camera_id, self.K, width, height, self.visible_groups,
                                        texture_maps or {}, ray_stride)
+        elif shared_context:  # many short-lived cameras (dataset generators): one GL context per process
+            self._impl = _SharedContextGLCamera(model, self.camera_id, width, height, self.visible_groups)
         else:
             self._impl = _GLCamera(model, self.camera_id, width, height, self.visible_groups)
 
@@ -180,6 +182,63 @@ class _GLCamera:
 
     def close(self):
         self.renderer.close()
+
+
+_SHARED_GL: dict = {}
+
+
+class _SharedContextGLCamera:
+    """An OpenGL camera on the process's one shared GL context (made once): only MuJoCo's per-model render
+    context is built per camera, which makes a new camera ~10x cheaper than `mujoco.Renderer`."""
+
+    def __init__(self, model, camera_id, width, height, visible_groups):
+        if "context" not in _SHARED_GL:
+            _SHARED_GL["context"] = mujoco.GLContext(1024, 1024)
+        self.gl = _SHARED_GL["context"]
+        self.gl.make_current()
+        model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
+        model.vis.global_.offheight = max(height, model.vis.global_.offheight)
+        self.model = model
+        self.scene = mujoco.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom))
+        self.option = mujoco.MjvOption()
+        self.option.geomgroup[:] = visible_groups
+        self.option.sitegroup[:] = 0
+        self.cam = mujoco.MjvCamera()
+        self.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self.cam.fixedcamid = camera_id
+        self.context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.context)
+        self.rect = mujoco.MjrRect(0, 0, width, height)
+        self.shape = (height, width)
+
+    def _draw(self, data, segment: bool) -> np.ndarray:
+        self.gl.make_current()
+        mujoco.mjv_updateScene(self.model, data, self.option, None, self.cam, mujoco.mjtCatBit.mjCAT_ALL, self.scene)
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
+        mujoco.mjr_render(self.rect, self.scene, self.context)
+        rgb = np.empty((*self.shape, 3), np.uint8)
+        mujoco.mjr_readPixels(rgb, None, self.rect, self.context)
+        return np.flipud(rgb)
+
+    def render(self, data):
+        return self._draw(data, False).copy()
+
+    def segment(self, data):
+        ids = self._draw(data, True).astype(np.int64)
+        segid = ids[..., 0] + ids[..., 1] * 256 + ids[..., 2] * 65536  # 0: background, else scene geom + 1
+        lookup = np.full(self.scene.ngeom + 1, -1, np.int32)
+        geom = int(mujoco.mjtObj.mjOBJ_GEOM)
+        for g in self.scene.geoms[:self.scene.ngeom]:
+            if g.segid >= 0 and g.objtype == geom:
+                lookup[g.segid + 1] = g.objid
+        return lookup[np.clip(segid, 0, self.scene.ngeom)]
+
+    def close(self):
+        if self.context is not None:
+            self.gl.make_current()
+            self.context.free()
+            self.context = None
 
 
 def _geom_colours(model: mujoco.MjModel) -> np.ndarray:

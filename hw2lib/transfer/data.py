@@ -32,7 +32,7 @@ import numpy as np
 from hw2lib.paths import GENERATED_DIR
 
 LABELS = ("neg", "pedestrian", "stop_sign")
-VERSION = 1
+VERSION = 2
 VIEWS_PER_SCENE = 4
 IMAGE_SIZE = 300
 SIGN_PX = (20, 150)  # sign width in pixels
@@ -250,19 +250,20 @@ def _sky(rng) -> str:
         horizon = horizon + rng.uniform(0, 0.08)
     else:
         top, horizon = rng.uniform(0.4, 0.8, 3), rng.uniform(0.6, 0.95, 3)
-    return 'rgb1="{:.3f} {:.3f} {:.3f}" rgb2="{:.3f} {:.3f} {:.3f}"'.format(*np.clip(top, 0, 1), *np.clip(horizon, 0, 1))
+    top, horizon = np.clip(top, 0, 1), np.clip(horizon, 0, 1)
+    return 'rgb1="{:.3f} {:.3f} {:.3f}" rgb2="{:.3f} {:.3f} {:.3f}"'.format(*top, *horizon)
 
 
 def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Scene:
     """Compile one scene of `label` (stop_sign | pedestrian | neg | both) with its background drawn from the bank."""
-    from hw2lib.sim import signs  # first: hw2lib.sim picks the GL platform before mujoco is imported
+    import hw2lib.sim
+    from hw2lib.sim import signs
     from hw2lib.sim.render import Camera
     from hw2lib.sim.scenes import random_scene_spec, scene_world
     from hw2lib.sim.textures import png_bytes
     from hw2lib.sim.worlds import sign_texture_map
 
-    import mujoco
-
+    mujoco = hw2lib.sim.mujoco  # imported by hw2lib.sim after it chose the GL platform
     rng = np.random.default_rng(scene_seed)
     spec = random_scene_spec(scene_seed, n_signs=(0, 0), n_distractors=(1, 4) if label == "neg" else (0, 2),
                              n_furniture=(2, 6), n_clutter=(3, 12), warn=False)
@@ -280,7 +281,8 @@ def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Sce
     model = world.model()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    camera = Camera(model, "camera", IMAGE_SIZE, IMAGE_SIZE, backend=renderer, texture_maps=world.texture_maps)
+    camera = Camera(model, "camera", IMAGE_SIZE, IMAGE_SIZE, backend=renderer, texture_maps=world.texture_maps,
+                    shared_context=True)
     bodies = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n)
               for n in ("target_sign", "target_person", "occluder")}
     bodies = {k: v for k, v in bodies.items() if v >= 0}
@@ -409,8 +411,9 @@ def _aim_at_something(scene, rng):
 
 def _try_view(scene, rng, label):
     """One random placement of robot, target(s) and occluder; (image, boxes) or None when it fails a check."""
-    import hw2lib.sim  # noqa: F401  (GL platform before mujoco)
-    import mujoco
+    import hw2lib.sim
+
+    mujoco = hw2lib.sim.mujoco  # imported by hw2lib.sim after it chose the GL platform
 
     _park(scene)
     yaw = _aim_at_something(scene, rng) if label == "neg" else float(rng.uniform(-np.pi, np.pi))
@@ -502,7 +505,7 @@ def _rendered(pool, label, n, views, seed_of, renderer):
     while written < n:
         batch = range(s, s + max(2, int(np.ceil((n - written) / views)) + 1))
         tasks = [(label, seed_of(k), views, renderer) for k in batch]
-        for k, images in zip(batch, pool.map(_scene_images, tasks) if pool else map(_scene_images, tasks),
+        for k, images in zip(batch, pool.imap(_scene_images, tasks) if pool else map(_scene_images, tasks),
                              strict=True):
             for v, (jpg, boxes) in enumerate(images):
                 if written < n:

@@ -28,7 +28,7 @@ BATCH = 16
 
 def brute_force_windows(image: np.ndarray, nH: int = 8, nW: int = 8) -> np.ndarray:
     """(nH * nW, 224, 224, 3) windows in row-major cell order: cell (i, j) padded by half a cell each side."""
-    ### BEGIN SOLUTION [P4 (iv) brute force] cut the nH x nW padded windows (cell plus half a cell each side, edge-replicated) and resize each to 224 x 224
+    ### BEGIN SOLUTION [P4 (iv) brute force] cut the nH x nW padded windows, each resized to 224 x 224
     H, W = image.shape[:2]
     ch, cw = H / nH, W / nW
     pad_y, pad_x = int(np.ceil(ch / 2)), int(np.ceil(cw / 2))
@@ -46,7 +46,7 @@ def brute_force_windows(image: np.ndarray, nH: int = 8, nW: int = 8) -> np.ndarr
 
 def brute_force_classification(clf: Classifier, image: np.ndarray, nH: int = 8, nW: int = 8) -> np.ndarray:
     """(nH, nW, n_labels) class probabilities of each padded window, the windows batched through the network."""
-    ### BEGIN SOLUTION [P4 (iv) brute force] classify all windows in batches (clf.probabilities) and arrange the probabilities as (nH, nW, n_labels)
+    ### BEGIN SOLUTION [P4 (iv) brute force] classify the windows in batches, return (nH, nW, n_labels)
     windows = brute_force_windows(image, nH, nW)
     probs = np.concatenate([clf.probabilities(list(windows[k:k + BATCH])) for k in range(0, len(windows), BATCH)])
     return probs.reshape(nH, nW, -1)
@@ -60,7 +60,7 @@ def convolutional_classification(clf: Classifier, image: np.ndarray) -> np.ndarr
 
 def saliency_map(clf: Classifier, image: np.ndarray) -> tuple[np.ndarray, int]:
     """(M, c): M (224, 224) = max over colour channels of |dS_c / dI| for the top class c (Simonyan Sec. 3.1)."""
-    ### BEGIN SOLUTION [P4 (vi) saliency] take the gradient of the top class's score (its logit) with respect to the 224 x 224 input, then the max over colour channels of its absolute value
+    ### BEGIN SOLUTION [P4 (vi) saliency] M = max over channels of |d(top logit)/d(input)|; return (M, c)
     x = backbone.to_input(image).requires_grad_(True)
     scores = clf.logits_of_features(clf.net.bottleneck(x))[0]
     c = int(scores.argmax())

@@ -54,7 +54,7 @@ class FinalLayer(nn.Module):
 
     def __init__(self, bottleneck_dim: int, n_classes: int):
         super().__init__()
-        ### BEGIN SOLUTION [P4 (ii) final layer] create W (bottleneck_dim x n_classes, truncated normal, std 0.001) and b (zeros) as nn.Parameters
+        ### BEGIN SOLUTION [P4 (ii) final layer] make W (truncated normal, std 0.001) and b (zeros) nn.Parameters
         self.W = nn.Parameter(nn.init.trunc_normal_(torch.empty(bottleneck_dim, n_classes), std=INIT_STD,
                                                     a=-2 * INIT_STD, b=2 * INIT_STD))
         self.b = nn.Parameter(torch.zeros(n_classes))
@@ -72,7 +72,7 @@ def train_step(layer: FinalLayer, x: torch.Tensor, y: torch.Tensor, learning_rat
 
     Cross-entropy L = -(1/N) sum_n log softmax(x_n W + b)[y_n]; update p <- p - learning_rate dL/dp.
     """
-    ### BEGIN SOLUTION [P4 (ii) train step] compute the logits and the mean softmax cross-entropy, backpropagate, take one plain gradient-descent step on W and b (zero the gradients), return (loss, batch accuracy)
+    ### BEGIN SOLUTION [P4 (ii) train step] cross-entropy, backward, one gradient step; return (loss, accuracy)
     logits = layer(x)
     loss = nn.functional.cross_entropy(logits, y)
     layer.zero_grad()
@@ -81,7 +81,7 @@ def train_step(layer: FinalLayer, x: torch.Tensor, y: torch.Tensor, learning_rat
         for p in layer.parameters():
             p -= learning_rate * p.grad
     accuracy = (logits.argmax(dim=1) == y).float().mean()
-    return float(loss), float(accuracy)
+    return float(loss.detach()), float(accuracy)
     ### END SOLUTION
 
 
