@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 # Import paths of the modules that register checks, in problem order (the grader imports them all).
 CHECK_MODULES: list[str] = ["hw2lib.robot.checks", "hw2lib.calibration.checks", "hw2lib.lines.checks",
-                             "hw2lib.pedestrians.checks"]
+                             "hw2lib.pedestrians.checks", "hw2lib.transfer.checks"]
 
 PART_RE = re.compile(r"^(P[0-5]) \(([ivx]+|[a-z])\)( .+)?$")
 

@@ -18,7 +18,7 @@ def _softmax(z):
 
 
 @check("P4 (ii) final layer")
-def check_final_layer() -> str:
+def check_final_layer() -> str:  # the logits; W and b themselves are given
     from hw2lib.transfer.retrain import FinalLayer
 
     torch.manual_seed(0)
@@ -107,9 +107,9 @@ class _ColourClassifier:
         return out / out.sum(axis=1, keepdims=True)
 
 
-@check("P4 (iv) brute force")
-def check_brute_force() -> str:
-    from hw2lib.transfer.detect import brute_force_classification, brute_force_windows
+@check("P4 (iv) windows")
+def check_windows() -> str:
+    from hw2lib.transfer.detect import brute_force_windows
 
     nH, nW = 4, 6
     image = _cell_image(nH, nW)
@@ -127,6 +127,15 @@ def check_brute_force() -> str:
     edge = windows[0, 5, 5]  # beyond the image border: edge-replicated
     if abs(int(edge[0]) - 10) > 2 or abs(int(edge[1]) - 10) > 2:
         raise CheckFailed("pad beyond the image border by replicating the edge pixels")
+    return f"{nH}x{nW} windows: each its cell padded by half a cell (edge-replicated), row-major, 224 x 224"
+
+
+@check("P4 (iv) brute force")
+def check_brute_force() -> str:
+    from hw2lib.transfer.detect import brute_force_classification
+
+    nH, nW = 4, 6
+    image = _cell_image(nH, nW)
     clf = _ColourClassifier()
     probs = brute_force_classification(clf, image, nH, nW)
     truth = np.array([[[i * 30 + 10, j * 30 + 10, 1.0] for j in range(nW)] for i in range(nH)])
@@ -135,7 +144,7 @@ def check_brute_force() -> str:
         raise CheckFailed(f"probabilities should be (nH, nW, n_labels) = {(nH, nW, 3)}, window (i, j) at [i, j]")
     if clf.calls > int(np.ceil(nH * nW / 8)):
         raise CheckFailed(f"classify the windows in batches (used {clf.calls} calls for {nH * nW} windows)")
-    return f"{nH}x{nW} padded windows centred on their cells, batched, arranged (nH, nW, n_labels)"
+    return f"{nH}x{nW} windows classified in batches, arranged (nH, nW, n_labels)"
 
 
 class _LinearNet(torch.nn.Module):

@@ -32,7 +32,7 @@ import numpy as np
 from hw2lib.paths import GENERATED_DIR
 
 LABELS = ("neg", "pedestrian", "stop_sign")
-VERSION = 2
+VERSION = 3
 VIEWS_PER_SCENE = 4
 IMAGE_SIZE = 300
 SIGN_PX = (20, 150)  # sign width in pixels
@@ -159,32 +159,11 @@ def background_texture(rng, size: int = 256, red: bool = False) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- scenes
-def _placeholder_person_xml(name: str, rng) -> str:
-    """A stand-in figure (capsules) until hw2lib.sim.people lands: legs, torso, arms, head."""
-    s = rng.uniform(0.85, 1.1)
-    shirt, trousers = rng.uniform(0.05, 0.9, 3), rng.uniform(0.05, 0.6, 3)
-    skin = np.array([0.9, 0.7, 0.55]) * rng.uniform(0.45, 1.0)
+def person_parts(name: str, rng):
+    """An articulated figure (hw2lib.sim.people, shared with Problem 3) named `name`, at the origin."""
+    from hw2lib.sim import people
 
-    def rgba(c):
-        return " ".join(f"{v:.3f}" for v in (*c, 1))
-
-    parts = []
-    for side in (-1, 1):
-        parts.append(f'<geom name="{name}_leg{side}" type="capsule" fromto="0 {0.1 * side * s} {0.08 * s} '
-                     f'0 {0.09 * side * s} {0.85 * s}" size="{0.06 * s}" rgba="{rgba(trousers)}"/>')
-        parts.append(f'<geom name="{name}_arm{side}" type="capsule" fromto="0 {0.23 * side * s} {1.4 * s} '
-                     f'{rng.uniform(-0.1, 0.1):.3f} {0.26 * side * s} {0.85 * s}" size="{0.045 * s}" '
-                     f'rgba="{rgba(shirt)}"/>')
-    parts.append(f'<geom name="{name}_torso" type="capsule" fromto="0 0 {0.95 * s} 0 0 {1.35 * s}" '
-                 f'size="{0.17 * s}" rgba="{rgba(shirt)}"/>')
-    parts.append(f'<geom name="{name}_head" type="sphere" pos="0 0 {1.62 * s}" size="{0.11 * s}" '
-                 f'rgba="{rgba(skin)}"/>')
-    return f'<body name="{name}" pos="0 0 0">{"".join(parts)}</body>'
-
-
-def person_xml(name: str, rng) -> str:
-    """An articulated figure body named `name` (hw2lib.sim.people when present, else a stand-in)."""
-    return _placeholder_person_xml(name, rng)
+    return people.person_parts(people.random_person(rng), (0.0, 0.0, 0.0), name)
 
 
 @dataclass
@@ -213,17 +192,19 @@ def _face_materials(rng, label, n_other):
 
 
 def _scene_parts(rng, label, spec):
-    """Extra MJCF (targets, other signs, occluder) of a scene of `label`; the spec's objects stay as drawn."""
+    """Extra MJCF (targets, other signs, occluder), sign faces and person assets of a scene of `label`."""
     from hw2lib.sim import signs
 
     n_other = int(rng.integers(2, 5) if label == "neg" else rng.integers(0, 3))
     neg_target = label == "neg" and rng.random() < 0.5  # a close-up of another sign in the negatives
     faces = _face_materials(rng, label, n_other + neg_target)
-    xml = []
+    xml, person_assets = [], ("", {})
     if label in ("stop_sign", "both"):
         xml.append(signs.sign_body_xml("target_sign", "octagon", "stopface"))
     if label in ("pedestrian", "both"):
-        xml.append(person_xml("target_person", rng))
+        person = person_parts("target_person", rng)
+        xml.append(person.body_xml)
+        person_assets = (person.assets_xml, person.assets)
     if neg_target:
         shape = faces[f"other{n_other}"][0]
         xml.append(signs.sign_body_xml("target_sign", shape, f"other{n_other}"))
@@ -237,7 +218,7 @@ def _scene_parts(rng, label, spec):
     colour = " ".join(f"{v:.3f}" for v in rng.uniform(0.1, 0.9, 3))
     xml.append(f'<body name="occluder" pos="0 0 -5"><geom name="occluder_box" type="box" size="0.05 0.05 0.1" '
                f'rgba="{colour} 1" contype="0" conaffinity="0"/></body>')
-    return "\n    ".join(xml), faces
+    return "\n    ".join(xml), faces, person_assets
 
 
 def _sky(rng) -> str:
@@ -268,8 +249,9 @@ def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Sce
     spec = random_scene_spec(scene_seed, n_signs=(0, 0), n_distractors=(1, 4) if label == "neg" else (0, 2),
                              n_furniture=(2, 6), n_clutter=(3, 12), warn=False)
     spec.room = (*spec.room[:2], float(rng.uniform(0.5, 3.5)))  # low yard walls to building-high ones
-    spec.extra_xml, faces = _scene_parts(rng, label, spec)
-    spec.extra_assets_xml, spec.extra_assets = signs.sign_assets(faces)
+    spec.extra_xml, faces, (person_xml, person_files) = _scene_parts(rng, label, spec)
+    sign_xml, sign_files = signs.sign_assets(faces)
+    spec.extra_assets_xml, spec.extra_assets = sign_xml + person_xml, sign_files | person_files
     world = scene_world(spec)
     red_wall = rng.random() < (0.25 if label == "neg" else 0.1)
     world.assets["wall.png"] = png_bytes(background_texture(rng, 256, red=red_wall))
@@ -564,6 +546,7 @@ def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None,
         return {"files": files, "dir": str(out / "datasets"), "cached": True}
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
+    tmp.chmod(0o755)  # mkdtemp makes it private
     try:
         root = tmp / "datasets"
         workers = workers or min(2, os.cpu_count() or 1)

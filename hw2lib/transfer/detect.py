@@ -28,7 +28,7 @@ BATCH = 16
 
 def brute_force_windows(image: np.ndarray, nH: int = 8, nW: int = 8) -> np.ndarray:
     """(nH * nW, 224, 224, 3) windows in row-major cell order: cell (i, j) padded by half a cell each side."""
-    ### BEGIN SOLUTION [P4 (iv) brute force] cut the nH x nW padded windows, each resized to 224 x 224
+    ### BEGIN SOLUTION [P4 (iv) windows] cut the nH x nW padded windows, each resized to 224 x 224
     H, W = image.shape[:2]
     ch, cw = H / nH, W / nW
     pad_y, pad_x = int(np.ceil(ch / 2)), int(np.ceil(cw / 2))

@@ -41,12 +41,15 @@ def stop_sign_or_not(clf: Classifier, folder=None) -> dict:
                      "p_stop": probs[:, k]}
     recall = out["stop_sign"]["called_stop_sign"] / out["stop_sign"]["n"]
     specificity = 1 - out["neg"]["called_stop_sign"] / out["neg"]["n"]
-    from sklearn.metrics import roc_auc_score
-
-    scores = np.concatenate([out["stop_sign"].pop("p_stop"), out["neg"].pop("p_stop")])
-    truth = np.r_[np.ones(out["stop_sign"]["n"]), np.zeros(out["neg"]["n"])]
+    auc = roc_auc(out["stop_sign"].pop("p_stop"), out["neg"].pop("p_stop"))
     return {"balanced_accuracy": (recall + specificity) / 2, "recall": recall, "specificity": specificity,
-            "auc": float(roc_auc_score(truth, scores)), "folder": str(folder), **out}
+            "auc": auc, "folder": str(folder), **out}
+
+
+def roc_auc(positive_scores, negative_scores) -> float:
+    """Area under the ROC curve = P(score of a random positive > that of a random negative), ties half."""
+    p, n = np.asarray(positive_scores)[:, None], np.asarray(negative_scores)[None, :]
+    return float(np.mean((p > n) + 0.5 * (p == n)))
 
 
 def hit_rates(clf: Classifier, both_dir, schemes=("brute", "conv"), nH: int = 8, nW: int = 8) -> dict:

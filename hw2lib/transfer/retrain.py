@@ -54,11 +54,9 @@ class FinalLayer(nn.Module):
 
     def __init__(self, bottleneck_dim: int, n_classes: int):
         super().__init__()
-        ### BEGIN SOLUTION [P4 (ii) final layer] make W (truncated normal, std 0.001) and b (zeros) nn.Parameters
         self.W = nn.Parameter(nn.init.trunc_normal_(torch.empty(bottleneck_dim, n_classes), std=INIT_STD,
                                                     a=-2 * INIT_STD, b=2 * INIT_STD))
         self.b = nn.Parameter(torch.zeros(n_classes))
-        ### END SOLUTION
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Logits (N, n_classes) of bottlenecks x (N, bottleneck_dim)."""
