@@ -2,7 +2,7 @@
 
 The handout's names: `FinalLayer`, `train_step` (retrain.py, the final layer), `brute_force_classification`,
 `saliency_map` (detect.py); the rest is given: the EfficientNet-Lite0 backbone, the rendered dataset,
-the bottleneck cache, `retrain`, `classify`, `convolutional_classification`, and `load_classifier`
+the bottleneck cache, `retrain.retrain` and `detect.detect` (the modules keep those names), `classify`, `convolutional_classification`, and `load_classifier`
 (the API Problem 5's CNN detector node uses, see `hw2lib.transfer.classifier`).
 """
 
@@ -12,13 +12,12 @@ from hw2lib.transfer.detect import (
     brute_force_classification,
     brute_force_windows,
     convolutional_classification,
-    detect,
     saliency_map,
 )
 from hw2lib.transfer.images import DatasetError, label_folders, load_image
-from hw2lib.transfer.retrain import FinalLayer, retrain, train_step
+from hw2lib.transfer.retrain import FinalLayer, train_step
 
 __all__ = ["BOTTLENECK_DIM", "Classifier", "DatasetError", "EfficientNetLite0", "FinalLayer", "ModelError",
            "brute_force_classification", "brute_force_windows", "classify", "convolutional_classification",
-           "detect", "label_folders", "load_backbone", "load_classifier", "load_image", "retrain",
-           "saliency_map", "to_input", "train_step"]
+           "label_folders", "load_backbone", "load_classifier", "load_image", "saliency_map", "to_input",
+           "train_step"]

@@ -32,11 +32,11 @@ import numpy as np
 from hw2lib.paths import GENERATED_DIR
 
 LABELS = ("neg", "pedestrian", "stop_sign")
-VERSION = 3
+VERSION = 4
 VIEWS_PER_SCENE = 4
 IMAGE_SIZE = 300
 SIGN_PX = (20, 150)  # sign width in pixels
-MIN_VISIBLE = 0.6  # fraction of a target's pixels left after occlusion
+MIN_VISIBLE = 0.7  # fraction of a target's pixels left after occlusion
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,8 @@ class Size:
     both: int  # scenes with a stop sign and a pedestrian
 
 
-SIZES = {"full": Size(320, 80, 24), "quick": Size(36, 12, 6)}
+SIZES = {"full": Size(400, 80, 24), "quick": Size(36, 12, 6)}
+RED_SIGN_SHARE = 0.3  # of the other signs, the share with red on them (no entry, no parking, ...)
 
 
 def dataset_dir(size: str = "full") -> Path:
@@ -185,8 +186,10 @@ def _face_materials(rng, label, n_other):
     if label in ("stop_sign", "both"):
         faces["stopface"] = ("octagon", signs.stop_face(rng))
     names = list(signs.OTHER_SIGNS)
+    red = np.array([signs.OTHER_SIGNS[n][1] == signs.RED or signs.OTHER_SIGNS[n][2] == signs.RED for n in names])
+    p = np.where(red, RED_SIGN_SHARE / red.sum(), (1 - RED_SIGN_SHARE) / (~red).sum())
     for k in range(n_other):
-        name = names[rng.integers(len(names))]
+        name = names[rng.choice(len(names), p=p)]
         faces[f"other{k}"] = (signs.OTHER_SIGNS[name][0], signs.other_face(name, rng))
     return faces
 
@@ -196,7 +199,7 @@ def _scene_parts(rng, label, spec):
     from hw2lib.sim import signs
 
     n_other = int(rng.integers(2, 5) if label == "neg" else rng.integers(0, 3))
-    neg_target = label == "neg" and rng.random() < 0.5  # a close-up of another sign in the negatives
+    neg_target = label == "neg" and rng.random() < 0.35  # a close-up of another sign in the negatives
     faces = _face_materials(rng, label, n_other + neg_target)
     xml, person_assets = [], ("", {})
     if label in ("stop_sign", "both"):
@@ -210,7 +213,7 @@ def _scene_parts(rng, label, spec):
         xml.append(signs.sign_body_xml("target_sign", shape, f"other{n_other}"))
     w, d = spec.room[0] / 2 - 0.3, spec.room[1] / 2 - 0.3
     for k in range(n_other):
-        angle, r = rng.uniform(-np.pi, np.pi), rng.uniform(0.7, 2.2)
+        angle, r = rng.uniform(-np.pi, np.pi), rng.uniform(0.7, 2.2) if label == "neg" else rng.uniform(1.2, 2.5)
         x, y = np.clip(r * np.cos(angle), -w, w), np.clip(r * np.sin(angle), -d, d)
         yaw = np.arctan2(y, x) - np.pi / 2 + rng.uniform(-0.6, 0.6)
         height = rng.uniform(0.12, 0.45)
@@ -322,8 +325,8 @@ def _mask_box(mask):
 
 
 def _sign_width(rng) -> float:
-    """Sign width in pixels: a quarter log-uniform in 20-40 px, the rest log-uniform in 40-140 px."""
-    lo, hi = (SIGN_PX[0] + 2, 40) if rng.random() < 0.25 else (40, SIGN_PX[1] - 10)
+    """Sign width in pixels: 15 % log-uniform in 20-40 px, the rest log-uniform in 40-140 px."""
+    lo, hi = (SIGN_PX[0] + 2, 40) if rng.random() < 0.15 else (40, SIGN_PX[1] - 10)
     return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
 
 
@@ -414,11 +417,11 @@ def _try_view(scene, rng, label):
         if label == "both":
             d, bearing = rng.uniform(1.5, 3.5), -side * rng.uniform(0.2, 0.5)
         else:
-            d, bearing = rng.uniform(1.3, 4.0), rng.uniform(-1, 1) * (HALF_FOV - 0.15)
+            d, bearing = rng.uniform(1.3, 3.5), rng.uniform(-1, 1) * (HALF_FOV - 0.15)
         targets.append(("target_person", bearing, *_place_person(scene, rng, cam, yaw, d, bearing)))
     mujoco.mj_forward(scene.model, scene.data)
     seg_free = scene.camera.segment(scene.data)
-    if targets and label != "both" and rng.random() < 0.35:
+    if targets and label != "both" and rng.random() < 0.25:
         _, bearing, d, half, top = targets[rng.integers(len(targets))]
         _place_occluder(scene, rng, cam, yaw, bearing, d, half, top)
         mujoco.mj_forward(scene.model, scene.data)

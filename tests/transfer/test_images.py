@@ -8,7 +8,6 @@ from hw2lib.transfer.images import DatasetError, label_folders, load_image
 
 
 def _save(path, array, mode=None, **kw):
-    Image.fromarray(array, mode) if mode else Image.fromarray(array)
     image = Image.fromarray(array)
     if mode:
         image = image.convert(mode)
