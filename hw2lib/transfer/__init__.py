@@ -2,7 +2,8 @@
 
 The handout's names: `FinalLayer`, `train_step` (retrain.py, the final layer), `brute_force_classification`,
 `saliency_map` (detect.py); the rest is given: the EfficientNet-Lite0 backbone, the rendered dataset,
-the bottleneck cache, `retrain.retrain` and `detect.detect` (the modules keep those names), `classify`, `convolutional_classification`, and `load_classifier`
+the bottleneck cache, `retrain.retrain` and `detect.detect` (the modules keep those names),
+`classify`, `convolutional_classification`, and `load_classifier`
 (the API Problem 5's CNN detector node uses, see `hw2lib.transfer.classifier`).
 """
 

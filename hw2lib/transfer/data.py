@@ -32,7 +32,7 @@ import numpy as np
 from hw2lib.paths import GENERATED_DIR
 
 LABELS = ("neg", "pedestrian", "stop_sign")
-VERSION = 4
+VERSION = 5
 VIEWS_PER_SCENE = 4
 IMAGE_SIZE = 300
 SIGN_PX = (20, 150)  # sign width in pixels
@@ -47,6 +47,7 @@ class Size:
 
 
 SIZES = {"full": Size(400, 80, 24), "quick": Size(36, 12, 6)}
+CLOSE_OTHER_SIGN = 0.35  # share of scenes (every class) with another sign close up
 RED_SIGN_SHARE = 0.3  # of the other signs, the share with red on them (no entry, no parking, ...)
 
 
@@ -198,9 +199,10 @@ def _scene_parts(rng, label, spec):
     """Extra MJCF (targets, other signs, occluder), sign faces and person assets of a scene of `label`."""
     from hw2lib.sim import signs
 
-    n_other = int(rng.integers(2, 5) if label == "neg" else rng.integers(0, 3))
-    neg_target = label == "neg" and rng.random() < 0.35  # a close-up of another sign in the negatives
-    faces = _face_materials(rng, label, n_other + neg_target)
+    # The same background population in every class: only the stop sign or the person tells them apart.
+    n_other = int(rng.integers(1, 4))
+    close_other = rng.random() < CLOSE_OTHER_SIGN  # another sign close up, at a stop sign's scale
+    faces = _face_materials(rng, label, n_other + close_other)
     xml, person_assets = [], ("", {})
     if label in ("stop_sign", "both"):
         xml.append(signs.sign_body_xml("target_sign", "octagon", "stopface"))
@@ -208,12 +210,12 @@ def _scene_parts(rng, label, spec):
         person = person_parts("target_person", rng)
         xml.append(person.body_xml)
         person_assets = (person.assets_xml, person.assets)
-    if neg_target:
+    if close_other:
         shape = faces[f"other{n_other}"][0]
-        xml.append(signs.sign_body_xml("target_sign", shape, f"other{n_other}"))
+        xml.append(signs.sign_body_xml("close_other", shape, f"other{n_other}"))
     w, d = spec.room[0] / 2 - 0.3, spec.room[1] / 2 - 0.3
     for k in range(n_other):
-        angle, r = rng.uniform(-np.pi, np.pi), rng.uniform(0.7, 2.2) if label == "neg" else rng.uniform(1.2, 2.5)
+        angle, r = rng.uniform(-np.pi, np.pi), rng.uniform(0.7, 2.5)
         x, y = np.clip(r * np.cos(angle), -w, w), np.clip(r * np.sin(angle), -d, d)
         yaw = np.arctan2(y, x) - np.pi / 2 + rng.uniform(-0.6, 0.6)
         height = rng.uniform(0.12, 0.45)
@@ -249,19 +251,19 @@ def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Sce
 
     mujoco = hw2lib.sim.mujoco  # imported by hw2lib.sim after it chose the GL platform
     rng = np.random.default_rng(scene_seed)
-    spec = random_scene_spec(scene_seed, n_signs=(0, 0), n_distractors=(1, 4) if label == "neg" else (0, 2),
+    spec = random_scene_spec(scene_seed, n_signs=(0, 0), n_distractors=(0, 3),
                              n_furniture=(2, 6), n_clutter=(3, 12), warn=False)
     spec.room = (*spec.room[:2], float(rng.uniform(0.5, 3.5)))  # low yard walls to building-high ones
     spec.extra_xml, faces, (person_xml, person_files) = _scene_parts(rng, label, spec)
     sign_xml, sign_files = signs.sign_assets(faces)
     spec.extra_assets_xml, spec.extra_assets = sign_xml + person_xml, sign_files | person_files
     world = scene_world(spec)
-    red_wall = rng.random() < (0.25 if label == "neg" else 0.1)
+    red_wall = rng.random() < 0.15
     world.assets["wall.png"] = png_bytes(background_texture(rng, 256, red=red_wall))
     if rng.random() < 0.6:
         world.assets["floor.png"] = png_bytes(background_texture(rng, 512))
     world.xml = world.xml.replace('rgb1="0.45 0.55 0.7" rgb2="0.8 0.82 0.85"', _sky(rng))
-    names = [n for n in ("target_sign", *[f"other{k}" for k in range(8)]) if f'name="{n}"' in world.xml]
+    names = [n for n in ("target_sign", "close_other", *[f"other{k}" for k in range(8)]) if f'name="{n}"' in world.xml]
     world.texture_maps.update({f"{n}_board": sign_texture_map(signs.SIGN_RADIUS, 0.0) for n in names})
     model = world.model()
     data = mujoco.MjData(model)
@@ -269,7 +271,7 @@ def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Sce
     camera = Camera(model, "camera", IMAGE_SIZE, IMAGE_SIZE, backend=renderer, texture_maps=world.texture_maps,
                     shared_context=True)
     bodies = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n)
-              for n in ("target_sign", "target_person", "occluder")}
+              for n in ("target_sign", "target_person", "occluder", "close_other")}
     bodies = {k: v for k, v in bodies.items() if v >= 0}
     geom_names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(model.ngeom)]
     geoms = {"target_sign": np.array([g for g, n in enumerate(geom_names) if n == "target_sign_board"]),
@@ -330,11 +332,11 @@ def _sign_width(rng) -> float:
     return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
 
 
-def _place_sign(scene, rng, cam, yaw, width_px, bearing):
+def _place_sign(scene, rng, cam, yaw, width_px, bearing, role="target_sign"):
     d = FOCAL * 0.2 / width_px
     x, y = cam[0] + d * np.cos(yaw + bearing), cam[1] + d * np.sin(yaw + bearing)
     h = float(np.clip(0.2 + d * np.tan(rng.uniform(-0.35, 0.35)), 0.1, 0.5))
-    _put(scene, "target_sign", x, y, _facing(x, y, cam) + rng.uniform(-0.9, 0.9), h - 0.25)
+    _put(scene, role, x, y, _facing(x, y, cam) + rng.uniform(-0.9, 0.9), h - 0.25)
     return d, 0.1, h
 
 
@@ -419,6 +421,10 @@ def _try_view(scene, rng, label):
         else:
             d, bearing = rng.uniform(1.3, 3.5), rng.uniform(-1, 1) * (HALF_FOV - 0.15)
         targets.append(("target_person", bearing, *_place_person(scene, rng, cam, yaw, d, bearing)))
+    if "close_other" in scene.bodies:  # in view, on the side away from the target
+        width = _sign_width(rng)
+        bearing = -side * rng.uniform(0.1, 0.6) if targets else rng.uniform(-0.6, 0.6)
+        _place_sign(scene, rng, cam, yaw, width, bearing, "close_other")
     mujoco.mj_forward(scene.model, scene.data)
     seg_free = scene.camera.segment(scene.data)
     if targets and label != "both" and rng.random() < 0.25:
