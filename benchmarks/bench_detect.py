@@ -50,8 +50,8 @@ def speed(repeat: int) -> dict:
 
 
 def accuracy(size: str) -> dict:
+    from hw2lib.sim.sign_dataset import write_signs
     from hw2lib.transfer.classifier import classify, load_classifier
-    from hw2lib.transfer.data import write_signs
     from hw2lib.transfer.evaluate import hit_rates, real_stop_signs_dir, stop_sign_or_not
     from hw2lib.transfer.retrain import retrain
 

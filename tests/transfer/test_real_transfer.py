@@ -14,8 +14,8 @@ from hw2lib.transfer.evaluate import REAL_STOP_SIGNS, real_stop_signs_dir
 def full(tmp_path_factory):
     from pathlib import Path
 
+    from hw2lib.sim.sign_dataset import write_signs
     from hw2lib.transfer.classifier import load_classifier
-    from hw2lib.transfer.data import write_signs
     from hw2lib.transfer.retrain import retrain
 
     root = Path(write_signs(seed=0, size="full")["dir"])

@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from hw2lib.transfer import data
+from hw2lib.sim import sign_dataset as data
 
 
 def test_layout_and_counts(quick_signs):

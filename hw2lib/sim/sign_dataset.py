@@ -1,0 +1,581 @@
+"""The rendered sign dataset of Problem 4 (its file format: hw2lib.transfer.data): stop_sign / pedestrian / neg.
+
+`write_signs(seed)` (`hw2 data signs`) renders procedural MuJoCo scenes (`hw2lib.sim.scenes`) from the
+robot's 300x300 camera into the original's folder layout:
+
+    data/generated/signs/datasets/train/<label>/*.jpg   (>= 300 per class)
+    data/generated/signs/datasets/test/<label>/*.jpg    (>= 80 per class)
+    data/generated/signs/datasets/both/*.jpg + *.json   (a stop sign and a pedestrian apart, pixel boxes)
+
+What makes it transfer to real photos (DESIGN.md, Problem 4): the STOP lettering on varied sign faces;
+in every class textured walls and floors drawn from a bank (facades, foliage, brick, asphalt,
+posters, red walls), coloured sky, random lights, furniture and clutter, red distractor objects and
+other sign shapes (yield, no entry, speed, ...; more of them in neg); partial occlusion by boxes; and
+camera effects (gamma, white balance, blur, noise, JPEG). Each image is seeded by (seed, split,
+label, index), so the same seed gives the same bytes; train and test scenes are disjoint. The folder
+is written to a temporary sibling and renamed into place (atomic), and skipped when a manifest of
+the same seed, size and generator version is already there (cached).
+"""
+
+import json
+import multiprocessing
+import os
+import shutil
+import tempfile
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hw2lib.paths import GENERATED_DIR
+
+LABELS = ("neg", "pedestrian", "stop_sign")
+VERSION = 5
+VIEWS_PER_SCENE = 4
+IMAGE_SIZE = 300
+SIGN_PX = (20, 150)  # sign width in pixels
+MIN_VISIBLE = 0.7  # fraction of a target's pixels left after occlusion
+
+
+@dataclass(frozen=True)
+class Size:
+    train: int  # images per class
+    test: int
+    both: int  # scenes with a stop sign and a pedestrian
+
+
+SIZES = {"full": Size(400, 80, 24), "quick": Size(36, 12, 6)}
+CLOSE_OTHER_SIGN = 0.35  # share of scenes (every class) with another sign close up
+RED_SIGN_SHARE = 0.3  # of the other signs, the share with red on them (no entry, no parking, ...)
+
+
+def dataset_dir(size: str = "full") -> Path:
+    """Where `write_signs` puts a set: data/generated/signs (full) or data/generated/signs-quick."""
+    return GENERATED_DIR / ("signs" if size == "full" else f"signs-{size}")
+
+
+def default_size() -> str:
+    """'quick' when HW2_QUICK=1 (tests, CI), else 'full'."""
+    return "quick" if os.environ.get("HW2_QUICK", "") not in ("", "0") else "full"
+
+
+def _seed(*parts) -> int:
+    return zlib.crc32(json.dumps(parts).encode())
+
+
+# ---------------------------------------------------------------- textures of the background bank
+def _multiscale_noise(rng, size, octaves=4):
+    out = np.zeros((size, size), np.float32)
+    for o in range(octaves):
+        sigma = size / (6 * 2 ** o)
+        layer = cv2.GaussianBlur(rng.normal(0, 1, (size, size)).astype(np.float32), (0, 0), sigma)
+        out += layer / (layer.std() + 1e-6) / (1.6 ** o)
+    return out / (out.std() + 1e-6)
+
+
+def _palette_noise(rng, size, colours):
+    """Smooth noise mapped through a random palette (foliage, camouflage-like, abstract photo-ish)."""
+    t = _multiscale_noise(rng, size)
+    t = (np.clip(t, -2, 2) + 2) / 4 * (len(colours) - 1)
+    lo = np.floor(t).astype(int).clip(0, len(colours) - 2)
+    f = (t - lo)[..., None]
+    colours = np.asarray(colours, np.float32)
+    return colours[lo] * (1 - f) + colours[lo + 1] * f
+
+
+def _facade(rng, size):
+    wall = rng.uniform(60, 220, 3)
+    image = np.ones((size, size, 3), np.float32) * wall
+    nx, ny = rng.integers(3, 8), rng.integers(2, 6)
+    glass = rng.uniform(20, 120, 3)
+    for i in range(nx):
+        for j in range(ny):
+            x0, y0 = int((i + 0.2) * size / nx), int((j + 0.2) * size / ny)
+            x1, y1 = int((i + 0.8) * size / nx), int((j + 0.75) * size / ny)
+            image[y0:y1, x0:x1] = glass + rng.normal(0, 15, 3)
+    return image
+
+
+def _bricks(rng, size):
+    base = np.array([rng.uniform(120, 190), rng.uniform(50, 90), rng.uniform(30, 70)])
+    image = np.zeros((size, size, 3), np.float32)
+    rows = rng.integers(8, 20)
+    h = size / rows
+    for r in range(rows):
+        w = h * rng.uniform(1.8, 2.6)
+        offset = (r % 2) * w / 2
+        for c in range(int(size / w) + 2):
+            x0 = int(c * w - offset)
+            image[int(r * h):int((r + 1) * h), max(x0, 0):max(int(x0 + w), 0)] = base * rng.uniform(0.75, 1.15)
+    grout = np.zeros((size, size), bool)
+    grout[(np.arange(size) % h) < max(1, h / 8)] = True
+    image[grout] = rng.uniform(150, 210)
+    return image
+
+
+def _posters(rng, size):
+    image = np.ones((size, size, 3), np.float32) * rng.uniform(80, 220, 3)
+    for _ in range(rng.integers(3, 12)):
+        x0, y0 = rng.integers(0, size, 2)
+        w, h = rng.integers(size // 12, size // 3, 2)
+        image[y0:y0 + h, x0:x0 + w] = rng.uniform(0, 255, 3)
+    return image
+
+
+def background_texture(rng, size: int = 256, red: bool = False) -> np.ndarray:
+    """A wall or ground texture from the bank (seeded); `red`: a red wall (brick or painted)."""
+    if red:
+        kind = ("bricks", "red_paint")[rng.integers(2)]
+    else:
+        kind = ("facade", "foliage", "bricks", "asphalt", "posters", "palette", "plain", "sky_trees")[rng.integers(8)]
+    if kind == "facade":
+        image = _facade(rng, size)
+    elif kind == "foliage":
+        image = _palette_noise(rng, size, [(20, 40, 15), (50, 90, 30), (90, 140, 50), (150, 170, 90)])
+    elif kind == "bricks":
+        image = _bricks(rng, size)
+    elif kind == "asphalt":
+        image = _palette_noise(rng, size, [(50, 50, 52), (90, 90, 92), (130, 128, 125)])
+    elif kind == "posters":
+        image = _posters(rng, size)
+    elif kind == "palette":
+        hues = rng.uniform(0, 180, int(rng.integers(2, 5)))
+        hsv = np.stack([hues, rng.uniform(30, 160, len(hues)), rng.uniform(60, 230, len(hues))], 1)
+        colours = cv2.cvtColor(hsv[None].astype(np.uint8), cv2.COLOR_HSV2RGB)[0]
+        image = _palette_noise(rng, size, colours)
+    elif kind == "red_paint":
+        image = np.ones((size, size, 3), np.float32) * [rng.uniform(150, 220), rng.uniform(10, 60),
+                                                        rng.uniform(10, 60)]
+    elif kind == "sky_trees":
+        image = np.ones((size, size, 3), np.float32) * [rng.uniform(120, 200), rng.uniform(160, 210), 235]
+        trees = _palette_noise(rng, size, [(20, 50, 20), (60, 100, 40), (90, 130, 60)])
+        line = (size * rng.uniform(0.3, 0.7) + 20 * _multiscale_noise(rng, size)[0]).astype(int)
+        mask = np.arange(size)[:, None] > line[None, :]
+        image[mask] = trees[mask]
+    else:
+        image = np.ones((size, size, 3), np.float32) * rng.uniform(60, 230, 3)
+    image += rng.normal(0, rng.uniform(1, 8), image.shape[:2])[..., None]
+    return np.clip(image, 0, 255).astype(np.uint8)
+
+
+# ---------------------------------------------------------------- scenes
+def person_parts(name: str, rng):
+    """An articulated figure (hw2lib.sim.people, shared with Problem 3) named `name`, at the origin."""
+    from hw2lib.sim import people
+
+    return people.person_parts(people.random_person(rng), (0.0, 0.0, 0.0), name)
+
+
+@dataclass
+class Scene:
+    """A compiled scene and the handles the views move: robot, target(s), occluder."""
+
+    world: object
+    model: object
+    data: object
+    camera: object
+    bodies: dict  # role -> body id
+    geoms: dict  # role -> array of geom ids (for the visible-pixel masks)
+
+
+def _face_materials(rng, label, n_other):
+    from hw2lib.sim import signs
+
+    faces = {}
+    if label in ("stop_sign", "both"):
+        faces["stopface"] = ("octagon", signs.stop_face(rng))
+    names = list(signs.OTHER_SIGNS)
+    red = np.array([signs.OTHER_SIGNS[n][1] == signs.RED or signs.OTHER_SIGNS[n][2] == signs.RED for n in names])
+    p = np.where(red, RED_SIGN_SHARE / red.sum(), (1 - RED_SIGN_SHARE) / (~red).sum())
+    for k in range(n_other):
+        name = names[rng.choice(len(names), p=p)]
+        faces[f"other{k}"] = (signs.OTHER_SIGNS[name][0], signs.other_face(name, rng))
+    return faces
+
+
+def _scene_parts(rng, label, spec):
+    """Extra MJCF (targets, other signs, occluder), sign faces and person assets of a scene of `label`."""
+    from hw2lib.sim import signs
+
+    # The same background population in every class: only the stop sign or the person tells them apart.
+    n_other = int(rng.integers(1, 4))
+    close_other = rng.random() < CLOSE_OTHER_SIGN  # another sign close up, at a stop sign's scale
+    faces = _face_materials(rng, label, n_other + close_other)
+    xml, person_assets = [], ("", {})
+    if label in ("stop_sign", "both"):
+        xml.append(signs.sign_body_xml("target_sign", "octagon", "stopface"))
+    if label in ("pedestrian", "both"):
+        person = person_parts("target_person", rng)
+        xml.append(person.body_xml)
+        person_assets = (person.assets_xml, person.assets)
+    if close_other:
+        shape = faces[f"other{n_other}"][0]
+        xml.append(signs.sign_body_xml("close_other", shape, f"other{n_other}"))
+    w, d = spec.room[0] / 2 - 0.3, spec.room[1] / 2 - 0.3
+    for k in range(n_other):
+        angle, r = rng.uniform(-np.pi, np.pi), rng.uniform(0.7, 2.5)
+        x, y = np.clip(r * np.cos(angle), -w, w), np.clip(r * np.sin(angle), -d, d)
+        yaw = np.arctan2(y, x) - np.pi / 2 + rng.uniform(-0.6, 0.6)
+        height = rng.uniform(0.12, 0.45)
+        xml.append(signs.sign_body_xml(f"other{k}", faces[f"other{k}"][0], f"other{k}", (x, y, yaw), height))
+    colour = " ".join(f"{v:.3f}" for v in rng.uniform(0.1, 0.9, 3))
+    xml.append(f'<body name="occluder" pos="0 0 -5"><geom name="occluder_box" type="box" size="0.05 0.05 0.1" '
+               f'rgba="{colour} 1" contype="0" conaffinity="0"/></body>')
+    return "\n    ".join(xml), faces, person_assets
+
+
+def _sky(rng) -> str:
+    """Skybox gradient colours: clear blue, hazy or overcast grey (MJCF rgb1 = zenith, rgb2 = horizon)."""
+    kind = rng.integers(3)
+    if kind == 0:
+        top, horizon = rng.uniform([0.2, 0.4, 0.7], [0.5, 0.65, 0.95]), rng.uniform([0.6, 0.7, 0.8], [0.85, 0.9, 1.0])
+    elif kind == 1:
+        top = horizon = np.full(3, rng.uniform(0.55, 0.9))
+        horizon = horizon + rng.uniform(0, 0.08)
+    else:
+        top, horizon = rng.uniform(0.4, 0.8, 3), rng.uniform(0.6, 0.95, 3)
+    top, horizon = np.clip(top, 0, 1), np.clip(horizon, 0, 1)
+    return 'rgb1="{:.3f} {:.3f} {:.3f}" rgb2="{:.3f} {:.3f} {:.3f}"'.format(*top, *horizon)
+
+
+def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Scene:
+    """Compile one scene of `label` (stop_sign | pedestrian | neg | both) with its background drawn from the bank."""
+    import hw2lib.sim
+    from hw2lib.sim import signs
+    from hw2lib.sim.render import Camera
+    from hw2lib.sim.scenes import random_scene_spec, scene_world
+    from hw2lib.sim.textures import png_bytes
+    from hw2lib.sim.worlds import sign_texture_map
+
+    mujoco = hw2lib.sim.mujoco  # imported by hw2lib.sim after it chose the GL platform
+    rng = np.random.default_rng(scene_seed)
+    spec = random_scene_spec(scene_seed, n_signs=(0, 0), n_distractors=(0, 3),
+                             n_furniture=(2, 6), n_clutter=(3, 12), warn=False)
+    spec.room = (*spec.room[:2], float(rng.uniform(0.5, 3.5)))  # low yard walls to building-high ones
+    spec.extra_xml, faces, (person_xml, person_files) = _scene_parts(rng, label, spec)
+    sign_xml, sign_files = signs.sign_assets(faces)
+    spec.extra_assets_xml, spec.extra_assets = sign_xml + person_xml, sign_files | person_files
+    world = scene_world(spec)
+    red_wall = rng.random() < 0.15
+    world.assets["wall.png"] = png_bytes(background_texture(rng, 256, red=red_wall))
+    if rng.random() < 0.6:
+        world.assets["floor.png"] = png_bytes(background_texture(rng, 512))
+    world.xml = world.xml.replace('rgb1="0.45 0.55 0.7" rgb2="0.8 0.82 0.85"', _sky(rng))
+    names = [n for n in ("target_sign", "close_other", *[f"other{k}" for k in range(8)]) if f'name="{n}"' in world.xml]
+    world.texture_maps.update({f"{n}_board": sign_texture_map(signs.SIGN_RADIUS, 0.0) for n in names})
+    model = world.model()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    camera = Camera(model, "camera", IMAGE_SIZE, IMAGE_SIZE, backend=renderer, texture_maps=world.texture_maps,
+                    shared_context=True)
+    bodies = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n)
+              for n in ("target_sign", "target_person", "occluder", "close_other")}
+    bodies = {k: v for k, v in bodies.items() if v >= 0}
+    geom_names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(model.ngeom)]
+    geoms = {"target_sign": np.array([g for g, n in enumerate(geom_names) if n == "target_sign_board"]),
+             "target_person": np.array([g for g, n in enumerate(geom_names) if n.startswith("target_person")])}
+    return Scene(world, model, data, camera, bodies, geoms)
+
+
+# ---------------------------------------------------------------- views
+FOCAL = (IMAGE_SIZE / 2) / np.tan(np.radians(40.0))  # px, the TurtleBot camera (hfov 1.396 rad)
+HALF_FOV = np.radians(40.0)
+BOX_LABEL = {"target_sign": "stop_sign", "target_person": "pedestrian"}
+CAMERA_X = -0.032  # m, camera ahead of base_footprint (turtlebot.CAMERA_OFFSET)
+
+
+def _quat(yaw):
+    return [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+
+
+def _put(scene, role, x, y, yaw=0.0, z=0.0):
+    b = scene.bodies[role]
+    scene.model.body_pos[b] = [x, y, z]
+    scene.model.body_quat[b] = _quat(yaw)
+
+
+def _park(scene):
+    for role in scene.bodies:
+        _put(scene, role, 0.0, 0.0, 0.0, -5.0)
+
+
+def _facing(x, y, cam):
+    """Yaw that turns a sign's face (normal R(yaw)(0, -1)) toward the camera at cam."""
+    return np.arctan2(cam[1] - y, cam[0] - x) + np.pi / 2
+
+
+def _sign_outline_px(scene, role="target_sign"):
+    """Pixel polygon (8, 2) of the target sign's board and its depth, from the body pose (mesh re-framing aside)."""
+    from hw2lib.sim import signs
+
+    b = scene.bodies[role]
+    height = 0.25
+    corners = signs.SHAPES["octagon"] * signs.SIGN_RADIUS
+    local = np.column_stack([corners[:, 0], np.full(len(corners), -signs.THICKNESS / 2), corners[:, 1] + height])
+    world = scene.data.xpos[b] + local @ scene.data.xmat[b].reshape(3, 3).T
+    return scene.camera.world_to_pixel(scene.data, world)
+
+
+def _mask_box(mask):
+    """[xmin, ymin, xmax, ymax] (pixel edges) of a boolean mask, None when empty."""
+    ys, xs = np.nonzero(mask)
+    if not len(xs):
+        return None
+    return [int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1]
+
+
+def _sign_width(rng) -> float:
+    """Sign width in pixels: 15 % log-uniform in 20-40 px, the rest log-uniform in 40-140 px."""
+    lo, hi = (SIGN_PX[0] + 2, 40) if rng.random() < 0.15 else (40, SIGN_PX[1] - 10)
+    return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+
+
+def _place_sign(scene, rng, cam, yaw, width_px, bearing, role="target_sign"):
+    d = FOCAL * 0.2 / width_px
+    x, y = cam[0] + d * np.cos(yaw + bearing), cam[1] + d * np.sin(yaw + bearing)
+    h = float(np.clip(0.2 + d * np.tan(rng.uniform(-0.35, 0.35)), 0.1, 0.5))
+    _put(scene, role, x, y, _facing(x, y, cam) + rng.uniform(-0.9, 0.9), h - 0.25)
+    return d, 0.1, h
+
+
+def _place_person(scene, rng, cam, yaw, d, bearing):
+    x, y = cam[0] + d * np.cos(yaw + bearing), cam[1] + d * np.sin(yaw + bearing)
+    _put(scene, "target_person", x, y, rng.uniform(-np.pi, np.pi))
+    return d, 0.25, 0.9
+
+
+def _place_occluder(scene, rng, cam, yaw, bearing, d, half, top):
+    """A box between the camera and a target at (bearing, d) of half-width `half` m, offset to cover part of it."""
+    t = rng.uniform(0.35, 0.75)
+    alpha = half / d
+    b = bearing + rng.choice([-1, 1]) * alpha * rng.uniform(0.5, 1.6)
+    r = t * d
+    x, y = cam[0] + r * np.cos(yaw + b), cam[1] + r * np.sin(yaw + b)
+    hw = max(r * alpha * rng.uniform(0.5, 1.2), 0.01)
+    hz = rng.uniform(0.3, 1.1) * top / 2
+    g = scene.model.body_geomadr[scene.bodies["occluder"]]
+    scene.model.geom_size[g] = [hw, rng.uniform(0.02, 0.08), hz]
+    scene.model.geom_rbound[g] = np.linalg.norm(scene.model.geom_size[g])
+    _put(scene, "occluder", x, y, yaw + b + np.pi / 2, hz)
+
+
+def _visible(scene, seg, role):
+    return np.isin(seg, scene.geoms[role]) if len(scene.geoms[role]) else np.zeros(seg.shape, bool)
+
+
+def _sign_ok(scene, seg):
+    """Whether the target sign shows 20-150 px wide with at least MIN_VISIBLE of its face visible."""
+    uv, z = _sign_outline_px(scene)
+    if (z <= 0).any():
+        return False
+    width = uv[:, 0].max() - uv[:, 0].min()
+    if not SIGN_PX[0] <= width <= SIGN_PX[1]:
+        return False
+    full = np.zeros(seg.shape, np.uint8)
+    cv2.fillPoly(full, [np.round(uv * 16).astype(np.int32)], 1, cv2.LINE_8, shift=4)
+    return full.sum() > 0 and _visible(scene, seg, "target_sign").sum() >= MIN_VISIBLE * full.sum()
+
+
+def _person_ok(scene, seg, seg_free):
+    vis, free = _visible(scene, seg, "target_person"), _visible(scene, seg_free, "target_person")
+    box = _mask_box(vis)
+    return box is not None and vis.sum() >= 400 and box[3] - box[1] >= 40 and vis.sum() >= MIN_VISIBLE * free.sum()
+
+
+def _aim_at_something(scene, rng):
+    """A robot yaw for a negative view: at a distractor or other sign half of the time, else anywhere."""
+    spec = scene.world.info["spec"]
+    spots = [(o.x, o.y) for o in spec.objects if o.role == "distractor"]
+    spots += [tuple(scene.data.xpos[b][:2]) for b in range(scene.model.nbody)
+              if (scene.model.body(b).name or "").startswith("other")]
+    if spots and rng.random() < 0.6:
+        x, y = spots[rng.integers(len(spots))]
+        return float(np.arctan2(y, x) + rng.uniform(-0.5, 0.5))
+    return float(rng.uniform(-np.pi, np.pi))
+
+
+def _try_view(scene, rng, label):
+    """One random placement of robot, target(s) and occluder; (image, boxes) or None when it fails a check."""
+    import hw2lib.sim
+
+    mujoco = hw2lib.sim.mujoco  # imported by hw2lib.sim after it chose the GL platform
+
+    _park(scene)
+    yaw = _aim_at_something(scene, rng) if label == "neg" else float(rng.uniform(-np.pi, np.pi))
+    scene.data.qpos[:7] = [0, 0, 0.001, *_quat(yaw)]
+    cam = (CAMERA_X * np.cos(yaw), CAMERA_X * np.sin(yaw))
+    targets = []
+    side = rng.choice([-1, 1])
+    if "target_sign" in scene.bodies:
+        if label == "both":
+            width, bearing = np.exp(rng.uniform(np.log(35), np.log(110))), side * rng.uniform(0.15, 0.5)
+        else:
+            width = _sign_width(rng)
+            bearing = rng.uniform(-1, 1) * max(HALF_FOV - np.arctan(0.1 / (FOCAL * 0.2 / width)) - 0.05, 0.0)
+        targets.append(("target_sign", bearing, *_place_sign(scene, rng, cam, yaw, width, bearing)))
+    if "target_person" in scene.bodies:
+        if label == "both":
+            d, bearing = rng.uniform(1.5, 3.5), -side * rng.uniform(0.2, 0.5)
+        else:
+            d, bearing = rng.uniform(1.3, 3.5), rng.uniform(-1, 1) * (HALF_FOV - 0.15)
+        targets.append(("target_person", bearing, *_place_person(scene, rng, cam, yaw, d, bearing)))
+    if "close_other" in scene.bodies:  # in view, on the side away from the target
+        width = _sign_width(rng)
+        bearing = -side * rng.uniform(0.1, 0.6) if targets else rng.uniform(-0.6, 0.6)
+        _place_sign(scene, rng, cam, yaw, width, bearing, "close_other")
+    mujoco.mj_forward(scene.model, scene.data)
+    seg_free = scene.camera.segment(scene.data)
+    if targets and label != "both" and rng.random() < 0.25:
+        _, bearing, d, half, top = targets[rng.integers(len(targets))]
+        _place_occluder(scene, rng, cam, yaw, bearing, d, half, top)
+        mujoco.mj_forward(scene.model, scene.data)
+        seg = scene.camera.segment(scene.data)
+    else:
+        seg = seg_free
+    if "target_sign" in scene.bodies and not _sign_ok(scene, seg):
+        return None
+    if "target_person" in scene.bodies and not _person_ok(scene, seg, seg_free):
+        return None
+    boxes = {BOX_LABEL[role]: _mask_box(_visible(scene, seg, role)) for role in scene.geoms if role in scene.bodies}
+    if label == "both":
+        (a0, _, a1, _), (b0, _, b1, _) = boxes["stop_sign"], boxes["pedestrian"]
+        if min(a1, b1) - max(a0, b0) > -10:  # boxes overlap horizontally or are nearly touching
+            return None
+    return scene.camera.render(scene.data), boxes
+
+
+def render_view(scene, rng, label, tries: int = 40):
+    """A view of `label` that passes the checks (size, visibility, apart), lights jittered; (image, boxes)."""
+    base = scene.model.light_diffuse.copy()
+    try:
+        for _ in range(tries):
+            scene.model.light_diffuse[:] = base * rng.uniform(0.6, 1.4)
+            result = _try_view(scene, rng, label)
+            if result is not None:
+                return result
+    finally:
+        scene.model.light_diffuse[:] = base
+    return None
+
+
+def camera_effects(image: np.ndarray, rng) -> tuple[np.ndarray, int]:
+    """Gamma, gain, white balance, blur, sensor noise (seeded); returns (image, JPEG quality to save with)."""
+    x = image.astype(np.float32) / 255
+    x = x ** rng.uniform(0.7, 1.5) * rng.uniform(0.75, 1.25) * rng.uniform(0.88, 1.12, 3)
+    if rng.random() < 0.5:
+        x = cv2.GaussianBlur(x, (0, 0), rng.uniform(0.3, 1.2))
+    x = x + rng.normal(0, rng.uniform(0, 7) / 255, x.shape).astype(np.float32)
+    return (np.clip(x, 0, 1) * 255).round().astype(np.uint8), int(rng.integers(55, 96))
+
+
+# ---------------------------------------------------------------- the dataset on disk
+def _scene_images(task) -> list:
+    """Worker: render the views of one scene; a list of (JPEG bytes, boxes) in view order (failed views left out)."""
+    label, scene_seed, n_views, renderer = task
+    scene = build_scene(scene_seed, label, renderer)
+    out = []
+    try:
+        for v in range(n_views):
+            rng = np.random.default_rng(_seed(scene_seed, v))
+            result = render_view(scene, rng, label, tries=80 if label == "both" else 40)
+            if result is None:
+                continue
+            image, quality = camera_effects(result[0], rng)
+            ok, jpg = cv2.imencode(".jpg", cv2.cvtColor(image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality])
+            out.append((jpg.tobytes(), result[1]))
+    finally:
+        scene.camera.close()
+    return out
+
+
+def _rendered(pool, label, n, views, seed_of, renderer):
+    """Yield (scene index, view index, JPEG, boxes) until n images, scenes rendered in order (deterministic)."""
+    written, s = 0, 0
+    while written < n:
+        batch = range(s, s + max(2, int(np.ceil((n - written) / views)) + 1))
+        tasks = [(label, seed_of(k), views, renderer) for k in batch]
+        for k, images in zip(batch, pool.imap(_scene_images, tasks) if pool else map(_scene_images, tasks),
+                             strict=True):
+            for v, (jpg, boxes) in enumerate(images):
+                if written < n:
+                    written += 1
+                    yield k, v, jpg, boxes
+        s = batch.stop
+
+
+def _render_class(root: Path, split: str, label: str, n: int, seed: int, renderer, bar, pool) -> None:
+    """n images of `label` into root/<split>/<label>/, VIEWS_PER_SCENE views per scene."""
+    folder = root / split / label
+    folder.mkdir(parents=True, exist_ok=True)
+    for k, v, jpg, _ in _rendered(pool, label, n, VIEWS_PER_SCENE, lambda k: _seed(seed, split, label, k), renderer):
+        (folder / f"{label}_{k:04d}_nohash_{v}.jpg").write_bytes(jpg)  # one scene's views stay in one split
+        bar.update(1)
+
+
+def _render_both(root: Path, n: int, seed: int, renderer, bar, pool) -> None:
+    """n scenes with a stop sign and a pedestrian apart: both/<k>.jpg and both/<k>.json (pixel boxes)."""
+    folder = root / "both"
+    folder.mkdir(parents=True, exist_ok=True)
+    for written, (k, _, jpg, boxes) in enumerate(_rendered(pool, "both", n, 1, lambda k: _seed(seed, "both", k),
+                                                           renderer)):
+        name = f"both_{written:03d}"
+        (folder / f"{name}.jpg").write_bytes(jpg)
+        meta = {"image": f"{name}.jpg", "width": IMAGE_SIZE, "height": IMAGE_SIZE, "scene_seed": _seed(seed, "both", k),
+                "box_format": "[xmin, ymin, xmax, ymax] pixel edges of the visible pixels", "boxes": boxes}
+        (folder / f"{name}.json").write_text(json.dumps(meta, indent=1))
+        bar.update(1)
+
+
+def read_boxes(json_path) -> dict:
+    """{label: [xmin, ymin, xmax, ymax]} of a both/ scene's json."""
+    return json.loads(Path(json_path).read_text())["boxes"]
+
+
+def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None, force: bool = False,
+                renderer: str | None = None, workers: int | None = None) -> dict:
+    """Render the dataset (see the module docstring); cached by (seed, size, VERSION), written atomically.
+
+    `workers` processes render scenes in parallel (default: 2, or 1 on a one-core machine); the bytes do
+    not depend on it.
+    """
+    from tqdm.auto import tqdm
+
+    size = size or default_size()
+    if size not in SIZES:
+        raise ValueError(f"dataset size {size!r}: expected one of {', '.join(SIZES)}")
+    counts = SIZES[size]
+    out = Path(out) if out else dataset_dir(size)
+    manifest = {"version": VERSION, "seed": seed, "size": size, "train": counts.train, "test": counts.test,
+                "both": counts.both, "labels": list(LABELS)}
+    files = 3 * (counts.train + counts.test) + counts.both
+    done = out / "manifest.json"
+    if not force and done.exists() and json.loads(done.read_text()) == manifest:
+        return {"files": files, "dir": str(out / "datasets"), "cached": True}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
+    tmp.chmod(0o755)  # mkdtemp makes it private
+    try:
+        root = tmp / "datasets"
+        workers = workers or min(2, os.cpu_count() or 1)
+        pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
+        try:
+            with tqdm(total=files, desc=f"signs ({size}, seed {seed})", unit="img") as bar:
+                for split, n in (("train", counts.train), ("test", counts.test)):
+                    for label in LABELS:
+                        _render_class(root, split, label, n, seed, renderer, bar, pool)
+                _render_both(root, counts.both, seed, renderer, bar, pool)
+        finally:
+            if pool:
+                pool.terminate()
+        (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1))
+        if out.exists():
+            old = out.with_name(f".{out.name}-old-{os.getpid()}")
+            out.rename(old)
+            shutil.rmtree(old)
+        tmp.rename(out)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+    return {"files": files, "dir": str(out / "datasets"), "cached": False}
