@@ -134,10 +134,14 @@ def weights_path() -> str:
 
 @lru_cache(maxsize=1)
 def load_backbone() -> EfficientNetLite0:
-    """EfficientNet-Lite0 with its ImageNet weights, in eval mode, gradients off (shared, cached)."""
-    model = EfficientNetLite0()
-    state = torch.load(weights_path(), map_location="cpu", weights_only=True)
-    model.load_state_dict(map_state_dict(state), strict=True)
+    """EfficientNet-Lite0 with its ImageNet weights, in eval mode, gradients off (shared, cached).
+
+    Built outside inference mode even when first called inside it, so saliency can backpropagate through it.
+    """
+    with torch.inference_mode(False):
+        model = EfficientNetLite0()
+        state = torch.load(weights_path(), map_location="cpu", weights_only=True)
+        model.load_state_dict(map_state_dict(state), strict=True)
     model.eval()
     for p in model.parameters():
         p.requires_grad_(False)

@@ -10,6 +10,12 @@ import pytest
 from hw2lib.sim import sign_dataset as data
 
 
+@pytest.fixture(scope="module")
+def quick_signs():
+    """The quick rendered set (seed 0), cached in data/generated/signs-quick (shared with tests/transfer)."""
+    return data.write_signs(seed=0, size="quick")["dir"]
+
+
 def test_layout_and_counts(quick_signs):
     root = Path(quick_signs)
     size = data.SIZES["quick"]
