@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+import hw2lib.transfer.checks  # noqa: F401  (registers the P4 checks)
 from hw2lib.handout.checks import REGISTRY
 from hw2lib.transfer import bottlenecks as bn
 from hw2lib.transfer import retrain as rt
