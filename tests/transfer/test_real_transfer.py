@@ -1,0 +1,68 @@
+"""The figures of the issue on the full rendered set: rendered test accuracy, both/ hit rates, real photos.
+
+The full set is rendered (cached in data/generated/signs) and a final layer retrained with `hw2 retrain`'s
+defaults; nothing here is tuned on the real photos (they are only measured). The real-photo check
+skips with a reason when ../shared/data/stop_signs_real_dev is absent.
+"""
+
+import pytest
+
+from hw2lib.transfer.evaluate import REAL_STOP_SIGNS, real_stop_signs_dir
+
+
+@pytest.fixture(scope="module")
+def full(tmp_path_factory):
+    from pathlib import Path
+
+    from hw2lib.sim.sign_dataset import write_signs
+    from hw2lib.transfer.classifier import load_classifier
+    from hw2lib.transfer.retrain import retrain
+
+    root = Path(write_signs(seed=0, size="full")["dir"])
+    model = tmp_path_factory.mktemp("full_model")
+    info = retrain(root / "train", model_dir=model, progress=False)
+    return root, model, info, load_classifier(model)
+
+
+# Measured on the full set (seed 0, dataset v5): rendered test accuracy 0.85, conv hit rates 0.79 (sign) /
+# 0.71 (person). The issue's targets (0.95; 0.8 each) are not met yet: the floors below guard what is
+# reached, the xfail tests track the targets.
+RENDERED_FLOOR, HIT_FLOOR = 0.8, 0.6
+
+
+@pytest.fixture(scope="module")
+def rendered(full):
+    from hw2lib.transfer.classifier import classify
+    from hw2lib.transfer.evaluate import hit_rates
+
+    root, model, _, clf = full
+    return classify(root / "test", model, progress=False), hit_rates(clf, root / "both")
+
+
+def test_rendered_test_accuracy_floor(rendered):
+    assert rendered[0]["accuracy"] >= RENDERED_FLOOR, rendered[0]["confusion"]
+
+
+def test_hit_rates_floor(rendered):
+    hits = rendered[1]
+    assert all(hits[s][c] >= HIT_FLOOR for s in ("brute", "conv") for c in ("stop_sign", "pedestrian")), hits
+
+
+@pytest.mark.xfail(reason="issue 10 target (>= 0.95 rendered test accuracy) not reached yet: 0.85", strict=False)
+def test_rendered_test_accuracy_target(rendered):
+    assert rendered[0]["accuracy"] >= 0.95
+
+
+@pytest.mark.xfail(reason="issue 10 target (>= 0.8 hit rate each) not reached yet for conv", strict=False)
+def test_hit_rates_target(rendered):
+    hits = rendered[1]
+    assert all(hits[s][c] >= 0.8 for s in ("brute", "conv") for c in ("stop_sign", "pedestrian")), hits
+
+
+def test_real_stop_signs_balanced_accuracy(full):
+    if real_stop_signs_dir() is None:
+        pytest.skip(f"real stop-sign photos not found at {REAL_STOP_SIGNS} (set HW2_STOP_SIGNS_REAL)")
+    from hw2lib.transfer.evaluate import stop_sign_or_not
+
+    real = stop_sign_or_not(full[3])
+    assert real["balanced_accuracy"] >= 0.9, {k: real[k] for k in ("balanced_accuracy", "recall", "specificity")}
