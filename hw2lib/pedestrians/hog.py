@@ -61,35 +61,40 @@ def cell_histograms(images, pixels_in_cell: int = PIXELS_IN_CELL, n_angle_bins: 
     if H % p or W % p:
         raise ValueError(f"HOG: window {H}x{W} is not a whole number of {p}x{p}-pixel cells")
     ### BEGIN SOLUTION [P3 (v) hog] gradients with [-1,0,1], strongest channel, 9 unsigned bins interpolated, 8x8 cells
-    # 1. per-channel gradients, channels first so that every slice below is contiguous
-    x = x.permute(0, 3, 1, 2).contiguous().float()  # (N, 3, H, W)
+    # 1. per-channel gradients, channels first so that every slice below is contiguous; zero on the
+    #    outermost rows (g_row) and columns (g_col)
+    x = x.permute(0, 3, 1, 2).to(torch.float32, memory_format=torch.contiguous_format)  # (N, 3, H, W)
     g_row = torch.zeros_like(x)
     g_col = torch.zeros_like(x)
     torch.sub(x[:, :, 2:], x[:, :, :-2], out=g_row[:, :, 1:-1])  # I(r+1, c) - I(r-1, c)
     torch.sub(x[:, :, :, 2:], x[:, :, :, :-2], out=g_col[:, :, :, 1:-1])  # I(r, c+1) - I(r, c-1)
-    # 2. per pixel, the channel with the largest |g|^2 (the first one on ties)
-    mag2 = torch.addcmul(g_row * g_row, g_col, g_col)
+    # 2. per pixel, the channel with the largest |g|^2 (the first one on ties), picked arithmetically:
+    #    take = 1.0 where channel ch is stronger, and lerp(a, b, take) = b there, a elsewhere
+    mag2 = g_row.square().addcmul_(g_col, g_col)
     best, gr, gc = mag2[:, 0], g_row[:, 0], g_col[:, 0]
+    take = torch.empty_like(best)
     for ch in (1, 2):
-        take = mag2[:, ch] > best
-        best = torch.where(take, mag2[:, ch], best)
-        gr = torch.where(take, g_row[:, ch], gr)
-        gc = torch.where(take, g_col[:, ch], gc)
+        torch.gt(mag2[:, ch], best, out=take)
+        gr = torch.lerp(gr, g_row[:, ch], take)
+        gc = torch.lerp(gc, g_col[:, ch], take)
+        best = torch.maximum(best, mag2[:, ch])
     magnitude = best.sqrt_()  # (N, H, W)
-    # 3. unsigned orientation in bin units, theta * B / pi in [0, B), split between two bins
-    position = torch.atan2(gr, gc).mul_(n_angle_bins / math.pi).remainder_(n_angle_bins)
-    lo = position.long()  # floor, as position >= 0
+    # 3. unsigned orientation: atan(g_row / g_col) in [-pi/2, pi/2] is theta mod pi up to a shift of pi.
+    #    In bin units, position = atan(.) B / pi + B lies in [B/2, 3B/2]; bins B..2B are bins 0..B again.
+    #    0 / 0 (no gradient, no vote) gives NaN: any bin will do.
+    position = torch.atan_(gr / gc).nan_to_num_(0.0).mul_(n_angle_bins / math.pi).add_(n_angle_bins)
+    lo = position.long()  # floor, as position > 0
     hi_weight = position.frac_().mul_(magnitude) if interpolate else torch.zeros_like(magnitude)
-    lo_weight = magnitude - hi_weight
+    lo_weight = magnitude.sub_(hi_weight)
     # 4. sum the votes over each cell's p x p pixels: scatter into the bins along each cell row of p
-    #    pixels, then add the p rows. Bin B (from k + 1 = B, or theta rounding up to pi) is bin 0.
+    #    pixels, then add the p rows and fold bins B.. onto 0..
     cell_rows = (n, H // p, p, W // p, p)
-    hist = torch.zeros(n, H // p, p, W // p, n_angle_bins + 1)
+    hist = torch.zeros(n, H // p, p, W // p, 2 * n_angle_bins)
     hist.scatter_add_(4, lo.view(cell_rows), lo_weight.view(cell_rows))
-    hist.scatter_add_(4, lo.add_(1).view(cell_rows), hi_weight.view(cell_rows))
+    if interpolate:
+        hist.scatter_add_(4, lo.add_(1).view(cell_rows), hi_weight.view(cell_rows))
     hist = hist.sum(2)
-    hist[..., 0] += hist[..., n_angle_bins]
-    return hist[..., :n_angle_bins].contiguous()
+    return hist[..., :n_angle_bins] + hist[..., n_angle_bins:]
     ### END SOLUTION
 
 
