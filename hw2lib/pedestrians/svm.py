@@ -215,21 +215,32 @@ def train(x_train, y_train, params: SVMParams | None = None, x_eval=None, y_eval
 
 
 def _descend(model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir):
-    """The SGD loop of `train`."""
+    """The SGD loop of `train`, with the loss's (sub)gradient written out, as autograd would give it:
+
+        dL/dy_est_i = -y_i [1 - y_i y_est_i >= 0] / n,  dL/dW = x^T dL/dy_est + 2 lambda W,  dL/db = -sum_i dL/dy_est_i
+
+    (autograd's bookkeeping would cost more than the arithmetic on batches of 32). The scores come
+    from the model's forward; the loss itself (svm_loss) is evaluated for the summaries.
+    """
     W, b = model.W, model.b
-    for step in steps:
-        xb, yb = x[idx[step - 1]], y[idx[step - 1]]
-        y_est = model(xb)
-        loss, hinge = svm_loss(y_est, yb, W, p.lam)
-        gW, gb = torch.autograd.grad(loss, (W, b))
-        with torch.no_grad():
+    n = idx.shape[1]
+    with torch.no_grad():
+        for step in steps:
+            rows = idx[step - 1]
+            xb, yb = x.index_select(0, rows), y.index_select(0, rows)
+            y_est = model(xb)
+            summary = step % p.summary_every == 0 or step == p.steps
+            if summary:  # the loss at the W, b the step starts from
+                loss, hinge = svm_loss(y_est, yb, W, p.lam)
+            d_y_est = torch.mul(yb, y_est).le_(1.0).mul_(yb).mul_(-1.0 / n)  # (n, 1)
+            gW = torch.addmm(W, xb.T, d_y_est, beta=2 * p.lam)
             W.sub_(gW, alpha=p.lr)
-            b.sub_(gb, alpha=p.lr)
-        if step % p.summary_every == 0 or step == p.steps:
-            history[step] = _summary(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer)
-        if checkpoint_dir and (step % p.checkpoint_every == 0 or step == p.steps):
-            torch.save({"W": W.detach().clone(), "b": b.detach().clone(), "step": step, "params": vars(p)},
-                       checkpoint_dir / ("model.pt" if step == p.steps else f"ckpt-{step}.pt"))
+            b.add_(d_y_est.sum(), alpha=p.lr)
+            if summary:
+                history[step] = _summary(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer)
+            if checkpoint_dir and (step % p.checkpoint_every == 0 or step == p.steps):
+                torch.save({"W": W.detach().clone(), "b": b.detach().clone(), "step": step, "params": vars(p)},
+                           checkpoint_dir / ("model.pt" if step == p.steps else f"ckpt-{step}.pt"))
 
 
 def _summary(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer) -> tuple:
