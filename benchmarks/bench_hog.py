@@ -97,9 +97,9 @@ def main(argv=None):
             return hog_descriptor(x, variant, batch_size=batch)
         return run, len(x)
 
-    runs = {"ours 1152-d, 1 thread, batch 16": ours("original", 1, 16),
+    runs = {"ours 1152-d, 1 thread, batch 8": ours("original", 1, 8),
             f"ours 1152-d, {args.threads} threads, batch 128": ours("original", args.threads, 128),
-            "ours 3780-d, 1 thread, batch 16": ours("dalal-triggs", 1, 16)}
+            "ours 3780-d, 1 thread, batch 8": ours("dalal-triggs", 1, 8)}
     if args.compile:
         torch.set_num_threads(args.threads)
         runs["ours 1152-d, torch.compile"] = (compiled_hog(x), len(x))
@@ -178,12 +178,34 @@ def bench_svm(x):
         xs = hog_descriptor(x[:1000])
         ys = np.where(rng.random((1000, 1)) < 0.5, 1.0, -1.0).astype(np.float32)
     trained = train(xs, ys, DEFAULTS["hog"])
+    reference = autograd_sgd_seconds(xs, ys, DEFAULTS["hog"])
     print(f"\nSVM: {trained.params.steps} steps of batch {trained.params.batch_size} on {xs.shape[1]}-d HOG rows "
-          f"in {trained.seconds:.2f} s at 1 thread ({trained.params.steps / trained.seconds:.0f} steps/s)")
+          f"in {trained.seconds:.2f} s at 1 thread ({trained.params.steps / trained.seconds:.0f} steps/s); "
+          f"a plain autograd loop (reference): {reference:.2f} s")
     if real_dev_path().exists():
         pred = trained.predict(data["x_test"])
         print(f"real Penn-Fudan, trained and tested on its own splits: test accuracy "
               f"{np.mean(pred == data['y_test'][:, 0]):.1%}, balanced {balanced_accuracy(data['y_test'], pred):.1%}")
+
+
+def autograd_sgd_seconds(xs, ys, p) -> float:
+    """Seconds of the same SGD written plainly: x[idx] batches, svm_loss, autograd.grad, at 1 thread."""
+    from hw2lib.pedestrians.svm import LinearSVM, batch_indices, svm_loss
+
+    x, y = torch.as_tensor(xs), torch.as_tensor(ys).reshape(-1, 1)
+    model, idx = LinearSVM(x.shape[1], seed=p.seed), batch_indices(len(x), p.steps, p.batch_size, p.seed)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    t = time.perf_counter()
+    for rows in idx:
+        loss, _ = svm_loss(model(x[rows]), y[rows], model.W, p.lam)
+        gW, gb = torch.autograd.grad(loss, (model.W, model.b))
+        with torch.no_grad():
+            model.W.sub_(gW, alpha=p.lr)
+            model.b.sub_(gb, alpha=p.lr)
+    seconds = time.perf_counter() - t
+    torch.set_num_threads(threads)
+    return seconds
 
 
 if __name__ == "__main__":

@@ -64,10 +64,11 @@ def cell_histograms(images, pixels_in_cell: int = PIXELS_IN_CELL, n_angle_bins: 
     # 1. per-channel gradients, channels first so that every slice below is contiguous; zero on the
     #    outermost rows (g_row) and columns (g_col)
     x = x.permute(0, 3, 1, 2).to(torch.float32, memory_format=torch.contiguous_format)  # (N, 3, H, W)
-    g_row = torch.zeros_like(x)
-    g_col = torch.zeros_like(x)
+    g_row, g_col = torch.empty_like(x), torch.empty_like(x)
     torch.sub(x[:, :, 2:], x[:, :, :-2], out=g_row[:, :, 1:-1])  # I(r+1, c) - I(r-1, c)
     torch.sub(x[:, :, :, 2:], x[:, :, :, :-2], out=g_col[:, :, :, 1:-1])  # I(r, c+1) - I(r, c-1)
+    g_row[:, :, 0], g_row[:, :, -1] = 0.0, 0.0
+    g_col[:, :, :, 0], g_col[:, :, :, -1] = 0.0, 0.0
     # 2. per pixel, the channel with the largest |g|^2 (the first one on ties), picked arithmetically:
     #    take = 1.0 where channel ch is stronger, and lerp(a, b, take) = b there, a elsewhere
     mag2 = g_row.square().addcmul_(g_col, g_col)
@@ -141,13 +142,13 @@ def hog_descriptor(images, variant: str = "original", batch_size: int | None = N
     """HOG descriptors of many windows, ``variant`` "original" (1152-d) or "dalal-triggs" (3780-d).
 
     Works through the windows ``batch_size`` at a time and returns a float32 numpy array (N, d).
-    The default batch is 16 windows on one torch thread (small temporaries, reused by the allocator)
+    The default batch is 8 windows on one torch thread (small temporaries, reused by the allocator)
     and 128 on more (enough work per operation to share out).
     """
     if variant not in VARIANTS:
         raise ValueError(f"HOG: unknown variant {variant!r} (one of {', '.join(VARIANTS)})")
     if batch_size is None:
-        batch_size = 16 if torch.get_num_threads() == 1 else 128
+        batch_size = 8 if torch.get_num_threads() == 1 else 128
     x = as_batch(images)
     starts = range(0, len(x), batch_size)
     if progress:
