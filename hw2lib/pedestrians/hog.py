@@ -81,7 +81,7 @@ def cell_histograms(images, pixels_in_cell: int = PIXELS_IN_CELL, n_angle_bins: 
         best = torch.maximum(best, mag2[:, ch])
     magnitude = best.sqrt_()  # (N, H, W)
     # 3. unsigned orientation: atan(g_row / g_col) in [-pi/2, pi/2] is theta mod pi up to a shift of pi.
-    #    In bin units, position = atan(.) B / pi + B lies in [B/2, 3B/2]; bins B..2B are bins 0..B again.
+    #    In bin units, position = atan(.) B / pi + B lies in [B/2, 3B/2]; bins B..2B-1 are bins 0..B-1 again.
     #    0 / 0 (no gradient, no vote) gives NaN: any bin will do.
     position = torch.atan_(gr / gc).nan_to_num_(0.0).mul_(n_angle_bins / math.pi).add_(n_angle_bins)
     lo = position.long()  # floor, as position > 0
