@@ -6,10 +6,16 @@ output. Heavy imports happen inside `run`, so `hw2 --help` stays fast.
 """
 
 import argparse
+import contextlib
 import importlib
 import json
 import math
+import os
+import signal
 import sys
+
+from hw2lib.safe_io import interrupts_raise
+from hw2lib.validate import InputError
 
 COMMANDS = {
     "data": "hw2lib.cli.data",
@@ -26,7 +32,7 @@ COMMANDS = {
 }
 
 
-class CommandError(Exception):
+class CommandError(InputError):
     """A problem with the user's input: printed as one clear line, exit status 2."""
 
 
@@ -42,6 +48,33 @@ def parse_pose(text: str, option: str = "--goal") -> tuple[float, float, float]:
     if not all(math.isfinite(v) for v in values):
         raise CommandError(f"{option} {text!r}: expected X,Y,TH as finite numbers (no nan or inf)")
     return values
+# What the top level turns into one line + exit status 2. Anything else is a bug and keeps its
+# traceback (HW2_TRACEBACK=1 shows the traceback of these too).
+EXPECTED_ERRORS = (InputError, FileExistsError, PermissionError)
+
+
+def seed_arg(text: str) -> int:
+    """argparse type of --seed: an integer >= 0 (argparse names the option in its error)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
+def finite_json(value):
+    """`value` with every NaN or infinite float replaced by None (JSON has no NaN or Infinity)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_json(v) for v in value]
+    if hasattr(value, "tolist"):  # numpy scalars and arrays
+        return finite_json(value.tolist())
+    return value
 
 
 def _load(name: str):
@@ -78,23 +111,49 @@ def _describe(result: dict) -> str:
     return "\n".join(lines)
 
 
+def _print_result(args, module, result) -> None:
+    if args.json:
+        print(json.dumps(finite_json(result), default=float, allow_nan=False))
+    else:
+        describe = getattr(module, "describe", _describe)
+        print(describe(result))
+    sys.stdout.flush()
+
+
+def _error_line(err: BaseException) -> str:
+    if isinstance(err, OSError) and err.filename is not None and not isinstance(err, InputError):
+        return f"{err.filename}: {err.strerror}"
+    return str(err).splitlines()[0] if str(err) else type(err).__name__
+
+
 def main(argv=None) -> int:
+    """Run one command. Expected errors (EXPECTED_ERRORS) are one line on stderr and exit status 2;
+    Ctrl-C and SIGTERM are one line and 128 + signal; a closed stdout (`| head`) exits quietly."""
     args = build_parser().parse_args(argv)
     module = args._module
     try:
-        result = module.run(args)
-    except (CommandError, NotImplementedError) as err:
+        with interrupts_raise():
+            result = module.run(args)
+            _print_result(args, module, result)
+    except (*EXPECTED_ERRORS, NotImplementedError) as err:
+        if os.environ.get("HW2_TRACEBACK"):
+            raise
         # NotImplementedError: a student part of the handout not written yet ("P2 (i): fit ...").
-        message = str(err) if isinstance(err, CommandError) else f"not written yet: {str(err).splitlines()[0]}"
+        message = (f"not written yet: {str(err).splitlines()[0]}" if isinstance(err, NotImplementedError)
+                   else _error_line(err))
         if args.json:
             print(json.dumps({"error": message}))
         print(f"hw2 {args.command}: error: {message}", file=sys.stderr)
         return 2
-    if args.json:
-        print(json.dumps(result, default=float))
-    else:
-        describe = getattr(module, "describe", _describe)
-        print(describe(result))
+    except KeyboardInterrupt as err:
+        signum = getattr(err, "signum", signal.SIGINT)
+        print(f"hw2 {args.command}: interrupted by {signal.Signals(signum).name}; stopped cleanly "
+              "(open recordings were closed)", file=sys.stderr)
+        return 128 + signum
+    except BrokenPipeError:  # the reader went away (`hw2 lines | head -1`): not an error of ours
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     return int(result.get("exit_status", 0)) if isinstance(result, dict) else 0
 
 

@@ -6,6 +6,7 @@ import math
 import os
 import sys
 
+from hw2lib import safe_io
 from hw2lib.cli import CommandError, parse_pose
 
 HELP = "run the TurtleBot in the MuJoCo signs world to --goal: detector, supervisor FSM, pose controller"
@@ -18,15 +19,9 @@ def check_rate(value: float, option: str) -> float | None:
     return value or None
 
 
-def check_output_file(path: str, option: str) -> None:
-    """The folder of an output file must exist and be writable (checked before a run, not after)."""
-    from pathlib import Path
-
-    parent = Path(path).expanduser().resolve().parent
-    if not parent.is_dir():
-        raise CommandError(f"{option} {path}: folder {parent} does not exist; create it first")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise CommandError(f"{option} {path}: folder {parent} is not writable")
+def check_output_file(path: str, option: str, suffixes=None) -> None:
+    """An output file's folder must exist and be writable, the path no folder (checked before a run)."""
+    safe_io.check_output_path(path, option, suffixes)
 
 
 def select_renderer(name: str | None) -> None:
@@ -64,16 +59,16 @@ def run(args) -> dict:
     if not (math.isfinite(args.seconds) and args.seconds > 0):
         raise CommandError(f"--seconds {args.seconds}: expected a positive, finite number of seconds")
     camera_hz, lidar_hz = check_rate(args.camera_hz, "--camera-hz"), check_rate(args.lidar_hz, "--lidar-hz")
+    if args.bag is not None and not args.bag.strip():
+        raise CommandError("--bag '': expected a name for the new bag folder")
     if args.bag and Path(args.bag).exists():
         raise CommandError(f"--bag {args.bag}: already exists; a bag is written to a new folder")
     if args.bag:
         check_output_file(args.bag, "--bag")
-    if args.video and not args.video.lower().endswith(".mp4"):
-        raise CommandError(f"--video {args.video}: expected a file name ending in .mp4")
+    if args.video is not None:
+        check_output_file(args.video, "--video", suffixes=(".mp4",))
     if args.video and not camera_hz:
         raise CommandError("--video needs the camera: give --camera-hz > 0")
-    if args.video:
-        check_output_file(args.video, "--video")
     select_renderer(args.renderer)
     detector_hz = check_rate(args.detector_hz, "--detector-hz")
     if args.detector == "cnn" and not camera_hz:

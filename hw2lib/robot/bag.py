@@ -7,17 +7,25 @@ sqlite3 (`.db3`, the ROS 2 default) or MCAP (`storage="mcap"`, what Foxglove ope
 
 from pathlib import Path
 
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer, WriterError
 
+from hw2lib import safe_io
 from hw2lib.robot import messages as M
 
 
 class BagRecorder:
-    """Writes every message published on `graph` (or only `topics`) to a new bag directory `path`."""
+    """Writes every message published on `graph` (or only `topics`) to a new bag directory `path`.
+
+    Messages are written as they are published (nothing is kept in memory); `close()` writes the
+    bag's metadata.yaml, so call it in a `finally` (Robot.close does): an interrupted run then
+    leaves a bag every reader opens. The folder is created exclusively, so of two runs writing one
+    path the second fails at once (FileExistsError) instead of mixing messages."""
 
     STORAGE = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}
 
     def __init__(self, path, graph, topics=None, storage: str = "sqlite3"):
+        if not str(path).strip():
+            raise safe_io.SafeIOError("bag path '': expected a name for the new bag folder")
         self.path = Path(path)
         if self.path.exists():
             raise FileExistsError(f"{self.path}: a bag (or file) already exists there; choose a new path")
@@ -25,7 +33,10 @@ class BagRecorder:
             raise ValueError(f"bag storage {storage!r}: expected one of {', '.join(self.STORAGE)}")
         self.topics = set(topics) if topics else None
         self.writer = Writer(self.path, version=9, storage_plugin=self.STORAGE[storage])
-        self.writer.open()
+        try:
+            self.writer.open()
+        except WriterError:
+            raise FileExistsError(f"{self.path}: another run created this bag first; choose a new path") from None
         self.connections = {}
         self.count = 0
         self.graph = graph
@@ -34,17 +45,22 @@ class BagRecorder:
     def on_message(self, topic, msg, t):
         if self.topics is not None and topic not in self.topics:
             return
-        conn = self.connections.get(topic)
-        if conn is None:
-            conn = self.connections[topic] = self.writer.add_connection(topic, M.msgtype(msg),
-                                                                        typestore=M.TYPESTORE)
-        self.writer.write(conn, int(round(t * 1e9)), M.serialize(msg))
-        self.count += 1
+        data = M.serialize(msg)
+        with safe_io.critical():  # a message goes into the bag whole
+            conn = self.connections.get(topic)
+            if conn is None:
+                conn = self.connections[topic] = self.writer.add_connection(topic, M.msgtype(msg),
+                                                                            typestore=M.TYPESTORE)
+            self.writer.write(conn, int(round(t * 1e9)), data)
+            self.count += 1
 
     def close(self):
         if self.on_message in self.graph.listeners:
             self.graph.listeners.remove(self.on_message)
-        self.writer.close()
+        if self.writer is not None:
+            with safe_io.critical():
+                self.writer.close()
+            self.writer = None
 
 
 def read_bag(path) -> dict[str, list]:

@@ -78,32 +78,63 @@ class Recorder(Node):
         self._n_images += 1
 
 
+class VideoRecorder(Node):
+    """Streams every camera image into an MP4 as it arrives (`hw2lib.sim.video.VideoWriter`)."""
+
+    name = "video"
+
+    def __init__(self, path, fps: float):
+        super().__init__()
+        from hw2lib.sim.video import VideoWriter
+
+        self.writer = VideoWriter(path, fps)
+
+    def setup(self):
+        self.subscribe("/camera/image_raw", lambda msg: self.writer.write(M.image_array(msg)))
+
+    def close(self):
+        return self.writer.close()
+
+
 class Robot:
-    """A TurtleBot in a world with its driver nodes, ready for more nodes and `run(seconds)`."""
+    """A TurtleBot in a world with its driver nodes, ready for more nodes and `run(seconds)`.
+
+    `video`: an .mp4 path the camera stream is encoded into as it comes (memory stays flat);
+    `bag`: a new folder every message is recorded into. Both are whole files after `close()`,
+    which `run_to_goal` calls in a `finally` (also on SIGTERM / Ctrl-C in `hw2 sim`).
+    """
 
     def __init__(self, world=None, seed: int = 0, camera_hz: float | None = 10.0, lidar_hz: float | None = 5.0,
                  renderer: str | None = None, params: dict | None = None, keep_frames: bool = False,
                  bag=None, start=None, bag_storage: str = "sqlite3", camera_size: int | None = None,
-                 camera_noise: float = 0.0):
+                 camera_noise: float = 0.0, video=None):
         from hw2lib.sim.simulator import TurtleBotSim
         from hw2lib.sim.turtlebot import CAMERA_SIZE
 
         self.sim = TurtleBotSim(world, seed=seed, renderer=renderer, camera_size=camera_size or CAMERA_SIZE)
-        self.sim.reset(start)
-        self.graph = Graph({"sim": True, **(params or {})})
-        self.scheduler = Scheduler(self.sim, self.graph)
-        self.recorder = Recorder(self.sim, keep_frames)
-        self.bag = None
-        if bag is not None:
-            from hw2lib.robot.bag import BagRecorder
+        self.bag = self.video = None
+        try:
+            self.sim.reset(start)
+            self.graph = Graph({"sim": True, **(params or {})})
+            self.scheduler = Scheduler(self.sim, self.graph)
+            self.recorder = Recorder(self.sim, keep_frames)
+            self.add(TurtleBotBase(self.sim))
+            if lidar_hz:
+                self.add(LidarNode(self.sim, rate=lidar_hz))
+            if camera_hz:
+                self.add(CameraNode(self.sim, rate=camera_hz, noise_std=camera_noise, seed=seed + 2))
+            self.add(self.recorder)
+            if video is not None:
+                if not camera_hz:
+                    raise ValueError("a video needs the camera: give camera_hz > 0")
+                self.video = self.add(VideoRecorder(video, camera_hz))
+            if bag is not None:
+                from hw2lib.robot.bag import BagRecorder
 
-            self.bag = BagRecorder(bag, self.graph, storage=bag_storage)
-        self.add(TurtleBotBase(self.sim))
-        if lidar_hz:
-            self.add(LidarNode(self.sim, rate=lidar_hz))
-        if camera_hz:
-            self.add(CameraNode(self.sim, rate=camera_hz, noise_std=camera_noise, seed=seed + 2))
-        self.add(self.recorder)
+                self.bag = BagRecorder(bag, self.graph, storage=bag_storage)
+        except BaseException:
+            self.close()
+            raise
         self.wall_seconds = 0.0
 
     @property
@@ -133,10 +164,34 @@ class Robot:
         return self.sim.pose()
 
     def close(self) -> None:
-        if self.bag is not None:
-            self.bag.close()
-            self.bag = None
-        self.sim.close()
+        """Close the recordings (bag metadata, MP4 trailer) and the simulator; safe to call twice."""
+        try:
+            if self.video is not None:
+                self.video_path = self.video.close()
+                self.video = None
+            if self.bag is not None:
+                self.bag.close()
+                self.bag = None
+        finally:
+            self.sim.close()
+
+
+def outside_world(world, xy) -> bool:
+    """Whether the point (x, y) lies outside the world's extent (its walls plus a small margin)."""
+    xmin, xmax, ymin, ymax = world.extent
+    return not (xmin <= xy[0] <= xmax and ymin <= xy[1] <= ymax)
+
+
+def warn_outside(world, goal, start=None) -> None:
+    """One warning line on stderr for a goal or start outside the world (the run still goes)."""
+    import sys
+
+    for name, pose in (("goal", goal), ("start", start)):
+        if pose is not None and outside_world(world, pose):
+            xmin, xmax, ymin, ymax = world.extent
+            print(f"warning: {name} ({pose[0]:g}, {pose[1]:g}) lies outside the {world.name} world "
+                  f"(x in [{xmin:g}, {xmax:g}], y in [{ymin:g}, {ymax:g}]); the robot cannot reach it",
+                  file=sys.stderr)
 
 
 def goal_errors(pose, goal) -> tuple[float, float]:
@@ -173,18 +228,14 @@ def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, video=None,
         if not camera_hz:
             raise ValueError("a video needs the camera: give camera_hz > 0")
     world = world or signs_world()
+    warn_outside(world, goal, start)
     robot = Robot(world, seed=seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=renderer,
-                  params={"sim": sim_param}, keep_frames=video is not None, bag=bag, start=start,
-                  bag_storage=bag_storage)
-    controller = robot.add(PoseController(align_heading=align_heading))
-    robot.publish("/cmd_pose", M.pose2d(*goal))
+                  params={"sim": sim_param}, bag=bag, start=start, bag_storage=bag_storage, video=video)
     try:
+        controller = robot.add(PoseController(align_heading=align_heading))
+        robot.publish("/cmd_pose", M.pose2d(*goal))
         sim_seconds = robot.run(seconds, until=(lambda: parked(robot, controller)) if stop_when_parked else None)
         renderer_name = robot.sim.camera.backend if camera_hz or video else "none"
-        if video is not None:
-            from hw2lib.sim.video import write_mp4
-
-            write_mp4(video, robot.recorder.frames, fps=camera_hz or 10.0)
     finally:
         robot.close()
     final = robot.pose()

@@ -20,9 +20,15 @@ import os
 import subprocess
 import sys
 
+from hw2lib.validate import InputError
+
 BACKENDS = ("egl", "osmesa", "raycast")
 _LIBRARIES = {"egl": "EGL", "osmesa": "OSMesa"}
 _LABELS = {"egl": "EGL", "osmesa": "OSMesa", "glfw": "GLFW"}
+# What MuJoCo accepts in MUJOCO_GL on Linux (mujoco/rendering/classic/gl_context.py); anything else
+# makes `import mujoco` raise, so it is refused here with one line first.
+MUJOCO_GL_VALUES = ("egl", "osmesa", "glfw", "glx", "enable", "enabled", "on", "true", "1",
+                    "disable", "disabled", "off", "false", "0")
 AUTO_ENV = "HW2_GL_AUTO"  # set alongside MUJOCO_GL when this module chose it (so children trust it)
 
 REASONS: dict[str, str] = {}  # platform -> why it cannot be used, filled by choose_gl_platform
@@ -77,7 +83,7 @@ def requested_backend(environ=None) -> str | None:
     if not value:
         return None
     if value not in BACKENDS:
-        raise ValueError(f"HW2_RENDERER={value!r}: expected one of {', '.join(BACKENDS)}")
+        raise InputError(f"HW2_RENDERER={value!r}: expected one of {', '.join(BACKENDS)}")
     return value
 
 
@@ -96,6 +102,9 @@ def choose_gl_platform(environ=None, probe_fn=None, library_fn=None) -> str | No
     if environ is os.environ and "mujoco" in sys.modules:  # too late to choose: MuJoCo has read MUJOCO_GL
         SOURCE = f"mujoco was imported before hw2lib.sim, with MUJOCO_GL={user_gl or '(unset: glfw)'}"
         return user_gl or "glfw"
+    if user_gl and user_gl not in MUJOCO_GL_VALUES:
+        raise InputError(f"MUJOCO_GL={user_gl!r} is not a platform MuJoCo knows: use egl or osmesa, or unset "
+                         "it to let hw2lib choose (HW2_RENDERER=raycast needs no OpenGL)")
     if user_gl:
         if environ.get(AUTO_ENV) == user_gl:
             SOURCE = "automatic, chosen by the parent process"

@@ -106,3 +106,4 @@ class TurtleBotSim:
     def close(self):
         if self._camera is not None:
             self._camera.close()
+            self._camera = None
