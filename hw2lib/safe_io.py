@@ -67,11 +67,11 @@ def check_output_path(path, option: str = "output", suffixes=None) -> Path:
     if not text.strip():
         raise SafeIOError(f"{option} {text!r}: expected a file name, got an empty string")
     path = Path(path).expanduser()
-    if suffixes is not None and path.suffix.lower() not in suffixes:
-        raise SafeIOError(f"{option} {path}: unsupported file type {path.suffix or '(none)'!r}; "
-                          f"expected {', '.join(suffixes)}")
     if path.is_dir():
         raise SafeIOError(f"{option} {path}: is a folder; give a file name")
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        kind = f"file type {path.suffix!r}" if path.suffix else "a name without a file type"
+        raise SafeIOError(f"{option} {path}: unsupported {kind}; expected a name ending in {', '.join(suffixes)}")
     parent = path.resolve().parent
     if not parent.is_dir():
         raise SafeIOError(f"{option} {path}: folder {parent} does not exist; create it first")
@@ -98,6 +98,17 @@ def atomic_path(path):
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+
+
+def save_figure(fig, path, **savefig_kwargs) -> Path:
+    """`fig.savefig` to `path` atomically, in the format its suffix names (one of FIGURE_SUFFIXES)."""
+    path = check_output_path(path, "figure", FIGURE_SUFFIXES)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lower().lstrip(".").replace("jpg", "jpeg"), **savefig_kwargs)
+    return path
 
 
 def _umask() -> int:

@@ -5,10 +5,18 @@
 """
 
 import math
+import sys
 import time
+from pathlib import Path
 
+from hw2lib import safe_io
 from hw2lib.cli import CommandError
 
+MAX_ABS_K = 10.0  # |k1|, |k2| larger than this are no lens: rejected, not calibrated with
+SQUARE_RANGE = (1e-4, 10.0)  # m: the square sides a printed or painted board can have
+# A calibration whose RMS reprojection error is above this is suspect: sub-pixel corners are good to
+# about 0.1-0.5 px (the synthetic set 0.19 px, the course's Astra images 0.93 px with k1, k2 only).
+SUSPECT_RMS_PX = 2.0
 HELP = "calibrate a camera from chessboard images (Zhang 2000): intrinsics, distortion, ROS YAML"
 
 
@@ -17,8 +25,9 @@ def _corners(text: str):
         cols, rows = (int(x) for x in text.lower().split("x"))
     except ValueError:
         raise CommandError(f"--corners {text!r}: expected COLSxROWS of inner corners, e.g. 7x9") from None
-    if cols < 2 or rows < 2:
-        raise CommandError(f"--corners {text!r}: a board needs at least 2x2 inner corners")
+    if cols < 3 or rows < 3:
+        raise CommandError(f"--corners {text!r}: OpenCV's chessboard detector needs at least 3 inner corners "
+                           "on each side (the course's board is 7x9)")
     return cols, rows
 
 
@@ -31,6 +40,9 @@ def _dist_k(text: str):
         raise CommandError(f"--k {text!r}: expected two numbers k1,k2, e.g. 0.15,0.01")
     if not all(math.isfinite(x) for x in k):
         raise CommandError(f"--k {text!r}: k1 and k2 must be finite numbers, e.g. 0.15,0.01")
+    if not all(abs(x) <= MAX_ABS_K for x in k):
+        raise CommandError(f"--k {text!r}: |k1|, |k2| above {MAX_ABS_K:g} describe no lens (the handout's are "
+                           "0.15,0.01)")
     return k
 
 
@@ -51,20 +63,48 @@ def add_arguments(parser):
     parser.add_argument("--yaml", default=None, metavar="OUT",
                         help="write the calibration as ROS camera_calibration YAML to this file")
     parser.add_argument("--camera-name", default="camera", help="camera_name written into the YAML")
+    parser.add_argument("--force", action="store_true",
+                        help="write the YAML even when the calibration is flagged as suspect")
+
+
+def _check_manifest(images: Path) -> None:
+    """A generated image folder must match its manifest (no mixed or stale set is calibrated)."""
+    if images.is_dir():
+        safe_io.check_manifest(images, "chessboards")
+
+
+def suspect_reasons(result: dict, n_cols: int, n_rows: int) -> list[str]:
+    """Why a calibration result should not be trusted (empty when nothing is suspect)."""
+    reasons = []
+    if not result["rms_px"] <= SUSPECT_RMS_PX:
+        reasons.append(f"RMS reprojection error {result['rms_px']:.2f} px is far above the corner noise "
+                       f"(good calibrations: 0.1-1 px; limit {SUSPECT_RMS_PX:g} px): wrong --corners or bad views?")
+    values = [v for row in result["K"] for v in row] + result["k"]
+    if not all(math.isfinite(v) for v in values):
+        reasons.append("the camera matrix or distortion is not finite")
+    larger = result.get("larger_grid")
+    if larger:
+        reasons.append(f"the boards hold a larger grid than --corners {n_cols}x{n_rows} (OpenCV also finds "
+                       f"{larger[0]}x{larger[1]} in {result['larger_grid_file']}): give the board's full "
+                       "inner-corner count")
+    return reasons
 
 
 def run(args) -> dict:
-    from pathlib import Path
-
     from hw2lib.calibration import CalibrationError, calibrate, writeCalibrationYaml
     from hw2lib.calibration.boards import ChessboardError
     from hw2lib.calibration.corners import detect_folder
 
     start = time.perf_counter()
     n_cols, n_rows = _corners(args.corners)
-    if not (math.isfinite(args.square) and args.square > 0):
-        raise CommandError(f"--square {args.square}: the square side must be a finite positive length in metres")
+    lo, hi = SQUARE_RANGE
+    if not (math.isfinite(args.square) and lo <= args.square <= hi):
+        raise CommandError(f"--square {args.square}: the square side must be a length in metres between "
+                           f"{lo:g} and {hi:g} (the course's board: 0.0205)")
     dist_k = _dist_k(args.k) if args.k is not None else None
+    if args.yaml is not None:
+        safe_io.check_output_path(args.yaml, "--yaml", (".yaml", ".yml"))
+    _check_manifest(Path(args.images))
     try:
         det = detect_folder(args.images, n_cols, n_rows)
     except ChessboardError as err:
@@ -96,14 +136,22 @@ def run(args) -> dict:
         "per_image_rms": [float(r) for r in cal.per_image_rms],
         "gamma_closed_form": float(cal.A_closed[0, 1]),
     }
+    result["suspect"] = suspect_reasons(result, n_cols, n_rows)
+    for reason in result["suspect"]:
+        print(f"hw2 calibrate: warning: suspect calibration: {reason}", file=sys.stderr)
+    if args.yaml and result["suspect"] and not args.force:
+        raise CommandError(f"--yaml {args.yaml}: not written, the calibration is suspect "
+                           f"({result['suspect'][0]}); --force writes it anyway")
     if args.yaml:
-        path = Path(args.yaml)
+        path = Path(args.yaml).expanduser()
         try:
             writeCalibrationYaml(cal.A, cal.dist_k, det.image_size, path, args.camera_name)
         except OSError as err:
             raise CommandError(f"{path}: cannot write the YAML ({err.strerror})") from None
         result["yaml"] = str(path)
     result["seconds_solve"] = round(seconds_solve, 4)
+    if result["suspect"]:
+        result["exit_status"] = 1
     result["seconds"] = round(time.perf_counter() - start, 3)
     return result
 
@@ -120,6 +168,8 @@ def describe(result) -> str:
         lines.append(f"  skipped {s['file']}: {s['reason']}")
     worst = sorted(zip(result["per_image_rms"], result["files"], strict=True), reverse=True)[:3]
     lines.append("  worst views: " + ", ".join(f"{name} {r:.2f} px" for r, name in worst))
+    for reason in result.get("suspect", []):
+        lines.append(f"  SUSPECT: {reason}")
     if "yaml" in result:
         lines.append(f"  wrote {result['yaml']}")
     lines.append(f"  ({result['seconds']:.1f} s, of which {1e3 * result['seconds_solve']:.0f} ms closed form + "

@@ -2,13 +2,16 @@
 
 import importlib
 import time
+from pathlib import Path
 
-from hw2lib.cli import CommandError
+from hw2lib.cli import CommandError, seed_arg
 
 HELP = "generate the workbook's datasets (committed scans and chessboards, rendered caches)"
 
-# target -> (module, function), or None while its problem is not built. Each function takes
-# (seed: int) and returns a dict of figures (at least "files": number written and "dir": where).
+# target -> (module, function). Each function takes (seed: int, out_dir: Path | None), validates
+# its arguments before touching anything, writes its folder atomically with a manifest
+# (hw2lib.safe_io.atomic_dir + write_manifest) and returns a dict of figures (at least "files":
+# number written and "dir": where). out_dir None means its folder under data/.
 TARGETS = {
     "scans": ("hw2lib.lines.scans", "write_course_scans"),
     "chessboards": ("hw2lib.calibration.boards", "write_dataset"),
@@ -20,7 +23,9 @@ TARGETS = {
 def add_arguments(parser):
     parser.add_argument("target", nargs="?", default="all", choices=["all", *TARGETS],
                         help="which dataset to build")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (same seed, same bytes)")
+    parser.add_argument("--seed", type=seed_arg, default=0, help="random seed, an integer >= 0 (same seed, same bytes)")
+    parser.add_argument("--data-dir", type=Path, default=None, metavar="DIR",
+                        help="scans, chessboards: write into DIR/<target> instead of the workbook's data/ folders")
     parser.add_argument("--from-inria", metavar="DIR", help="pedestrians: convert an INRIA-style folder (pos/, neg/)")
     parser.add_argument("--out", metavar="NPZ", help="pedestrians: where to write the npz")
 
@@ -56,6 +61,8 @@ def _options(target, args) -> dict:
 
 def run(args) -> dict:
     targets = list(TARGETS) if args.target == "all" else [args.target]
+    if args.data_dir is not None and not args.data_dir.is_dir():
+        raise CommandError(f"--data-dir {args.data_dir}: no such folder; create it first")
     results = {}
     for target in targets:
         generate = _generator(target)
@@ -64,6 +71,10 @@ def run(args) -> dict:
             continue
         start = time.perf_counter()
         options = _options(target, args)
+        if args.data_dir is not None:
+            if target == "pedestrians":
+                raise CommandError("--data-dir is for scans and chessboards; pedestrians takes --out NPZ")
+            options["out_dir"] = args.data_dir / target
         try:
             figures = generate(seed=args.seed, **options)
         except ValueError as err:  # bad seed, folder or file (DatasetError is a ValueError): one line, status 2

@@ -9,6 +9,7 @@ segments with a stretch farther than 15 cm from every return).
 import math
 from pathlib import Path
 
+WARM_UP_MAX_BEAMS = 20_000
 HELP = "extract line segments from range scans by split-and-merge (Problem 2)"
 
 
@@ -100,9 +101,14 @@ def run(args) -> dict:
     from hw2lib.lines import extract_scan_lines
     from hw2lib.lines.quality import assess_lines, scan_returns_quality, summarise_returns_quality
 
+    from hw2lib import safe_io
+
+    if args.plot is not None:  # before the work, so a bad name does not throw the results away
+        safe_io.check_output_path(args.plot, "--plot", safe_io.FIGURE_SUFFIXES)
     params = _params(args)
     scans, real = _load(args)
-    extract_scan_lines(scans[0], params)  # warm-up, so "seconds" is the steady-state cost
+    if len(scans[0]) <= WARM_UP_MAX_BEAMS:  # warm-up, so "seconds" is the steady-state cost, not numpy's
+        extract_scan_lines(scans[0], params)  # first calls (negligible on big scans, where it doubled the time)
     results, extracted, qualities = [], [], []
     for scan in scans:
         lines = extract_scan_lines(scan, params)
@@ -126,8 +132,8 @@ def run(args) -> dict:
         from hw2lib.lines.plots import plot_real_scan_lines, plot_scan_lines
 
         plot = plot_real_scan_lines if real else plot_scan_lines
-        plot(extracted[:3], params, qualities[:3], out=args.plot)
-        result["plot"] = str(args.plot)
+        plot(extracted[:3], params, qualities[:3], out=args.plot.expanduser())
+        result["plot"] = str(args.plot.expanduser())  # the name written, exactly
     return result
 
 
