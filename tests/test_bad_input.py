@@ -1,0 +1,581 @@
+"""Bad input and its good neighbours, one table: what a careless user or student does, and what must
+happen (issue 13). Every row also checks that nothing under data/ changed, that no partial file
+(`.NAME.partial-*`, `.NAME.old-*`) was left anywhere, that a failed command wrote nothing, and that
+no traceback was printed.
+
+Adding a row is one line in ROWS:
+
+    cli("sim --seed -1", 2, "--seed"),                        # `hw2 ...`, exit status, words of the error
+    cli("lines --plot {tmp}/x.png", 0, creates="x.png"),      # {tmp}: a fresh folder for the row
+    cli("calibrate --images {boards5} --corners 3x3", 1, "suspect"),   # {name}: FIXTURES[name](tmp)
+    cli("lines | head -1", 0, sub=True),                      # subprocess (shell) where exit or signals matter
+    call(lines.FitLine, ([], []), InputError, "at least 2"),  # a library call and the error it raises
+    call(lines.FitLine, ([0, 1], [1, 1]), ok=lambda line: ...),  # a good call and a check of its result
+
+Words are matched case-insensitively against stderr (CLI) or the exception's message. Rows run
+in-process through `hw2lib.cli.main` unless they need a real process (`sub=True`, `env=`, `kill=`).
+Problems 3-5 add their rows at the end of ROWS.
+"""
+
+import hashlib
+import json
+import os
+import shlex
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hw2lib import calibration as cal
+from hw2lib import lines
+from hw2lib.cli import main
+from hw2lib.paths import CHESSBOARDS_DIR, DATA_DIR, GENERATED_DIR, REPO_ROOT, SCANS_DIR
+from hw2lib.validate import InputError
+
+P012 = "invalid returns removed before the breakpoint logic (item 4): implemented on branch p012"
+ROOT_CAN_WRITE = "running as root, who can write into a read-only folder"
+
+
+# ----------------------------------------------------------------------------------------------
+# Rows
+# ----------------------------------------------------------------------------------------------
+
+@dataclass
+class Row:
+    what: str                       # command line after `hw2` (cli) or a label (call)
+    status: object = 0              # exit status (cli); an exception type or None (call)
+    words: tuple = ()               # expected words in stderr / the error message
+    sub: bool = False               # run as a real process (`hw2 ...` through the shell)
+    env: dict = field(default_factory=dict)
+    kill: tuple | None = None       # (signal, after_seconds): send it to the running process
+    creates: tuple = ()             # files (relative to {tmp}) the row must leave behind
+    stdout: tuple = ()              # words expected on stdout (`{tmp}` is expanded)
+    max_seconds: float | None = None
+    json: bool = False              # stdout must be strict JSON (no NaN, no Infinity)
+    func: object = None             # call rows: the function, its args and a check of the result
+    args: tuple = ()
+    kwargs: dict = field(default_factory=dict)
+    ok: object = None
+    xfail: str | None = None
+    skip_if: object = None          # callable(tmp) -> reason or None
+
+    @property
+    def id(self) -> str:
+        return self.what[:70]
+
+
+def cli(what, status=0, words=(), **kw) -> Row:
+    words = (words,) if isinstance(words, str) else tuple(words)
+    creates = kw.pop("creates", ())
+    kw["creates"] = (creates,) if isinstance(creates, str) else tuple(creates)
+    stdout = kw.pop("stdout", ())
+    kw["stdout"] = (stdout,) if isinstance(stdout, str) else tuple(stdout)
+    return Row(what, status, words, **kw)
+
+
+def call(func, args=(), raises=None, words=(), ok=None, kwargs=None, **kw) -> Row:
+    words = (words,) if isinstance(words, str) else tuple(words)
+    label = f"{getattr(func, '__name__', func)}{'(...)' if callable(args) else _short(args)}"
+    return Row(label, raises, words, func=func, args=args, kwargs=kwargs or {}, ok=ok, **kw)
+
+
+def _short(args) -> str:
+    text = repr(args)
+    return text if len(text) < 50 else text[:47] + "..."
+
+
+# ----------------------------------------------------------------------------------------------
+# Fixtures named in the rows ({name} in a command or an argument)
+# ----------------------------------------------------------------------------------------------
+
+def _boards(tmp: Path, n: int = 5) -> Path:
+    out = tmp / "boards"
+    out.mkdir()
+    for p in sorted(CHESSBOARDS_DIR.glob("board_*.png"))[:n]:
+        shutil.copy(p, out / p.name)
+    return out
+
+
+def _generated_boards(tmp: Path) -> Path:
+    """A copy of the committed set with a manifest (as `hw2 data chessboards` writes)."""
+    from hw2lib import safe_io
+
+    out = tmp / "generated"
+    shutil.copytree(CHESSBOARDS_DIR, out)
+    if not (out / safe_io.MANIFEST).exists():
+        safe_io.write_manifest(out, "chessboards", _chessboards_version(), seed=0)
+    return out
+
+
+def _chessboards_version():
+    from hw2lib import safe_io
+
+    manifest = safe_io.read_manifest(CHESSBOARDS_DIR)
+    return manifest["version"] if manifest else 1
+
+
+def _mixed_boards(tmp: Path) -> Path:
+    """A generated set where one board was replaced by another's image (an interrupted regeneration)."""
+    out = _generated_boards(tmp)
+    shutil.copy(out / "board_01.png", out / "board_03.png")
+    return out
+
+
+def _stale_boards(tmp: Path) -> Path:
+    """A generated set whose manifest names another generator version."""
+    from hw2lib import safe_io
+
+    out = _generated_boards(tmp)
+    manifest = json.loads((out / safe_io.MANIFEST).read_text())
+    manifest["version"] = "0-old"
+    (out / safe_io.MANIFEST).write_text(json.dumps(manifest))
+    return out
+
+
+def _big_blank(tmp: Path) -> Path:
+    """Two 12 MP images with no board in them (grey noise)."""
+    import cv2
+
+    out = tmp / "big"
+    out.mkdir()
+    rng = np.random.default_rng(0)
+    for i in range(2):
+        image = np.clip(128 + 30 * rng.standard_normal((3000, 4000)), 0, 255).astype(np.uint8)
+        cv2.imwrite(str(out / f"img_{i}.png"), image, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    return out
+
+
+def _readonly(tmp: Path) -> Path:
+    out = tmp / "readonly"
+    out.mkdir(mode=0o500)
+    return out
+
+
+def _dir_mp4(tmp: Path) -> Path:
+    out = tmp / "cam.mp4"
+    out.mkdir()
+    return out
+
+
+def _scan_variant(tmp: Path, name: str, rho_fn) -> Path:
+    from hw2lib.lidar import read_scan_csv, write_scan_csv
+
+    scan = read_scan_csv(SCANS_DIR / "rangeData_4_9_360.csv")
+    scan.rho = rho_fn(scan.rho.copy())
+    return write_scan_csv(tmp / name, scan)
+
+
+def _every_third_nan(rho):
+    rho[::3] = np.nan
+    return rho
+
+
+def _scan_1e6(tmp: Path) -> Path:
+    """A noise-free 1e6-beam scan of the course room (the split step's worst case)."""
+    from hw2lib.lidar import Scan, beam_angles, cast_scan, write_scan_csv
+
+    theta = beam_angles(1_000_000)
+    return write_scan_csv(tmp / "dense.csv", Scan(4.0, 9.0, theta, cast_scan((4.0, 9.0), theta)))
+
+
+def _write_boards(tmp, **kwargs):
+    from hw2lib.calibration import boards
+
+    return boards.write_dataset(out_dir=Path(tmp) / "out", **kwargs)
+
+
+def _write_scans(tmp, **kwargs):
+    from hw2lib.lidar import write_course_scans
+
+    return write_course_scans(out_dir=Path(tmp) / "out", **kwargs)
+
+
+FIXTURES = {
+    "boards5": _boards,
+    "generated": _generated_boards,
+    "mixed": _mixed_boards,
+    "stale": _stale_boards,
+    "big_blank": _big_blank,
+    "readonly": _readonly,
+    "dir_mp4": _dir_mp4,
+    "scan": lambda tmp: SCANS_DIR / "rangeData_4_9_360.csv",
+    "scan_nan3": lambda tmp: _scan_variant(tmp, "nan3.csv", _every_third_nan),
+    "scan_1e6": _scan_1e6,
+}
+
+
+def _root_can_write(tmp: Path):
+    return ROOT_CAN_WRITE if os.geteuid() == 0 else None
+
+
+# ----------------------------------------------------------------------------------------------
+# Checks used by call rows
+# ----------------------------------------------------------------------------------------------
+
+def _homography_points(n=12, seed=0):
+    rng = np.random.default_rng(seed)
+    X, Y = rng.uniform(0, 0.2, n), rng.uniform(0, 0.15, n)
+    H = np.array([[500.0, 20, 300], [-10, 480, 240], [0.1, 0.05, 1]])
+    p = H @ np.stack([X, Y, np.ones(n)])
+    return (p[0] / p[2], p[1] / p[2], X, Y), H
+
+
+def _same_homography(H):
+    _, H_true = _homography_points()
+    return np.allclose(H / H[2, 2], H_true / H_true[2, 2], rtol=1e-6, atol=1e-6)
+
+
+def _nan_corner_views():
+    """Corners of the committed boards with one NaN corner in view 2 (index 1)."""
+    from hw2lib.calibration import boards
+
+    truth = boards.load_ground_truth(CHESSBOARDS_DIR)
+    corners = [np.array(v["corners_px"], float) for v in truth["views"][:4]]
+    corners[1][5, 0] = np.nan
+    return corners
+
+
+def _lines_match(path_a, path_b, tol_alpha=0.05, tol_r=0.05) -> bool:
+    """Every line of scan a has a line of scan b within (tol_alpha rad, tol_r m), and as many lines."""
+    from hw2lib.lidar import read_scan_csv
+
+    a, b = (lines.extract_scan_lines(read_scan_csv(p)) for p in (path_a, path_b))
+    if a.n_lines != b.n_lines:
+        return False
+    d_alpha = np.abs(np.angle(np.exp(1j * (a.alpha[:, None] - b.alpha[None, :]))))
+    d_r = np.abs(a.r[:, None] - b.r[None, :])
+    return bool(np.all(np.any((d_alpha < tol_alpha) & (d_r < tol_r), axis=1)))
+
+
+def _nan_scan_matches_clean(tmp: Path) -> bool:
+    return _lines_match(SCANS_DIR / "rangeData_4_9_360.csv", FIXTURES["scan_nan3"](tmp))
+
+
+def _random_nan_scan_matches_clean(tmp: Path) -> bool:
+    rng = np.random.default_rng(1)
+
+    def drop(rho):
+        rho[rng.random(rho.size) < 0.08] = np.nan
+        return rho
+
+    return _lines_match(SCANS_DIR / "rangeData_4_9_360.csv", _scan_variant(tmp, "nan8.csv", drop))
+
+
+def _doorway_gap_ends_segment(tmp: Path) -> bool:
+    """A run of 12 invalid beams in the middle of a long wall (a doorway): the wall ends at the gap."""
+    from hw2lib.lidar import Scan, beam_angles, cast_scan
+
+    theta = beam_angles(360)
+    rho = cast_scan((5.0, 5.0), theta)
+    wall = np.flatnonzero(np.abs(theta - np.pi / 2) < np.deg2rad(30))  # the wall y = 10 ahead
+    gap = wall[len(wall) // 2 - 6: len(wall) // 2 + 6]
+    rho[gap] = np.nan
+    got = lines.extract_scan_lines(Scan(5.0, 5.0, theta, rho))
+    on_wall = (np.abs(got.segend[:, 1] - 10) < 0.05) & (np.abs(got.segend[:, 3] - 10) < 0.05)
+    gap_x = 5 + 5 * np.cos(theta[gap]) / np.sin(theta[gap])
+    crosses = on_wall & (np.minimum(got.segend[:, 0], got.segend[:, 2]) < gap_x.min()) & \
+        (np.maximum(got.segend[:, 0], got.segend[:, 2]) > gap_x.max())
+    return bool(on_wall.sum() >= 2 and not crosses.any())
+
+
+# ----------------------------------------------------------------------------------------------
+# The table
+# ----------------------------------------------------------------------------------------------
+
+SIM = "sim --seconds 1 --camera-hz 2 --lidar-hz 2"
+
+ROWS = [
+    # --- hw2 data: arguments checked before anything is touched; atomic folders with a manifest
+    cli("data chessboards --seed -1", 2, ["--seed", ">= 0"]),
+    cli("data scans --seed -1", 2, ["--seed", ">= 0"]),
+    cli("data --seed -1", 2, ["--seed"]),
+    cli("data scans --seed x", 2, ["--seed"]),
+    cli("data scans --out {tmp}/nowhere", 2, ["--out", "no such folder"]),
+    cli("data scans --out {tmp} --seed 4", 0, creates=["scans/manifest.json", "scans/rangeData_4_9_360.csv"]),
+    cli("calibrate --images {mixed}", 2, ["mixed or stale", "board_03.png", "hw2 data chessboards"]),
+    cli("calibrate --images {stale}", 2, ["mixed or stale", "version"]),
+    cli("calibrate --images {generated} --json", 0, json=True),
+    call(_write_boards, ("{tmp}",), InputError, "seed", kwargs={"seed": -1}),
+    call(_write_boards, ("{tmp}",), InputError, "n_views", kwargs={"n_views": 0}),
+    call(_write_scans, ("{tmp}",), InputError, "seed", kwargs={"seed": -2}),
+
+    # --- hw2 sim: bounded recordings, warnings, clean interrupts, options named
+    cli("sim --seed -1", 2, ["--seed", ">= 0"]),
+    cli("sim --bag ''", 2, ["--bag", "expected a name"]),
+    cli("sim --video {dir_mp4}", 2, ["--video", "is a folder"]),
+    cli("sim --video {tmp}/cam.avi", 2, ["--video", ".mp4"]),
+    cli("sim --video {tmp}/no/cam.mp4", 2, ["--video", "does not exist"]),
+    cli("sim --bag {tmp}/no/run", 2, ["--bag", "does not exist"]),
+    cli("sim --bag {scan}", 2, ["--bag", "already exists"]),
+    cli("sim --goal 1,nan,0", 2, ["--goal", "finite"]),
+    cli(f"{SIM} --goal 50,0,0", 0, ["warning", "goal (50, 0)", "outside"]),
+    cli(f"{SIM} --start 0,0,0 --goal 0.2,0,0", 0),
+    cli(f"{SIM} --video {{tmp}}/cam.mp4 --bag {{tmp}}/run", 0, creates=["cam.mp4", "run/metadata.yaml"],
+        stdout=["video: {tmp}/cam.mp4", "bag: {tmp}/run"]),
+    cli("sim --seconds 1", 2, ["MUJOCO_GL", "egl"], env={"MUJOCO_GL": "bogus"}),
+    cli("sim --seconds 1", 2, ["HW2_RENDERER", "raycast"], env={"HW2_RENDERER": "bogus"}),
+    cli("sim --goal 50,0,0 --seconds 600 --camera-hz 2", 130, ["interrupted", "SIGINT"], kill=(signal.SIGINT, 4)),
+
+    # --- hw2 calibrate: patterns, bounds, suspect calibrations, JSON
+    cli("calibrate --corners 2x2", 2, ["--corners", "at least 3"]),
+    cli("calibrate --corners 2x3", 2, ["--corners", "at least 3"]),
+    cli("calibrate --corners 3x2", 2, ["--corners", "at least 3"]),
+    cli("calibrate --corners 7by9", 2, ["--corners", "COLSxROWS"]),
+    cli("calibrate --k 1e300,1e300", 2, ["--k", "no lens"]),
+    cli("calibrate --k nan,0", 2, ["--k", "finite"]),
+    cli("calibrate --square 1e300", 2, ["--square", "between"]),
+    cli("calibrate --square 0", 2, ["--square"]),
+    cli("calibrate --yaml {tmp}/no/cam.yaml", 2, ["--yaml", "does not exist"]),
+    cli("calibrate --yaml {tmp}", 2, ["--yaml", "is a folder"]),
+    cli("calibrate --images {tmp}/nothing", 2, ["nothing"]),
+    cli("calibrate --images {boards5} --corners 3x3 --yaml {tmp}/cam.yaml", 2,
+        ["suspect", "larger grid", "--force"]),
+    cli("calibrate --images {boards5} --corners 3x3 --json", 1, ["suspect"], json=True),
+    cli("calibrate --images {boards5} --corners 3x3 --yaml {tmp}/cam.yaml --force", 1, ["suspect"],
+        creates="cam.yaml"),
+    cli("calibrate --images {boards5} --corners 4x5", 2, ["larger grid", "7x9"]),
+    cli("calibrate --images {boards5} --yaml {tmp}/cam.yaml --json", 0, creates="cam.yaml", json=True),
+    cli("calibrate --images {boards5} --k 0.15,0.01", 0, stdout="held fixed"),
+    cli("calibrate --images {big_blank}", 2, ["no", "board"], max_seconds=40),
+
+    # --- hw2 lines: output paths before the work, names printed as written, pipes
+    cli("lines --plot {tmp}/no/lines.png", 2, ["--plot", "does not exist"]),
+    cli("lines --plot {readonly}/lines.png", 2, ["--plot", "not writable"], skip_if=_root_can_write),
+    cli("lines --plot {tmp}/lines.gif", 2, ["--plot", "unsupported", ".png"]),
+    cli("lines --plot {tmp}/lines", 2, ["--plot", "without a file type"]),
+    cli("lines --plot {tmp}", 2, ["--plot", "is a folder"]),
+    cli("lines --plot {tmp}/lines.png", 0, creates="lines.png", stdout="plot written to {tmp}/lines.png"),
+    cli("lines --plot {tmp}/lines.pdf", 0, creates="lines.pdf", stdout="plot written to {tmp}/lines.pdf"),
+    cli("lines {tmp}", 2, ["is a folder"]),
+    cli("lines {tmp}/missing.csv", 2, ["no such scan"]),
+    cli("lines --threshold -1", 2, ["LINE_POINT_DIST_THRESHOLD"]),
+    cli("lines --json", 0, json=True),
+    cli("lines | head -1", 0, sub=True, stdout="rangeData_4_9_360.csv"),
+    cli("lines {scan_1e6} --json", 0, json=True, max_seconds=20),
+    call(_nan_scan_matches_clean, ("{tmp}",), ok=bool, xfail=P012),
+    call(_random_nan_scan_matches_clean, ("{tmp}",), ok=bool, xfail=P012),
+    call(_doorway_gap_ends_segment, ("{tmp}",), ok=bool),
+
+    # --- the handout's functions: shape, count and finiteness checked with errors a student reads
+    call(cal.estimateHomography, ([0, 1, 2], [0, 1, 2], [0, 1, 0], [0, 0, 1]), InputError, "at least 4"),
+    call(cal.estimateHomography, ([0, 1, 2, 3], [0, 1, 2, 3], [0, 1, 2, 3], [0, 1, 2, 3]), InputError, "one line"),
+    call(cal.estimateHomography, ([0, 1, np.nan, 3], [0, 1, 2, 3], [0, 1, 0, 1], [0, 0, 1, 1]), InputError,
+         ["u_meas", "finite"]),
+    call(cal.estimateHomography, ([0, 1, 2, 3], [0, 1, 2], [0, 1, 0, 1], [0, 0, 1, 1]), InputError, "one length"),
+    call(cal.estimateHomography, lambda: _homography_points()[0], ok=_same_homography),
+    call(cal.calibrate, lambda: (_nan_corner_views(), 7, 9, 0.0205, (640, 480)), InputError, ["view 2", "finite"]),
+    call(cal.writeCalibrationYaml, (np.full((3, 3), np.nan), [0.1, 0.0], (640, 480), "{tmp}/cam.yaml"),
+         InputError, ["A", "finite"]),
+    call(cal.writeCalibrationYaml, (np.eye(3), [0.1], (640, 480), "{tmp}/cam.yaml"), InputError, "dist_k"),
+    call(cal.writeCalibrationYaml, (np.eye(3), [0.1, 0.0], (640, 0), "{tmp}/cam.yaml"), InputError, "image_size"),
+    call(cal.writeCalibrationYaml, (np.diag([500.0, 480, 1]), [0.1, 0.0], (640, 480), "{tmp}/cam.yaml"),
+         creates="cam.yaml", ok=lambda text: "plumb_bob" in text),
+    call(lines.FitLine, ([], []), InputError, "at least 2"),
+    call(lines.FitLine, ([0.1, 0.2], [1.0]), InputError, "one length"),
+    call(lines.FitLine, ([0.1, np.nan], [1.0, 1.0]), InputError, ["theta", "finite"]),
+    call(lines.FitLine, (np.arctan2([1.0, 1.0, 1.0], [-1.0, 0.0, 1.0]), np.hypot([-1.0, 0, 1], [1.0, 1, 1])),
+         ok=lambda line: np.allclose(line, (np.pi / 2, 1.0))),
+    call(lines.ExtractLines, ([0.0, np.nan, 0.2, 0.3, 0.4], [1.0] * 5), InputError, ["theta", "finite"]),
+    call(lines.ExtractLines, ([0.0, 0.1], [1.0] * 3), InputError, "one length"),
+    call(lines.ExtractLines, (np.linspace(0, 0.5, 50), np.full(50, 2.0)), ok=lambda out: len(out[0]) >= 1),
+
+    # --- Problems 3-5 add their rows here.
+]
+
+
+# ----------------------------------------------------------------------------------------------
+# Running a row
+# ----------------------------------------------------------------------------------------------
+
+def _snapshot(root: Path) -> dict:
+    """SHA-256 of every file under root, data/generated left out (a cache other tests may fill)."""
+    out = {}
+    for p in sorted(root.rglob("*")):
+        if p.is_file() and GENERATED_DIR not in p.parents:
+            out[str(p.relative_to(root))] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return out
+
+
+def _partials(*roots) -> list[str]:
+    return [str(p) for root in roots if root.exists() for p in root.rglob("*")
+            if ".partial-" in p.name or ".old-" in p.name]
+
+
+def _expand(text: str, tmp: Path) -> str:
+    for name, make in FIXTURES.items():
+        key = "{" + name + "}"
+        if key in text:
+            text = text.replace(key, shlex.quote(str(make(tmp))))
+    return text.replace("{tmp}", str(tmp))
+
+
+def _strict_json(text: str):
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def _run_cli(row: Row, tmp: Path, capsys):
+    command = _expand(row.what, tmp)
+    start = time.perf_counter()
+    if row.sub or row.env or row.kill:
+        hw2 = str(Path(sys.executable).parent / "hw2")
+        env = {**os.environ, "PYTHONPATH": str(REPO_ROOT), **row.env}
+        if row.kill is None:
+            proc = subprocess.run(f"{shlex.quote(hw2)} {command}", shell=True, capture_output=True, text=True,
+                                  env=env, cwd=tmp, timeout=300)
+            status, out, err = proc.returncode, proc.stdout, proc.stderr
+        else:
+            proc = subprocess.Popen([hw2, *shlex.split(command)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    text=True, env=env, cwd=tmp)
+            time.sleep(row.kill[1])
+            proc.send_signal(row.kill[0])
+            out, err = proc.communicate(timeout=120)
+            status = proc.returncode
+    else:
+        status = main(shlex.split(command))
+        captured = capsys.readouterr()
+        out, err = captured.out, captured.err
+    return status, out, err, time.perf_counter() - start
+
+
+def _run_call(row: Row, tmp: Path):
+    args = row.args() if callable(row.args) else row.args
+    args = [_expand(a, tmp) if isinstance(a, str) else a for a in args]
+    start = time.perf_counter()
+    if row.status is None:
+        result = row.func(*args, **row.kwargs)
+        if row.ok is not None:
+            assert row.ok(result), f"{row.what}: the result failed its check: {result!r}"[:500]
+        return "", time.perf_counter() - start
+    with pytest.raises(row.status) as info:
+        row.func(*args, **row.kwargs)
+    return str(info.value), time.perf_counter() - start
+
+
+@pytest.fixture(scope="module")
+def data_before():
+    return _snapshot(DATA_DIR)
+
+
+@pytest.mark.parametrize("row", [pytest.param(r, id=r.id, marks=[pytest.mark.xfail(reason=r.xfail, strict=False)]
+                                              if r.xfail else []) for r in ROWS])
+def test_row(row, tmp_path, capsys, data_before):
+    tmp = tmp_path / "work"
+    tmp.mkdir()
+    reason = row.skip_if(tmp) if row.skip_if else None
+    if reason:
+        pytest.skip(reason)
+    if row.func is None:
+        status, out, err, seconds = _run_cli(row, tmp, capsys)
+        assert status == row.status, f"hw2 {row.what}: exit status {status}, expected {row.status}\n{err[-1500:]}"
+        assert "Traceback" not in err, err[-2000:]
+        if status == 2:  # one line of error (argparse adds its usage lines before it)
+            error_lines = [ln for ln in err.strip().splitlines() if "error:" in ln]
+            assert len(error_lines) == 1, err
+        if row.json:
+            _strict_json(out)
+        for word in row.stdout:
+            assert _expand(word, tmp) in out, out[-1500:]
+        message = err
+    else:
+        message, seconds = _run_call(row, tmp)
+        assert "\n" not in message.strip(), message
+    for word in row.words:
+        assert word.lower() in message.lower(), f"{word!r} not in: {message[-1500:]}"
+    for name in row.creates:
+        assert (tmp / name).is_file() and (tmp / name).stat().st_size > 0, f"{name} was not written"
+    if row.status not in (0, 1, None) and not row.creates:  # a failed command writes nothing new
+        left = [p for p in tmp.rglob("*") if p.is_file() and not _is_fixture_file(p, tmp)]
+        assert not left, f"a failed command left {left}"
+    assert not _partials(tmp, DATA_DIR), _partials(tmp, DATA_DIR)
+    assert _snapshot(DATA_DIR) == data_before, "something under data/ changed"
+    if row.max_seconds is not None:
+        assert seconds < row.max_seconds, f"{row.what}: {seconds:.1f} s (limit {row.max_seconds} s)"
+
+
+def _is_fixture_file(p: Path, tmp: Path) -> bool:
+    """Files the row's fixtures made (inputs), as opposed to outputs of the command."""
+    top = p.relative_to(tmp).parts[0]
+    return top in {"boards", "generated", "big", "readonly", "cam.mp4", "nan3.csv", "nan8.csv", "dense.csv"}
+
+
+# ----------------------------------------------------------------------------------------------
+# Interrupts, races and memory (real processes)
+# ----------------------------------------------------------------------------------------------
+
+def _hw2(*args, **kw):
+    env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
+    return subprocess.Popen([str(Path(sys.executable).parent / "hw2"), *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, **kw)
+
+
+def test_sigterm_leaves_a_bag_and_a_video_that_open(tmp_path):
+    """The kill test: SIGTERM a recording `hw2 sim --bag --video` after a few seconds."""
+    import imageio.v3 as iio
+    from rosbags.rosbag2 import Reader
+
+    bag, video = tmp_path / "run", tmp_path / "cam.mp4"
+    proc = _hw2("sim", "--goal", "50,0,0", "--seconds", "600", "--bag", str(bag), "--video", str(video))
+    deadline = time.time() + 60
+    while not bag.exists() and time.time() < deadline:
+        time.sleep(0.2)
+    time.sleep(3)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "Traceback" not in err and "interrupted by SIGTERM" in err.strip().splitlines()[-1], err
+    with Reader(bag) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        n_read = sum(1 for _ in reader.messages())
+    assert counts.get("/camera/image_raw", 0) > 3 and n_read == sum(counts.values())
+    frames = iio.imread(video)
+    assert frames.ndim == 4 and frames.shape[0] > 3 and frames.shape[1:] == (300, 300, 3)
+    assert not _partials(tmp_path)
+
+
+def test_two_runs_on_one_bag_one_wins_the_other_says_so(tmp_path):
+    bag = tmp_path / "run"
+    procs = [_hw2("sim", "--seconds", "2", "--camera-hz", "2", "--bag", str(bag)) for _ in range(2)]
+    results = [(p.wait(timeout=120), p.stderr.read()) for p in procs]
+    statuses = sorted(status for status, _ in results)
+    assert statuses == [0, 2], results
+    loser = next(err for status, err in results if status == 2)
+    assert "Traceback" not in loser and "--bag" in loser or str(bag) in loser, loser
+    assert (bag / "metadata.yaml").exists()
+
+
+def test_interrupted_generator_leaves_the_old_set(tmp_path):
+    """SIGTERM `hw2 data chessboards` while it renders: the folder holds the old, whole set."""
+    from hw2lib import safe_io
+
+    out = tmp_path / "chessboards"
+    shutil.copytree(CHESSBOARDS_DIR, out)
+    before = _snapshot(out)
+    proc = _hw2("data", "chessboards", "--seed", "5", "--out", str(tmp_path))
+    time.sleep(2.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert _snapshot(out) == before and not _partials(tmp_path)
+    assert not safe_io.manifest_problems(out)
+
+
+def test_memory_stays_flat_on_a_longer_video(tmp_path):
+    """Short version of benchmarks/bench_memory.py: 40 s of video costs no more memory than 2 s."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_memory", REPO_ROOT / "benchmarks" / "bench_memory.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    short, long = bench.peak_rss(2.0), bench.peak_rss(40.0)
+    # Frames kept in memory would add 2.7 MB per simulated second (~100 MB here).
+    assert long["peak_rss_mb"] - short["peak_rss_mb"] < 30, (short, long)
+    assert long["peak_rss_mb"] < bench.TARGET_MB
