@@ -81,6 +81,8 @@ def cli(what, status=0, words=(), **kw) -> Row:
 
 def call(func, args=(), raises=None, words=(), ok=None, kwargs=None, **kw) -> Row:
     words = (words,) if isinstance(words, str) else tuple(words)
+    creates = kw.pop("creates", ())
+    kw["creates"] = (creates,) if isinstance(creates, str) else tuple(creates)
     label = f"{getattr(func, '__name__', func)}{'(...)' if callable(args) else _short(args)}"
     return Row(label, raises, words, func=func, args=args, kwargs=kwargs or {}, ok=ok, **kw)
 
@@ -94,11 +96,11 @@ def _short(args) -> str:
 # Fixtures named in the rows ({name} in a command or an argument)
 # ----------------------------------------------------------------------------------------------
 
-def _boards(tmp: Path, n: int = 5) -> Path:
+def _boards(tmp: Path, names=("01", "02", "03", "04", "05")) -> Path:
     out = tmp / "boards"
     out.mkdir()
-    for p in sorted(CHESSBOARDS_DIR.glob("board_*.png"))[:n]:
-        shutil.copy(p, out / p.name)
+    for name in names:
+        shutil.copy(CHESSBOARDS_DIR / f"board_{name}.png", out)
     return out
 
 
@@ -164,7 +166,7 @@ def _dir_mp4(tmp: Path) -> Path:
 
 
 def _scan_variant(tmp: Path, name: str, rho_fn) -> Path:
-    from hw2lib.lidar import read_scan_csv, write_scan_csv
+    from hw2lib.lines.scans import read_scan_csv, write_scan_csv
 
     scan = read_scan_csv(SCANS_DIR / "rangeData_4_9_360.csv")
     scan.rho = rho_fn(scan.rho.copy())
@@ -176,12 +178,29 @@ def _every_third_nan(rho):
     return rho
 
 
-def _scan_1e6(tmp: Path) -> Path:
-    """A noise-free 1e6-beam scan of the course room (the split step's worst case)."""
-    from hw2lib.lidar import Scan, beam_angles, cast_scan, write_scan_csv
+def _box_room_scan(x_r, y_r, n_beams, size=10.0):
+    """A noise-free scan of an empty size x size room (exact ray-wall distances): the split step's
+    worst case, and a wall long enough to put a doorway in."""
+    from hw2lib.lines.scans import Scan, beam_angles
 
-    theta = beam_angles(1_000_000)
-    return write_scan_csv(tmp / "dense.csv", Scan(4.0, 9.0, theta, cast_scan((4.0, 9.0), theta)))
+    theta = beam_angles(n_beams)
+    c, s = np.cos(theta), np.sin(theta)
+    with np.errstate(divide="ignore"):
+        tx = np.where(c > 0, (size - x_r) / c, -x_r / c)
+        ty = np.where(s > 0, (size - y_r) / s, -y_r / s)
+    return Scan(x_r, y_r, theta, np.minimum(np.abs(tx), np.abs(ty)))
+
+
+def _scan_1e6(tmp: Path) -> Path:
+    from hw2lib.lines.scans import write_scan_csv
+
+    return write_scan_csv(tmp / "dense.csv", _box_room_scan(4.0, 9.0, 1_000_000))
+
+
+def _dense_lines_fast(n=1_000_000):
+    """ExtractLines on 1e6 noise-free beams: the four walls, in seconds (n log n), not minutes."""
+    got = lines.extract_scan_lines(_box_room_scan(4.0, 9.0, n))
+    return got.n_lines == 4
 
 
 def _write_boards(tmp, **kwargs):
@@ -191,13 +210,14 @@ def _write_boards(tmp, **kwargs):
 
 
 def _write_scans(tmp, **kwargs):
-    from hw2lib.lidar import write_course_scans
+    from hw2lib.lines.scans import write_course_scans
 
     return write_course_scans(out_dir=Path(tmp) / "out", **kwargs)
 
 
 FIXTURES = {
     "boards5": _boards,
+    "boards3x3": lambda tmp: _boards(tmp, ("01", "02", "03", "08", "15")),  # 3 views where OpenCV finds 3x3
     "generated": _generated_boards,
     "mixed": _mixed_boards,
     "stale": _stale_boards,
@@ -243,7 +263,7 @@ def _nan_corner_views():
 
 def _lines_match(path_a, path_b, tol_alpha=0.05, tol_r=0.05) -> bool:
     """Every line of scan a has a line of scan b within (tol_alpha rad, tol_r m), and as many lines."""
-    from hw2lib.lidar import read_scan_csv
+    from hw2lib.lines.scans import read_scan_csv
 
     a, b = (lines.extract_scan_lines(read_scan_csv(p)) for p in (path_a, path_b))
     if a.n_lines != b.n_lines:
@@ -267,21 +287,30 @@ def _random_nan_scan_matches_clean(tmp: Path) -> bool:
     return _lines_match(SCANS_DIR / "rangeData_4_9_360.csv", _scan_variant(tmp, "nan8.csv", drop))
 
 
-def _doorway_gap_ends_segment(tmp: Path) -> bool:
-    """A run of 12 invalid beams in the middle of a long wall (a doorway): the wall ends at the gap."""
-    from hw2lib.lidar import Scan, beam_angles, cast_scan
+def _wall_lines(drop):
+    """Lines of a scan of the room's wall y = 10 from (5, 5), 0.5 degree beams, with beams `drop`
+    (a boolean mask over the beams) made invalid (NaN)."""
+    scan = _box_room_scan(5.0, 5.0, 720)
+    on_wall = np.abs(scan.theta - np.pi / 2) < np.deg2rad(40)
+    rho = np.where(drop, np.nan, scan.rho)[on_wall]
+    from hw2lib.lines.scans import Scan
 
-    theta = beam_angles(360)
-    rho = cast_scan((5.0, 5.0), theta)
-    wall = np.flatnonzero(np.abs(theta - np.pi / 2) < np.deg2rad(30))  # the wall y = 10 ahead
-    gap = wall[len(wall) // 2 - 6: len(wall) // 2 + 6]
-    rho[gap] = np.nan
-    got = lines.extract_scan_lines(Scan(5.0, 5.0, theta, rho))
-    on_wall = (np.abs(got.segend[:, 1] - 10) < 0.05) & (np.abs(got.segend[:, 3] - 10) < 0.05)
-    gap_x = 5 + 5 * np.cos(theta[gap]) / np.sin(theta[gap])
-    crosses = on_wall & (np.minimum(got.segend[:, 0], got.segend[:, 2]) < gap_x.min()) & \
-        (np.maximum(got.segend[:, 0], got.segend[:, 2]) > gap_x.max())
-    return bool(on_wall.sum() >= 2 and not crosses.any())
+    return lines.extract_scan_lines(Scan(5.0, 5.0, scan.theta[on_wall], rho))
+
+
+def _doorway_gap_ends_segment(tmp: Path) -> bool:
+    """A run of 12 invalid beams (6 degrees, about 0.5 m of wall) ends the wall's segment there."""
+    drop = np.zeros(720, bool)
+    drop[174:186] = True  # around theta = pi / 2 (beam 180)
+    got = _wall_lines(drop)
+    return bool(got.n_lines == 2 and np.all(np.abs(got.segend[:, [1, 3]] - 10) < 1e-6))
+
+
+def _scattered_invalid_keep_the_wall(tmp: Path) -> bool:
+    """Every third beam invalid: still one segment for the one wall."""
+    drop = np.zeros(720, bool)
+    drop[::3] = True
+    return _wall_lines(drop).n_lines == 1
 
 
 # ----------------------------------------------------------------------------------------------
@@ -334,12 +363,13 @@ ROWS = [
     cli("calibrate --yaml {tmp}/no/cam.yaml", 2, ["--yaml", "does not exist"]),
     cli("calibrate --yaml {tmp}", 2, ["--yaml", "is a folder"]),
     cli("calibrate --images {tmp}/nothing", 2, ["nothing"]),
-    cli("calibrate --images {boards5} --corners 3x3 --yaml {tmp}/cam.yaml", 2,
+    cli("calibrate --images {boards3x3} --corners 3x3 --yaml {tmp}/cam.yaml", 2,
         ["suspect", "larger grid", "--force"]),
-    cli("calibrate --images {boards5} --corners 3x3 --json", 1, ["suspect"], json=True),
-    cli("calibrate --images {boards5} --corners 3x3 --yaml {tmp}/cam.yaml --force", 1, ["suspect"],
+    cli("calibrate --images {boards3x3} --corners 3x3 --json", 1, ["suspect", "RMS", "larger grid"], json=True),
+    cli("calibrate --images {boards3x3} --corners 3x3 --yaml {tmp}/cam.yaml --force", 1, ["suspect"],
         creates="cam.yaml"),
-    cli("calibrate --images {boards5} --corners 4x5", 2, ["larger grid", "7x9"]),
+    cli("calibrate --images {boards5} --corners 4x5", 2, ["larger grid", "--corners"]),
+    cli("calibrate --images {boards5} --corners 3x3", 2, ["at least 3 are needed", "larger grid"]),
     cli("calibrate --images {boards5} --yaml {tmp}/cam.yaml --json", 0, creates="cam.yaml", json=True),
     cli("calibrate --images {boards5} --k 0.15,0.01", 0, stdout="held fixed"),
     cli("calibrate --images {big_blank}", 2, ["no", "board"], max_seconds=40),
@@ -352,15 +382,17 @@ ROWS = [
     cli("lines --plot {tmp}", 2, ["--plot", "is a folder"]),
     cli("lines --plot {tmp}/lines.png", 0, creates="lines.png", stdout="plot written to {tmp}/lines.png"),
     cli("lines --plot {tmp}/lines.pdf", 0, creates="lines.pdf", stdout="plot written to {tmp}/lines.pdf"),
-    cli("lines {tmp}", 2, ["is a folder"]),
+    cli("lines {tmp}", 2, ["is a directory"]),
     cli("lines {tmp}/missing.csv", 2, ["no such scan"]),
     cli("lines --threshold -1", 2, ["LINE_POINT_DIST_THRESHOLD"]),
     cli("lines --json", 0, json=True),
     cli("lines | head -1", 0, sub=True, stdout="rangeData_4_9_360.csv"),
     cli("lines {scan_1e6} --json", 0, json=True, max_seconds=20),
+    call(_dense_lines_fast, ok=bool, max_seconds=5),
     call(_nan_scan_matches_clean, ("{tmp}",), ok=bool, xfail=P012),
     call(_random_nan_scan_matches_clean, ("{tmp}",), ok=bool, xfail=P012),
     call(_doorway_gap_ends_segment, ("{tmp}",), ok=bool),
+    call(_scattered_invalid_keep_the_wall, ("{tmp}",), ok=bool, xfail=P012),
 
     # --- the handout's functions: shape, count and finiteness checked with errors a student reads
     call(cal.estimateHomography, ([0, 1, 2], [0, 1, 2], [0, 1, 0], [0, 0, 1]), InputError, "at least 4"),

@@ -27,8 +27,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from tqdm.auto import tqdm
 
-from hw2lib import camera
+from hw2lib import camera, safe_io, validate
 from hw2lib.paths import CHESSBOARDS_DIR
 
 N_COLS, N_ROWS = 7, 9  # inner corners as OpenCV counts them: n_cols per row, n_rows rows
@@ -90,7 +91,7 @@ MARKER_RADIUS = 0.16  # in squares
 PAPER_MARGIN = 0.7  # white paper beyond the outer squares, in squares
 
 
-class ChessboardError(ValueError):
+class ChessboardError(validate.InputError):
     """Bad chessboard input: the message names the file and the problem."""
 
 
@@ -242,27 +243,51 @@ def render_view(R, t, rays, rng: np.random.Generator, image_size=IMAGE_SIZE, n_c
     return np.clip(np.rint(image), 0, 255).astype(np.uint8)
 
 
+GENERATOR_VERSION = 1  # bump when the rendering changes: sets made by another version are stale
+OWNED = ("board_*.png", "ground_truth.json")  # what write_dataset makes in its folder
+
+
+def _check_dataset_args(seed, n_views, n_cols, n_rows, square) -> None:
+    """Every argument of write_dataset, checked before anything is touched."""
+    validate.seed("write_dataset", seed)
+    for name, value, low in (("n_views", n_views, 1), ("n_cols", n_cols, 3), ("n_rows", n_rows, 3)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value <= 999:
+            raise validate.InputError(f"write_dataset: {name} must be an integer from {low} to 999, got {value!r}")
+    validate.positive("write_dataset", "square", square, upper=1.0)
+
+
 def write_dataset(seed: int = 0, out_dir: str | Path | None = None, n_views: int = N_VIEWS,
                   n_cols: int = N_COLS, n_rows: int = N_ROWS, square: float = SQUARE) -> dict:
     """Render the synthetic chessboard set and its ground truth (`ground_truth.json`) into out_dir
     (default data/chessboards). Any board size works; the committed set is 7 x 9, 20.5 mm.
 
-    Same seed, same bytes. Returns {"files": images written, "dir": where, "megabytes": size}.
+    Same seed, same bytes. Arguments are checked first; the set is rendered into a temporary folder
+    and swapped in whole with its `manifest.json` (hw2lib.safe_io), so an interrupted run leaves the
+    old set as it was. Returns {"files": images written, "dir": where, "megabytes": size}.
     """
+    _check_dataset_args(seed, n_views, n_cols, n_rows, square)
     out = Path(out_dir) if out_dir is not None else CHESSBOARDS_DIR
-    out.mkdir(parents=True, exist_ok=True)
-    for old in out.glob("board_*.png"):
-        old.unlink()
+    params = {"n_views": int(n_views), "n_cols": int(n_cols), "n_rows": int(n_rows), "square": float(square)}
+    with safe_io.atomic_dir(out, owned=OWNED) as tmp:
+        n = _render_dataset(tmp, seed, n_views, n_cols, n_rows, square)
+        safe_io.write_manifest(tmp, "chessboards", GENERATOR_VERSION, seed, params)
+    size = sum(p.stat().st_size for p in out.glob("board_*.png"))
+    return {"files": n, "dir": str(out), "megabytes": round(size / 2**20, 2)}
+
+
+def _render_dataset(out: Path, seed, n_views, n_cols, n_rows, square) -> int:
+    """Render the boards and ground_truth.json into the (new, empty) folder `out`; returns the count."""
     rng = np.random.default_rng(seed)
     poses = sample_board_poses(rng, n_views, n_cols=n_cols, n_rows=n_rows, square=square)
     rays = _subsample_rays(K_TRUE, DIST_K_TRUE, IMAGE_SIZE, SUPERSAMPLE)
     corners_world = board_corners_world(n_cols, n_rows, square)
     views = []
-    for i, (R, t) in enumerate(poses):
+    for i, (R, t) in enumerate(tqdm(poses, desc="rendering chessboards", unit="board", leave=False)):
         name = f"board_{i + 1:02d}.png"
         blur = float(rng.uniform(0.6, 1.1))
         image = render_view(R, t, rays, rng, n_cols=n_cols, n_rows=n_rows, square=square, blur_sigma=blur)
-        cv2.imwrite(str(out / name), image, [cv2.IMWRITE_PNG_COMPRESSION, 9])
+        if not cv2.imwrite(str(out / name), image, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
+            raise OSError(f"{out / name}: OpenCV could not write the image")
         uv = camera.project(corners_world, R, t, K_TRUE, DIST_K_TRUE)
         views.append({"file": name, "R": R.tolist(), "t": t.tolist(), "blur_sigma": blur,
                       "corners_px": uv.tolist()})
@@ -274,15 +299,17 @@ def write_dataset(seed: int = 0, out_dir: str | Path | None = None, n_views: int
              "marker": "white disc in the black square between corners 0, 1, n_cols, n_cols+1",
              "views": views}
     (out / "ground_truth.json").write_text(json.dumps(truth, indent=1) + "\n")
-    size = sum(p.stat().st_size for p in out.glob("board_*.png"))
-    return {"files": len(views), "dir": str(out), "megabytes": round(size / 2**20, 2)}
+    return len(views)
 
 
 def load_ground_truth(directory: str | Path = CHESSBOARDS_DIR) -> dict:
-    """The generator's ground truth with arrays: K, dist_k, and per view R, t, corners_px."""
+    """The generator's ground truth with arrays: K, dist_k, and per view R, t, corners_px.
+
+    A folder with a manifest must match it (a mixed or stale set is a SafeIOError naming it)."""
     path = Path(directory) / "ground_truth.json"
     if not path.exists():
         raise ChessboardError(f"{path}: no ground truth here (run `hw2 data chessboards`)")
+    safe_io.check_manifest(directory, "chessboards", GENERATOR_VERSION)
     truth = json.loads(path.read_text())
     truth["K"] = np.array(truth["K"])
     truth["dist_k"] = np.array(truth["dist_k"])

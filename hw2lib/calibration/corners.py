@@ -11,6 +11,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from tqdm.auto import tqdm
 
 from hw2lib import camera
 from hw2lib.calibration.boards import N_COLS, N_ROWS, ChessboardError
@@ -137,15 +138,51 @@ def _refine(image: np.ndarray, corners: np.ndarray, n_cols: int, n_rows: int) ->
     return corners.reshape(-1, 2).astype(float)
 
 
+# Images larger than this (longest side, px) are searched for the board in a copy downscaled to it,
+# and the corners found are refined at full resolution: OpenCV's search on a 12 MP image without a
+# board takes minutes (56 s for the quick check alone), on the downscaled copy well under a second.
+SEARCH_MAX_SIDE = 1280
+_FLAGS = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+
+
+def _search(image: np.ndarray, n_cols: int, n_rows: int):
+    """OpenCV's board search: (corners in full-resolution pixels, "classic" | "sb") or (None, None).
+
+    Images larger than SEARCH_MAX_SIDE are searched downscaled, with OpenCV's quick check first."""
+    h, w = image.shape[:2]
+    small, flags = image, _FLAGS
+    if max(h, w) > SEARCH_MAX_SIDE:
+        f = SEARCH_MAX_SIDE / max(h, w)
+        small = cv2.resize(image, (max(1, round(w * f)), max(1, round(h * f))), interpolation=cv2.INTER_AREA)
+        flags |= cv2.CALIB_CB_FAST_CHECK
+    scale = np.array([w / small.shape[1], h / small.shape[0]])
+    found, corners = cv2.findChessboardCorners(small, (n_cols, n_rows), flags=flags)
+    how = "classic"
+    if not found:
+        found, corners = cv2.findChessboardCornersSB(small, (n_cols, n_rows), flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
+        how = "sb"
+    if not found:
+        return None, None
+    return (np.asarray(corners, float).reshape(-1, 2) + 0.5) * scale - 0.5, how
+
+
 def find_corners(image: np.ndarray, n_cols: int = N_COLS, n_rows: int = N_ROWS):
     """Inner corners of a chessboard to sub-pixel accuracy, ordered (`order_corners`); None if absent.
 
     findChessboardCorners (adaptive threshold, normalised image), then cornerSubPix with a window
     scaled to the corner spacing. findChessboardCornersSB is the fallback when the first finds nothing
     or a grid that is not a plane's (`grid_misfit`; it happens on small, steeply tilted, noisy boards).
+    Images larger than SEARCH_MAX_SIDE are searched downscaled and refined at full resolution.
     """
-    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
-    found, corners = cv2.findChessboardCorners(image, (n_cols, n_rows), flags=flags)
+    if max(image.shape[:2]) > SEARCH_MAX_SIDE:
+        corners, _ = _search(image, n_cols, n_rows)
+        if corners is None:
+            return None, "chessboard not found"
+        corners = _refine(image, corners, n_cols, n_rows)
+        if grid_misfit(corners, n_cols, n_rows) > MAX_GRID_MISFIT:
+            return None, "chessboard found but its corners do not form a plane's grid (misdetection)"
+        return order_corners(corners, n_cols, n_rows, image)
+    found, corners = cv2.findChessboardCorners(image, (n_cols, n_rows), flags=_FLAGS)
     if found:
         corners = _refine(image, corners, n_cols, n_rows)
         if grid_misfit(corners, n_cols, n_rows) <= MAX_GRID_MISFIT:
@@ -157,6 +194,62 @@ def find_corners(image: np.ndarray, n_cols: int = N_COLS, n_rows: int = N_ROWS):
     if grid_misfit(corners, n_cols, n_rows) > MAX_GRID_MISFIT:
         return None, "chessboard found but its corners do not form a plane's grid (misdetection)"
     return order_corners(corners, n_cols, n_rows, image)
+
+
+def x_corner_scores(image: np.ndarray, uv: np.ndarray, radius: np.ndarray, n_angles: int = 48) -> np.ndarray:
+    """(a1, a2) per point: the first and second angular harmonics of the grey levels on a ring of
+    `radius` px around each point uv (N, 2). A chessboard X-corner (two opposite dark quadrants)
+    gives a strong a2 and no a1; a board edge a1 only; the corner of a board's outer square (one dark
+    quadrant) a1 > a2 / 2; plain paper neither."""
+    phi = np.linspace(0, 2 * np.pi, n_angles, endpoint=False)
+    ring = uv[:, None, :] + radius[:, None, None] * np.stack([np.cos(phi), np.sin(phi)], axis=1)[None]
+    g = _sample(image.astype(float), ring.reshape(-1, 2)).reshape(len(uv), n_angles)
+    spectrum = np.abs(np.fft.rfft(g - g.mean(axis=1, keepdims=True), axis=1)) * 2 / n_angles
+    return spectrum[:, 1:3]
+
+
+def larger_grid(image: np.ndarray, corners: np.ndarray, n_cols: int, n_rows: int) -> tuple[int, int] | None:
+    """A larger grid the board holds beyond the n_cols x n_rows corners found in `image`, or None.
+
+    The grid is extended by one step on each side through the homography of the corners found; a
+    side continues when most of its new points are X-corners as strong as the found ones
+    (`x_corner_scores`). A board given with too few inner corners (3x3 on a 7x9 board) is often
+    still detected, as a part of the real grid, and calibrates to nonsense (fy 216 instead of 478):
+    this names it. Half steps inside the grid are tested too (a grid found with every other row of
+    corners skipped). Returns the larger (n_cols', n_rows') the board holds at least."""
+    corners = np.asarray(corners, float).reshape(-1, 2)
+    gc, gr = np.meshgrid(np.arange(n_cols, dtype=float), np.arange(n_rows, dtype=float))
+    H, _ = cv2.findHomography(np.stack([gc.ravel(), gr.ravel()], axis=1), corners)
+    if H is None:
+        return None
+
+    def to_px(grid):
+        p = np.column_stack([grid, np.ones(len(grid))]) @ H.T
+        return p[:, :2] / p[:, 2:]
+
+    def scores(grid):
+        uv = to_px(grid)
+        step = np.linalg.norm(to_px(grid + [1.0, 0.0]) - uv, axis=1)
+        inside = np.all((uv > 3) & (uv < np.array(image.shape[1::-1]) - 4), axis=1)
+        return x_corner_scores(image, uv, np.maximum(0.3 * step, 2.0))[inside]
+
+    found = scores(np.stack([gc.ravel(), gr.ravel()], axis=1))
+    strength = float(np.median(found[:, 1]))
+    cols, rows = np.arange(n_cols, dtype=float), np.arange(n_rows, dtype=float)
+    sides = {(n_cols + 1, n_rows): [np.column_stack([np.full(n_rows, c), rows]) for c in (-1.0, n_cols)],
+             (n_cols, n_rows + 1): [np.column_stack([cols, np.full(n_cols, r)]) for r in (-1.0, n_rows)]}
+    # Half steps inside the grid: a grid found with every other corner skipped (OpenCV does that)
+    mid_c = np.stack([(gc[:, :-1] + 0.5).ravel(), gr[:, :-1].ravel()], axis=1)
+    mid_r = np.stack([gc[:-1].ravel(), (gr[:-1] + 0.5).ravel()], axis=1)
+    sides[(2 * n_cols - 1, n_rows)] = [mid_c]
+    sides[(n_cols, 2 * n_rows - 1)] = [mid_r]
+    for pattern, candidates in sides.items():
+        for grid in candidates:
+            s = scores(grid)
+            x_corner = (s[:, 1] >= 0.6 * strength) & (s[:, 0] < 0.5 * s[:, 1])
+            if len(s) >= 2 and x_corner.mean() >= 0.7:
+                return pattern
+    return None
 
 
 @dataclass
@@ -181,7 +274,7 @@ def detect_folder(directory: str | Path, n_cols: int = N_COLS, n_rows: int = N_R
     paths = list_images(directory)
     size, size_from = None, None
     det = Detections(Path(directory), (0, 0), [], [], [], [], len(paths))
-    for path in paths:
+    for path in tqdm(paths, desc=f"corner search ({n_cols}x{n_rows})", unit="image", leave=False, disable=None):
         try:
             image = read_grey(path)
         except ChessboardError:

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hw2lib import validate
 from hw2lib.calibration.refine import estimate_radial_distortion, refine_calibration, reprojection_errors, rms
 from hw2lib.calibration.zhang import (
     CalibrationError,
@@ -79,21 +80,40 @@ def check_views(u_meas, X, Y, H_list=None, min_views: int = 3, min_depth_variati
                 "tilted in different directions")
 
 
+def _checked_corners(corners, n_corners, n_cols, n_rows, view_names=None) -> list[np.ndarray]:
+    """Each view's corners as (n_corners, 2) finite floats; errors name the view."""
+    out = []
+    for i, c in enumerate(corners):
+        name = view_names[i] if view_names is not None else f"view {i + 1}"
+        c = validate.array("calibrate", f"the corners of {name}", c, finite=False)
+        if c.size != 2 * n_corners:
+            raise CalibrationError(f"{name}: {c.size // 2} corners, expected {n_cols}x{n_rows} = {n_corners}")
+        c = c.reshape(-1, 2)
+        if len(c) != n_corners:
+            raise CalibrationError(f"{name}: {len(c)} corners, expected {n_cols}x{n_rows} = {n_corners}")
+        bad = np.flatnonzero(~np.all(np.isfinite(c), axis=1))
+        if bad.size:
+            raise validate.InputError(f"calibrate: the corners of {name} must be finite numbers; corner "
+                                      f"{int(bad[0])} is {c[bad[0]].tolist()}")
+        out.append(c)
+    return out
+
+
 def calibrate(corners, n_cols: int, n_rows: int, square: float, image_size, dist_k=None,
               zero_skew: bool = True, reject_outliers: bool = True, outlier_factor: float = 5.0,
-              outlier_floor_px: float = 1.0, max_outlier_fraction: float = 0.25) -> Calibration:
+              outlier_floor_px: float = 1.0, max_outlier_fraction: float = 0.25,
+              view_names=None) -> Calibration:
     """Calibrate from detected corners: a list of (n_rows * n_cols, 2) arrays, one per view.
 
     Closed form (App. A-C, k by Sec. 3.3 unless `dist_k` is given), then maximum likelihood (Sec. 3.4).
     A view whose refined RMS exceeds max(outlier_factor x median, median + outlier_floor_px) is an
     outlier (a misdetected board): the worst one is dropped and the calibration redone, until none is
     left (at most `max_outlier_fraction` of the views). Outliers are reported, never silently used.
+    `view_names` (e.g. file names) name the views in errors; by default "view 1", "view 2", ...
     """
+    validate.positive("calibrate", "square", square)
     X, Y = genCornerCoordinates(n_cols, n_rows, square)
-    corners = [np.asarray(c, float).reshape(-1, 2) for c in corners]
-    for i, c in enumerate(corners):
-        if len(c) != len(X):
-            raise CalibrationError(f"view {i}: {len(c)} corners, expected {n_cols}x{n_rows} = {len(X)}")
+    corners = _checked_corners(corners, len(X), n_cols, n_rows, view_names)
     u_all = np.array([c[:, 0] for c in corners])
     v_all = np.array([c[:, 1] for c in corners])
     used = list(range(len(corners)))

@@ -32,13 +32,14 @@ from pathlib import Path
 
 import numpy as np
 
+from hw2lib import safe_io, validate
 from hw2lib.calibration.undistort import undistort_image
 
 # The distortion the original handout gives for the Astra camera.
 HANDOUT_DIST_K = np.array([0.15, 0.01])
 
 
-class CalibrationError(ValueError):
+class CalibrationError(validate.InputError):
     """The views cannot determine the camera (too few, degenerate); the message says why."""
 
 
@@ -64,6 +65,10 @@ def estimateHomography(u_meas, v_meas, X, Y) -> np.ndarray:
     first normalised (Hartley 1997: centroid at 0, mean distance sqrt(2)), which makes L well
     conditioned; H = T_m^-1 H_n T_M.
     """
+    # Input checks (kept in the student version): >= 4 finite correspondences spread over the plane.
+    u_meas, v_meas, X, Y = validate.arrays("estimateHomography", min_count=4, u_meas=u_meas, v_meas=v_meas, X=X, Y=Y)
+    validate.not_collinear("estimateHomography", X, Y)
+    validate.not_collinear("estimateHomography", u_meas, v_meas)
     ### BEGIN SOLUTION [P1 (ii) estimateHomography] H from the correspondences by the normalised DLT (SVD), H[2, 2] = 1
     def normalising_transform(p: np.ndarray) -> np.ndarray:
         c = p.mean(axis=0)
@@ -101,6 +106,7 @@ def getCameraIntrinsics(H_list, image_size=None) -> np.ndarray:
     upper-triangular N, A' is found for N H, and A = N^-1 A'. CalibrationError for fewer than 3
     views or a degenerate configuration (B not positive definite).
     """
+    H_list = validate.array("getCameraIntrinsics", "H_list", H_list, shape=(-1, 3, 3))  # kept in the student version
     ### BEGIN SOLUTION [P1 (iii) getCameraIntrinsics] A from the homographies: V b = 0 by SVD (eq. 8), then App. B
     def v_ij(H: np.ndarray, i: int, j: int) -> np.ndarray:  # for a stack H (n, 3, 3)
         hi, hj = H[:, :, i], H[:, :, j]
@@ -147,6 +153,8 @@ def getExtrinsics(H: np.ndarray, A: np.ndarray):
     Noise makes Q = [r1 r2 r3] only nearly a rotation; R is the rotation nearest to it in the
     Frobenius norm, R = U V^T from Q = U S V^T (App. C), with det R = +1.
     """
+    H = validate.array("getExtrinsics", "H", H, shape=(3, 3))  # input checks, kept in the student version
+    A = validate.array("getExtrinsics", "A", A, shape=(3, 3))
     ### BEGIN SOLUTION [P1 (iv) getExtrinsics] R, t from H and A (App. C), R projected onto SO(3) by SVD
     Ainv_H = np.linalg.solve(A, H)
     lam = 1.0 / np.linalg.norm(Ainv_H[:, 0])
@@ -218,6 +226,14 @@ def writeCalibrationYaml(A, dist_k, image_size, path, camera_name: str = "camera
     """
     import yaml
 
+    # Input checks (kept in the student version): no .nan or .inf ever reaches a camera_info file.
+    A = validate.array("writeCalibrationYaml", "A", A, shape=(3, 3))
+    dist_k = validate.array("writeCalibrationYaml", "dist_k", dist_k, shape=(2,))
+    size = validate.array("writeCalibrationYaml", "image_size", image_size, shape=(2,))
+    if not np.all((size > 0) & (size == np.round(size))):
+        raise validate.InputError(f"writeCalibrationYaml: image_size must be (width, height) in whole pixels "
+                                  f"> 0, got {tuple(image_size)}")
+    safe_io.check_output_path(path, "writeCalibrationYaml: path")
     ### BEGIN SOLUTION [P1 (vii) writeCalibrationYaml] the ROS camera_calibration fields, written as YAML
     def matrix(M) -> dict:
         M = np.atleast_2d(np.asarray(M, float))

@@ -69,8 +69,10 @@ def add_arguments(parser):
 
 def _check_manifest(images: Path) -> None:
     """A generated image folder must match its manifest (no mixed or stale set is calibrated)."""
+    from hw2lib.calibration.boards import GENERATOR_VERSION
+
     if images.is_dir():
-        safe_io.check_manifest(images, "chessboards")
+        safe_io.check_manifest(images, "chessboards", GENERATOR_VERSION)
 
 
 def suspect_reasons(result: dict, n_cols: int, n_rows: int) -> list[str]:
@@ -84,45 +86,88 @@ def suspect_reasons(result: dict, n_cols: int, n_rows: int) -> list[str]:
         reasons.append("the camera matrix or distortion is not finite")
     larger = result.get("larger_grid")
     if larger:
-        reasons.append(f"the boards hold a larger grid than --corners {n_cols}x{n_rows} (OpenCV also finds "
-                       f"{larger[0]}x{larger[1]} in {result['larger_grid_file']}): give the board's full "
+        reasons.append(f"the boards hold a larger grid than --corners {n_cols}x{n_rows} (at least "
+                       f"{larger[0]}x{larger[1]} corners in {result['larger_grid_file']}): give the board's full "
                        "inner-corner count")
     return reasons
 
 
-def run(args) -> dict:
-    from hw2lib.calibration import CalibrationError, calibrate, writeCalibrationYaml
-    from hw2lib.calibration.boards import ChessboardError
-    from hw2lib.calibration.corners import detect_folder
-
-    start = time.perf_counter()
+def _check_args(args):
+    """(n_cols, n_rows, dist_k) from the flags, every one checked before any image is read."""
     n_cols, n_rows = _corners(args.corners)
     lo, hi = SQUARE_RANGE
     if not (math.isfinite(args.square) and lo <= args.square <= hi):
-        raise CommandError(f"--square {args.square}: the square side must be a length in metres between "
-                           f"{lo:g} and {hi:g} (the course's board: 0.0205)")
+        raise CommandError(f"--square {args.square}: the square side must be a finite positive length in metres "
+                           f"between {lo:g} and {hi:g} (the course's board: 0.0205)")
     dist_k = _dist_k(args.k) if args.k is not None else None
     if args.yaml is not None:
         safe_io.check_output_path(args.yaml, "--yaml", (".yaml", ".yml"))
     _check_manifest(Path(args.images))
-    try:
-        det = detect_folder(args.images, n_cols, n_rows)
-    except ChessboardError as err:
-        raise CommandError(str(err)) from None
+    return n_cols, n_rows, dist_k
+
+
+def _detect(args, n_cols, n_rows):
+    """Corners of every view, and a larger grid that the boards also hold (None: no such grid)."""
+    from hw2lib.calibration.corners import detect_folder, larger_grid, read_grey
+
+    det = detect_folder(args.images, n_cols, n_rows)
+    larger, where = None, None
+    for path, corners in list(zip(det.files, det.corners, strict=True))[:3]:  # a few views suffice
+        larger, where = larger_grid(read_grey(path), corners, n_cols, n_rows), path.name
+        if larger:
+            break
+    hint = (f"; the boards hold a larger grid than {n_cols}x{n_rows} (at least {larger[0]}x{larger[1]} "
+            f"corners in {where}): give the board's full inner-corner count with --corners") if larger else ""
+    det.larger_grid, det.larger_grid_file = larger, where
     if len(det.corners) < 3:
         found = ", ".join(f"{s['file']} ({s['reason']})" for s in det.skipped[:5])
         raise CommandError(f"{args.images}: only {len(det.corners)} of {det.n_images} images have a usable "
-                           f"{n_cols}x{n_rows} board; at least 3 are needed. Skipped: {found}")
+                           f"{n_cols}x{n_rows} board; at least 3 are needed{hint}. Skipped: {found}")
+    return det, larger, hint
+
+
+def run(args) -> dict:
+    from hw2lib.calibration import CalibrationError, calibrate, writeCalibrationYaml
+
+    start = time.perf_counter()
+    n_cols, n_rows, dist_k = _check_args(args)
+    det, larger, hint = _detect(args, n_cols, n_rows)
     try:
         solve_start = time.perf_counter()
-        cal = calibrate(det.corners, n_cols, n_rows, args.square, det.image_size, dist_k=dist_k)
+        cal = calibrate(det.corners, n_cols, n_rows, args.square, det.image_size, dist_k=dist_k,
+                        view_names=[f.name for f in det.files])
         seconds_solve = time.perf_counter() - solve_start  # closed form + refinement, corners given
     except CalibrationError as err:
-        raise CommandError(f"{args.images}: {err}") from None
+        raise CommandError(f"{args.images}: {err}{hint}") from None
+    result = _result(det, cal, dist_k)
+    result["seconds_solve"] = round(seconds_solve, 4)
+    if larger:
+        result["larger_grid"], result["larger_grid_file"] = list(larger), det.larger_grid_file
+    result["suspect"] = suspect_reasons(result, n_cols, n_rows)
+    for reason in result["suspect"]:
+        print(f"hw2 calibrate: warning: suspect calibration: {reason}", file=sys.stderr)
+    if args.yaml and result["suspect"] and not args.force:
+        raise CommandError(f"--yaml {args.yaml}: not written, the calibration is suspect "
+                           f"({result['suspect'][-1]}); --force writes it anyway")
+    if args.yaml:
+        path = Path(args.yaml).expanduser()
+        try:
+            with safe_io.atomic_path(path) as tmp:  # the handout's function writes into a temporary file
+                writeCalibrationYaml(cal.A, cal.dist_k, det.image_size, tmp, args.camera_name)
+        except OSError as err:
+            raise CommandError(f"{path}: cannot write the YAML ({err.strerror})") from None
+        result["yaml"] = str(path)
+    if result["suspect"]:
+        result["exit_status"] = 1
+    result["seconds"] = round(time.perf_counter() - start, 3)
+    return result
+
+
+def _result(det, cal, dist_k) -> dict:
     skipped = list(det.skipped)
     for o in cal.outliers:
         skipped.append({"file": det.files[o["index"]].name, "reason": o["reason"]})
-    result = {
+    return {
         "n_images": det.n_images,
         "n_used": len(cal.used),
         "skipped": skipped,
@@ -136,24 +181,6 @@ def run(args) -> dict:
         "per_image_rms": [float(r) for r in cal.per_image_rms],
         "gamma_closed_form": float(cal.A_closed[0, 1]),
     }
-    result["suspect"] = suspect_reasons(result, n_cols, n_rows)
-    for reason in result["suspect"]:
-        print(f"hw2 calibrate: warning: suspect calibration: {reason}", file=sys.stderr)
-    if args.yaml and result["suspect"] and not args.force:
-        raise CommandError(f"--yaml {args.yaml}: not written, the calibration is suspect "
-                           f"({result['suspect'][0]}); --force writes it anyway")
-    if args.yaml:
-        path = Path(args.yaml).expanduser()
-        try:
-            writeCalibrationYaml(cal.A, cal.dist_k, det.image_size, path, args.camera_name)
-        except OSError as err:
-            raise CommandError(f"{path}: cannot write the YAML ({err.strerror})") from None
-        result["yaml"] = str(path)
-    result["seconds_solve"] = round(seconds_solve, 4)
-    if result["suspect"]:
-        result["exit_status"] = 1
-    result["seconds"] = round(time.perf_counter() - start, 3)
-    return result
 
 
 def describe(result) -> str:

@@ -98,10 +98,9 @@ def _load(args):
 
 
 def run(args) -> dict:
+    from hw2lib import safe_io
     from hw2lib.lines import extract_scan_lines
     from hw2lib.lines.quality import assess_lines, scan_returns_quality, summarise_returns_quality
-
-    from hw2lib import safe_io
 
     if args.plot is not None:  # before the work, so a bad name does not throw the results away
         safe_io.check_output_path(args.plot, "--plot", safe_io.FIGURE_SUFFIXES)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hw2lib import safe_io, validate
 from hw2lib.paths import SCANS_DIR
 from hw2lib.room import ROOM, Room, cast_scan
 
@@ -73,7 +74,7 @@ class Scan:
                          self.y_r + self.rho * np.sin(self.theta)], axis=1)
 
 
-class ScanFormatError(ValueError):
+class ScanFormatError(validate.InputError):
     """A scan file that does not follow the course CSV format; the message names file and line."""
 
 
@@ -102,6 +103,24 @@ def _parse_float(text: str, path, line_no: int) -> float:
         raise ScanFormatError(f"{path}, line {line_no}: {text.strip()!r} is not a number{hint}") from None
 
 
+def _parse_rows(rows, path) -> np.ndarray:
+    """(N, 2) floats of the numbered rows: numpy's parser at once (1e6 rows in about a second), and
+    line by line only to name the first bad line."""
+    if all(line.count(",") == 1 for _, line in rows):
+        try:
+            return np.array(",".join(line for _, line in rows).split(","), dtype=float).reshape(-1, 2)
+        except ValueError:
+            pass
+    values = []
+    for line_no, line in rows:
+        fields = line.split(",")
+        if len(fields) != 2:
+            raise ScanFormatError(f"{path}, line {line_no}: expected two comma-separated numbers, "
+                                  f"got {line.strip()!r}")
+        values.append([_parse_float(f, path, line_no) for f in fields])
+    return np.array(values)
+
+
 def read_scan_csv(path) -> Scan:
     """Read a scan in the course CSV format. Errors name the file and the line.
 
@@ -120,14 +139,7 @@ def read_scan_csv(path) -> Scan:
     if not rows:
         raise ScanFormatError(f"{path}: the file is empty; expected a first row 'x_r,y_r' and rows "
                               "'theta,rho'")
-    values = []
-    for line_no, line in rows:
-        fields = line.split(",")
-        if len(fields) != 2:
-            raise ScanFormatError(f"{path}, line {line_no}: expected two comma-separated numbers, "
-                                  f"got {line.strip()!r}")
-        values.append([_parse_float(f, path, line_no) for f in fields])
-    values = np.array(values)
+    values = _parse_rows(rows, path)
     if not np.all(np.isfinite(values[0])):
         raise ScanFormatError(f"{path}, line {rows[0][0]}: the robot position must be finite")
     if len(values) < 2:
@@ -146,25 +158,32 @@ def write_scan_csv(path, scan: Scan) -> Path:
     path = Path(path)
     lines = [f"{_fmt(scan.x_r)},{_fmt(scan.y_r)}"]
     lines += [f"{_fmt(t)},{_fmt(r)}" for t, r in zip(scan.theta, scan.rho, strict=True)]
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return safe_io.write_text(path, "\n".join(lines) + "\n")
 
 
 def course_scan_name(x_r, y_r, n_beams) -> str:
     return f"rangeData_{x_r}_{y_r}_{n_beams}.csv"
 
 
+GENERATOR_VERSION = 1  # bump when the simulated scans change: sets made by another version are stale
+
+
 def write_course_scans(seed: int = 0, out_dir=None, sigma: float = COURSE_SIGMA) -> dict:
     """Generate the three scans of the original course into `out_dir` (default data/scans/).
 
-    Scan i uses seed `seed + i`, so the same seed gives the same bytes.
+    Scan i uses seed `seed + i`, so the same seed gives the same bytes. Arguments are checked
+    first; the folder is written whole or not at all, with its manifest.json (hw2lib.safe_io).
     """
+    validate.seed("write_course_scans", seed)
+    if not (isinstance(sigma, (int, float)) and 0 <= sigma <= 1):
+        raise validate.InputError(f"write_course_scans: sigma must be a range noise in metres in [0, 1], got {sigma!r}")
     out_dir = Path(out_dir) if out_dir is not None else SCANS_DIR
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for i, (x_r, y_r, n_beams) in enumerate(COURSE_SCANS):
-        scan = simulate_scan(x_r, y_r, n_beams, sigma=sigma, seed=seed + i)
-        written.append(str(write_scan_csv(out_dir / course_scan_name(x_r, y_r, n_beams), scan)))
+    names = [course_scan_name(*s) for s in COURSE_SCANS]
+    with safe_io.atomic_dir(out_dir, owned=names) as tmp:
+        for i, ((x_r, y_r, n_beams), name) in enumerate(zip(COURSE_SCANS, names, strict=True)):
+            write_scan_csv(tmp / name, simulate_scan(x_r, y_r, n_beams, sigma=sigma, seed=seed + i))
+        safe_io.write_manifest(tmp, "scans", GENERATOR_VERSION, seed, {"sigma": sigma})
+    written = [str(out_dir / name) for name in names]
     return {"files": len(written), "dir": str(out_dir), "paths": written, "sigma": sigma}
 
 

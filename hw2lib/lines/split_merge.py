@@ -24,6 +24,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from hw2lib import validate
 from hw2lib.angles import wrap_angle
 
 DEFAULT_PARAMS = {
@@ -60,7 +61,7 @@ DEFAULT_PARAMS = {
 HANDOUT_PARAMS = {**DEFAULT_PARAMS, "MAX_GAP_BEAMS": None, "NOISE_K": None}
 
 
-class LineParamsError(ValueError):
+class LineParamsError(validate.InputError):
     """Unknown or out-of-range line extraction parameter."""
 
 
@@ -105,12 +106,12 @@ class PointSums:
         self.x = rho * np.cos(theta)
         self.y = rho * np.sin(theta)
         terms = np.stack([self.x, self.y, self.x**2 - self.y**2, 2 * self.x * self.y], axis=1)
-        self.prefix = np.concatenate([np.zeros((1, 4)), np.cumsum(terms, axis=0)]).tolist()
+        self.prefix = np.concatenate([np.zeros((1, 4)), np.cumsum(terms, axis=0)])
 
     def run(self, i: int, j: int) -> tuple:
         """(n, sum x, sum y, sum (x^2 - y^2), sum 2xy) of the points [i, j)."""
-        a, b = self.prefix[i], self.prefix[j]
-        return j - i, b[0] - a[0], b[1] - a[1], b[2] - a[2], b[3] - a[3]
+        s = (self.prefix[j] - self.prefix[i]).tolist()  # (not .tolist() of the whole table: 2 s at 1e6 points)
+        return j - i, s[0], s[1], s[2], s[3]
 
     def xy(self, i: int, j: int) -> tuple:
         return self.x[i:j], self.y[i:j]
@@ -131,6 +132,8 @@ def FitLine(theta, rho, sums=None):
 
     Returns (alpha, r) with r >= 0 and alpha in (-pi, pi].
     """
+    if sums is None:  # input checks, kept in the student version (ExtractLines' inner calls are checked)
+        theta, rho = validate.arrays("FitLine", min_count=2, theta=theta, rho=rho)
     ### BEGIN SOLUTION [P2 (i) FitLine] fit the polar line of eq. (3) to the points; return alpha in (-pi, pi], r >= 0
     if sums is None:
         theta, rho = np.asarray(theta, dtype=float), np.asarray(rho, dtype=float)
@@ -160,6 +163,9 @@ def FindSplit(theta, rho, alpha, r, params=None, xy=None) -> int:
     ends are too far, the split is at the farthest point anyway and the short piece is dropped later
     by ExtractLines' MIN_POINTS filter.
     """
+    if xy is None:  # input checks, kept in the student version (ExtractLines' inner calls are checked)
+        theta, rho = validate.arrays("FindSplit", theta=theta, rho=rho)
+        validate.array("FindSplit", "(alpha, r)", [alpha, r], shape=(2,))
     ### BEGIN SOLUTION [P2 (i) FindSplit] return the index of the farthest point beyond the threshold (-1 if none)
     params = line_params(params)
     if xy is None:
@@ -218,6 +224,11 @@ def SplitLinesRecursive(theta, rho, startIdx, endIdx, params=None, sums=None):
     Returns alpha (L,), r (L,) and pointIdx (L, 2) with each line's points [start, end), in order
     (arrays or lists: the outermost call hands its caller arrays, see `deep_recursion`).
     """
+    if sums is None:  # input checks, kept in the student version (ExtractLines' inner calls are checked)
+        theta, rho = validate.arrays("SplitLinesRecursive", theta=theta, rho=rho)
+        if not 0 <= startIdx <= endIdx <= len(rho):
+            raise validate.InputError(f"SplitLinesRecursive: need 0 <= startIdx <= endIdx <= {len(rho)}, got "
+                                      f"{startIdx}, {endIdx}")
     ### BEGIN SOLUTION [P2 (i) SplitLinesRecursive] fit the run, find a split, and recurse on both pieces
     params = line_params(params)
     sums = PointSums(theta, rho) if sums is None else sums
@@ -241,6 +252,8 @@ def MergeColinearNeighbors(theta, rho, alpha, r, pointIdx, params=None, sums=Non
 
     Returns alpha (L',), r (L',) and pointIdx (L', 2), L' <= L.
     """
+    if sums is None:  # input checks, kept in the student version (ExtractLines' inner calls are checked)
+        theta, rho = validate.arrays("MergeColinearNeighbors", theta=theta, rho=rho)
     ### BEGIN SOLUTION [P2 (i) MergeColinearNeighbors] merge neighbours while their union fits one line
     params = line_params(params)
     sums = PointSums(theta, rho) if sums is None else sums
@@ -353,24 +366,58 @@ def segment_endpoints(x, y, alpha, r, pointIdx) -> np.ndarray:
     return np.hstack(ends)
 
 
+# Runs longer than this are first cut at their corners (`presplit_long_run`); shorter runs, the course
+# scans' among them (90-360 beams; real 2-D lidars give up to a few thousand), go to
+# SplitLinesRecursive whole, exactly as the handout does.
+LONG_RUN = 5000
+
+
+def presplit_long_run(sums: PointSums, start: int, end: int, params) -> list[tuple[int, int]]:
+    """[start, end) cut into pieces of at most LONG_RUN points, at the point farthest from the chord
+    through a piece's end points when it is farther than LINE_POINT_DIST_THRESHOLD (a corner;
+    Douglas & Peucker 1973), else in the middle (a straight wall: MergeColinearNeighbors joins it
+    again). O(n log n).
+
+    Why: FindSplit splits at the farthest point among those that leave MIN_POINTS_PER_SEGMENT on both
+    sides. A long run that starts with the far end of another wall has its farthest points there, so
+    every split peels MIN_POINTS_PER_SEGMENT points off the end and the merge glues them back: O(n^2)
+    (minutes on 1e6 noise-free beams). Cut at the corners first, no piece is long enough for that."""
+    todo, pieces = [(start, end)], []
+    while todo:
+        i, j = todo.pop()
+        if j - i <= LONG_RUN:
+            pieces.append((i, j))
+            continue
+        x, y = sums.xy(i, j)
+        dx, dy = x[-1] - x[0], y[-1] - y[0]
+        d = np.abs((x - x[0]) * dy - (y - y[0]) * dx) / max(math.hypot(dx, dy), 1e-300)
+        m = params["MIN_POINTS_PER_SEGMENT"]
+        k = int(d[m:-m].argmax()) + m
+        if d[k] <= params["LINE_POINT_DIST_THRESHOLD"]:
+            k = (j - i) // 2
+        todo += [(i + k, j), (i, i + k)]
+    return pieces
+
+
 def ExtractLines(theta, rho, params=None):
     """Split-and-merge line extraction from valid range returns (theta, rho), robot-centred.
 
     0. With NOISE_K set, raise the split threshold to NOISE_K times the scan's own range noise
        (adapted_params; the handout's LINE_POINT_DIST_THRESHOLD is the floor).
     1. Pre-split the scan at breakpoints (find_breakpoints: range jumps > MAX_P2P_DIST, ...).
-    2. SplitLinesRecursive on every run, then MergeColinearNeighbors within the run.
+    2. SplitLinesRecursive on every run (runs longer than LONG_RUN points first cut at their corners,
+       `presplit_long_run`), then MergeColinearNeighbors within the run.
     3. Drop lines shorter than MIN_SEG_LENGTH or with fewer than MIN_POINTS_PER_SEGMENT points.
 
     Returns alpha (L,), r (L,), segend (L, 4) rows x1, y1, x2, y2 and pointIdx (L, 2) rows [start, end).
     """
     params = line_params(params)
-    theta, rho = np.asarray(theta, dtype=float), np.asarray(rho, dtype=float)
-    if theta.shape != rho.shape or theta.ndim != 1:
-        raise ValueError(f"theta and rho must be 1-D and of one length, got {theta.shape} and {rho.shape}")
+    # Input checks: valid returns only, as the handout's ExtractLines.
+    theta, rho = validate.arrays("ExtractLines", finite=False, theta=theta, rho=rho)
+    validate.array("ExtractLines", "theta", theta)
     if not np.all(np.isfinite(rho) & (rho > 0)):
-        raise ValueError("ExtractLines takes valid returns only (finite, > 0); drop the others first "
-                         "(extract_scan_lines does)")
+        raise validate.InputError("ExtractLines takes valid returns only (finite, > 0); drop the others first "
+                                  "(extract_scan_lines does)")
     params = adapted_params(theta, rho, params)
     sums = PointSums(theta, rho)
     bounds = np.concatenate([[0], find_breakpoints(theta, rho, params), [len(rho)]])
@@ -378,7 +425,9 @@ def ExtractLines(theta, rho, params=None):
     for start, end in zip(bounds[:-1], bounds[1:], strict=True):
         if end - start < params["MIN_POINTS_PER_SEGMENT"]:
             continue
-        run = SplitLinesRecursive(theta, rho, int(start), int(end), params, sums)
+        pieces = [SplitLinesRecursive(theta, rho, i, j, params, sums)
+                  for i, j in presplit_long_run(sums, int(start), int(end), params)]
+        run = tuple(np.concatenate([p[k] for p in pieces]) for k in range(3))
         runs.append(MergeColinearNeighbors(theta, rho, *run, params, sums) if len(run[0]) > 1 else run)
     alpha = np.concatenate([np.zeros(0)] + [a for a, _, _ in runs])
     r = np.concatenate([np.zeros(0)] + [d for _, d, _ in runs])

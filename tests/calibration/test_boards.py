@@ -16,7 +16,7 @@ def test_committed_set_regenerates_byte_for_byte(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == committed
     different = [name for name in committed if not filecmp.cmp(tmp_path / name, CHESSBOARDS_DIR / name, shallow=False)]
     assert not different, f"regenerating with seed 0 changed {different}"
-    assert result["files"] == len(committed) - 1 and result["dir"] == str(tmp_path)
+    assert result["files"] == len(committed) - 2 and result["dir"] == str(tmp_path)
 
 
 def test_committed_set_is_as_specified(truth):
