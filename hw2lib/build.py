@@ -15,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+from hw2lib import safe_io
 from hw2lib.paths import REPO_ROOT
 
 NOTEBOOK_DIR = REPO_ROOT / "notebooks"
@@ -55,11 +56,11 @@ def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800, mathjax_url
         else:
             error = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
     seconds = time.perf_counter() - start
-    nbformat.write(nb, out_dir / path.name)
+    safe_io.write_text(out_dir / path.name, nbformat.writes(nb).rstrip("\n") + "\n")  # as nbformat.write
     exporter = HTMLExporter(embed_images=True)
     exporter.mathjax_url = mathjax_url or bundle_mathjax(out_dir)
     html, _ = exporter.from_notebook_node(nb)
-    (out_dir / path.with_suffix(".html").name).write_text(html)
+    safe_io.write_text(out_dir / path.with_suffix(".html").name, html)
     return {"notebook": path.name, "seconds": round(seconds, 1), "ok": error is None, "error": error}
 
 
@@ -101,7 +102,7 @@ def main(argv=None) -> int:
         runs.append(execute_notebook(nb, out_dir, mathjax_url=mathjax_url))
 
     figures = {p.stem: json.loads(p.read_text()) for p in sorted(summary_dir.glob("*.json"))}
-    (out_dir / "summary.json").write_text(json.dumps({"notebooks": runs, "figures": figures}, indent=2))
+    safe_io.write_text(out_dir / "summary.json", json.dumps({"notebooks": runs, "figures": figures}, indent=2))
     print()
     print(summary_table(runs, figures))
     print(f"\nexecuted notebooks and HTML pages in {out_dir}; figures in {out_dir / 'summary.json'}")

@@ -8,6 +8,8 @@ import json
 import os
 from pathlib import Path
 
+from hw2lib import safe_io
+
 
 class FigureTable:
     """A two-column table that renders as HTML in Jupyter and as text elsewhere."""
@@ -39,5 +41,5 @@ def key_figures(problem: str, figures: dict) -> FigureTable:
     if out_dir:
         path = Path(out_dir) / f"{problem}.json"
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(figures, indent=2, default=float))
+        safe_io.write_text(path, json.dumps(figures, indent=2, default=float))
     return FigureTable(problem, figures)
