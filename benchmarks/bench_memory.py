@@ -26,6 +26,7 @@ from hw2lib.cli import main
 status = main(sys.argv[1:])
 self_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 print(json.dumps({"status": status, "peak_rss_mb": self_kb / 1024}), file=sys.stderr)
+sys.exit(status)
 """
 
 

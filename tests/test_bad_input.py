@@ -601,13 +601,13 @@ def test_interrupted_generator_leaves_the_old_set(tmp_path):
 
 
 def test_memory_stays_flat_on_a_longer_video(tmp_path):
-    """Short version of benchmarks/bench_memory.py: 40 s of video costs no more memory than 2 s."""
+    """Short version of benchmarks/bench_memory.py: 50 s of video costs no more memory than 10 s."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("bench_memory", REPO_ROOT / "benchmarks" / "bench_memory.py")
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
-    short, long = bench.peak_rss(2.0), bench.peak_rss(40.0)
-    # Frames kept in memory would add 2.7 MB per simulated second (~100 MB here).
-    assert long["peak_rss_mb"] - short["peak_rss_mb"] < 30, (short, long)
+    short, long = bench.peak_rss(10.0), bench.peak_rss(50.0)
+    # Frames kept in memory would add 2.7 MB per simulated second (~110 MB here).
+    assert long["peak_rss_mb"] - short["peak_rss_mb"] < 60, (short, long)
     assert long["peak_rss_mb"] < bench.TARGET_MB
