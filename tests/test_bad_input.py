@@ -38,7 +38,8 @@ from hw2lib.cli import main
 from hw2lib.paths import CHESSBOARDS_DIR, DATA_DIR, GENERATED_DIR, REPO_ROOT, SCANS_DIR
 from hw2lib.validate import InputError
 
-P012 = "invalid returns removed before the breakpoint logic (item 4): implemented on branch p012"
+P012 = ("invalid returns removed before the breakpoint logic (issue 13 item 4) is implemented on branch p012; "
+        "delete xfail=P012 from these rows when it is merged")
 ROOT_CAN_WRITE = "running as root, who can write into a read-only folder"
 
 
@@ -392,7 +393,7 @@ ROWS = [
     call(_nan_scan_matches_clean, ("{tmp}",), ok=bool, xfail=P012),
     call(_random_nan_scan_matches_clean, ("{tmp}",), ok=bool, xfail=P012),
     call(_doorway_gap_ends_segment, ("{tmp}",), ok=bool),
-    call(_scattered_invalid_keep_the_wall, ("{tmp}",), ok=bool, xfail=P012),
+    call(_scattered_invalid_keep_the_wall, ("{tmp}",), ok=bool),
 
     # --- the handout's functions: shape, count and finiteness checked with errors a student reads
     call(cal.estimateHomography, ([0, 1, 2], [0, 1, 2], [0, 1, 0], [0, 0, 1]), InputError, "at least 4"),
@@ -497,7 +498,7 @@ def data_before():
     return _snapshot(DATA_DIR)
 
 
-@pytest.mark.parametrize("row", [pytest.param(r, id=r.id, marks=[pytest.mark.xfail(reason=r.xfail, strict=False)]
+@pytest.mark.parametrize("row", [pytest.param(r, id=r.id, marks=[pytest.mark.xfail(reason=r.xfail, strict=True)]
                                               if r.xfail else []) for r in ROWS])
 def test_row(row, tmp_path, capsys, data_before):
     tmp = tmp_path / "work"
@@ -611,3 +612,15 @@ def test_memory_stays_flat_on_a_longer_video(tmp_path):
     # Frames kept in memory would add 2.7 MB per simulated second (~110 MB here).
     assert long["peak_rss_mb"] - short["peak_rss_mb"] < 60, (short, long)
     assert long["peak_rss_mb"] < bench.TARGET_MB
+
+
+def test_a_real_bug_keeps_its_traceback(monkeypatch):
+    """The top-level handler turns expected errors into one line, never a bug: those still raise."""
+    from hw2lib.cli import lines as lines_cli
+
+    def broken(args):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(lines_cli, "run", broken)
+    with pytest.raises(ZeroDivisionError):
+        main(["lines"])
