@@ -4,7 +4,7 @@
     python benchmarks/bench_memory.py --seconds 60 --bag --json
 
 The goal lies outside the world, so the robot never parks and the run lasts all of --seconds. Each
-run is its own process; its peak RSS (ru_maxrss; the ffmpeg encoder is a separate process with
+run is its own process; its peak RSS (VmHWM; the ffmpeg encoder is a separate process with
 bounded buffers) is printed beside the run length. Before frames were streamed, the camera alone cost ~2.7 MB per
 simulated second (600 s: ~1.6 GB).
 """
@@ -20,12 +20,19 @@ from pathlib import Path
 TARGET_MB = 600.0
 ROOT = Path(__file__).resolve().parent.parent
 
+# The child reads its peak from /proc/self/status (VmHWM: this process image's high-water mark).
+# ru_maxrss would not do: Linux keeps it across execve, so a child of a big process (pytest) reports
+# its parent's size.
 _CHILD = """
 import json, resource, sys
 from hw2lib.cli import main
 status = main(sys.argv[1:])
-self_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({"status": status, "peak_rss_mb": self_kb / 1024}), file=sys.stderr)
+try:
+    with open("/proc/self/status") as f:
+        kb = next(int(line.split()[1]) for line in f if line.startswith("VmHWM:"))
+except (OSError, StopIteration):
+    kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({"status": status, "peak_rss_mb": kb / 1024}), file=sys.stderr)
 sys.exit(status)
 """
 
