@@ -262,6 +262,21 @@ def _nan_corner_views():
     return corners
 
 
+def _big_board_found_as_small() -> bool:
+    """A board image upscaled 4x (2560 x 1920: searched downscaled, refined at full resolution) gives
+    the generator's true corners to 0.4 px RMS of the original's pixels (0.17 px in the original; the
+    upscaling's interpolation costs the rest: a full-resolution search does no better)."""
+    import cv2
+
+    from hw2lib.calibration import corners as cn
+    from hw2lib.calibration.boards import load_ground_truth
+
+    truth = load_ground_truth(CHESSBOARDS_DIR)["views"][0]["corners_px"]
+    big = cv2.resize(cn.read_grey(CHESSBOARDS_DIR / "board_01.png"), (2560, 1920), interpolation=cv2.INTER_CUBIC)
+    large, _ = cn.find_corners(big)
+    return large is not None and np.sqrt(np.mean(np.sum(((large + 0.5) / 4 - 0.5 - truth) ** 2, axis=1))) < 0.4
+
+
 def _lines_match(path_a, path_b, tol_alpha=0.05, tol_r=0.05) -> bool:
     """Every line of scan a has a line of scan b within (tol_alpha rad, tol_r m), and as many lines."""
     from hw2lib.lines.scans import read_scan_csv
@@ -374,6 +389,7 @@ ROWS = [
     cli("calibrate --images {boards5} --yaml {tmp}/cam.yaml --json", 0, creates="cam.yaml", json=True),
     cli("calibrate --images {boards5} --k 0.15,0.01", 0, stdout="held fixed"),
     cli("calibrate --images {big_blank}", 2, ["no", "board"], max_seconds=40),
+    call(_big_board_found_as_small, ok=bool, max_seconds=20),
 
     # --- hw2 lines: output paths before the work, names printed as written, pipes
     cli("lines --plot {tmp}/no/lines.png", 2, ["--plot", "does not exist"]),

@@ -126,13 +126,13 @@ def grid_misfit(corners: np.ndarray, n_cols: int, n_rows: int) -> float:
 MAX_GRID_MISFIT = 0.25  # `grid_misfit` above this: a misassembled grid
 
 
-def _refine(image: np.ndarray, corners: np.ndarray, n_cols: int, n_rows: int) -> np.ndarray:
-    """cornerSubPix with a window scaled to the corner spacing (a third of it, 3-11 px half-width)."""
+def _refine(image: np.ndarray, corners: np.ndarray, n_cols: int, n_rows: int, max_half: int = 11) -> np.ndarray:
+    """cornerSubPix with a window scaled to the corner spacing (a third of it, 3-`max_half` px half-width)."""
     corners = np.asarray(corners, np.float32).reshape(-1, 2)
     grid = corners.reshape(n_rows, n_cols, 2)
     spacing = min(np.linalg.norm(np.diff(grid, axis=0), axis=2).min(),
                   np.linalg.norm(np.diff(grid, axis=1), axis=2).min())
-    half = int(np.clip(round(0.33 * spacing), 3, 11))
+    half = int(np.clip(round(0.33 * spacing), 3, max_half))
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-3)
     corners = cv2.cornerSubPix(image, corners.reshape(-1, 1, 2), (half, half), (-1, -1), criteria)
     return corners.reshape(-1, 2).astype(float)
@@ -146,7 +146,7 @@ _FLAGS = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
 
 
 def _search(image: np.ndarray, n_cols: int, n_rows: int):
-    """OpenCV's board search: (corners in full-resolution pixels, "classic" | "sb") or (None, None).
+    """OpenCV's board search (classic, then the SB detector): corners in full-resolution pixels, or None.
 
     Images larger than SEARCH_MAX_SIDE are searched downscaled, with OpenCV's quick check first."""
     h, w = image.shape[:2]
@@ -157,13 +157,9 @@ def _search(image: np.ndarray, n_cols: int, n_rows: int):
         flags |= cv2.CALIB_CB_FAST_CHECK
     scale = np.array([w / small.shape[1], h / small.shape[0]])
     found, corners = cv2.findChessboardCorners(small, (n_cols, n_rows), flags=flags)
-    how = "classic"
     if not found:
         found, corners = cv2.findChessboardCornersSB(small, (n_cols, n_rows), flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
-        how = "sb"
-    if not found:
-        return None, None
-    return (np.asarray(corners, float).reshape(-1, 2) + 0.5) * scale - 0.5, how
+    return (np.asarray(corners, float).reshape(-1, 2) + 0.5) * scale - 0.5 if found else None
 
 
 def find_corners(image: np.ndarray, n_cols: int = N_COLS, n_rows: int = N_ROWS):
@@ -175,10 +171,11 @@ def find_corners(image: np.ndarray, n_cols: int = N_COLS, n_rows: int = N_ROWS):
     Images larger than SEARCH_MAX_SIDE are searched downscaled and refined at full resolution.
     """
     if max(image.shape[:2]) > SEARCH_MAX_SIDE:
-        corners, _ = _search(image, n_cols, n_rows)
+        corners = _search(image, n_cols, n_rows)
         if corners is None:
             return None, "chessboard not found"
-        corners = _refine(image, corners, n_cols, n_rows)
+        # the window cap grows with the image (blur and squares are larger in pixels there)
+        corners = _refine(image, corners, n_cols, n_rows, max_half=round(11 * max(image.shape[:2]) / 640))
         if grid_misfit(corners, n_cols, n_rows) > MAX_GRID_MISFIT:
             return None, "chessboard found but its corners do not form a plane's grid (misdetection)"
         return order_corners(corners, n_cols, n_rows, image)
