@@ -341,8 +341,8 @@ ROWS = [
     cli("data scans --seed -1", 2, ["--seed", ">= 0"]),
     cli("data --seed -1", 2, ["--seed"]),
     cli("data scans --seed x", 2, ["--seed"]),
-    cli("data scans --out {tmp}/nowhere", 2, ["--out", "no such folder"]),
-    cli("data scans --out {tmp} --seed 4", 0, creates=["scans/manifest.json", "scans/rangeData_4_9_360.csv"]),
+    cli("data scans --data-dir {tmp}/nowhere", 2, ["--data-dir", "no such folder"]),
+    cli("data scans --data-dir {tmp} --seed 4", 0, creates=["scans/manifest.json", "scans/rangeData_4_9_360.csv"]),
     cli("calibrate --images {mixed}", 2, ["mixed or stale", "board_03.png", "hw2 data chessboards"]),
     cli("calibrate --images {stale}", 2, ["mixed or stale", "version"]),
     cli("calibrate --images {generated} --json", 0, json=True),
@@ -435,6 +435,11 @@ ROWS = [
     call(lines.ExtractLines, (np.linspace(0, 0.5, 50), np.full(50, 2.0)), ok=lambda out: len(out[0]) >= 1),
 
     # --- Problems 3-5 add their rows here.
+    # P3 pedestrians: arguments refused before anything is rendered
+    cli("data pedestrians --seed -1", 2, ["--seed", ">= 0"]),
+    cli("data pedestrians --from-inria {tmp}", 2, ["--from-inria", "--out"]),
+    cli("data pedestrians --data-dir {tmp}", 2, ["--data-dir", "--out"]),
+    cli("data scans --out {tmp}/x.npz", 2, ["--out", "pedestrians"]),
 ]
 
 
@@ -608,7 +613,7 @@ def test_interrupted_generator_leaves_the_old_set(tmp_path):
     out = tmp_path / "chessboards"
     shutil.copytree(CHESSBOARDS_DIR, out)
     before = _snapshot(out)
-    proc = _hw2("data", "chessboards", "--seed", "5", "--out", str(tmp_path))
+    proc = _hw2("data", "chessboards", "--seed", "5", "--data-dir", str(tmp_path))
     time.sleep(2.5)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
