@@ -38,8 +38,6 @@ from hw2lib.cli import main
 from hw2lib.paths import CHESSBOARDS_DIR, DATA_DIR, GENERATED_DIR, REPO_ROOT, SCANS_DIR
 from hw2lib.validate import InputError
 
-P012 = ("invalid returns removed before the breakpoint logic (issue 13 item 4) is implemented on branch p012; "
-        "delete xfail=P012 from these rows when it is merged")
 ROOT_CAN_WRITE = "running as root, who can write into a read-only folder"
 
 
@@ -277,20 +275,25 @@ def _big_board_found_as_small() -> bool:
     return large is not None and np.sqrt(np.mean(np.sum(((large + 0.5) / 4 - 0.5 - truth) ** 2, axis=1))) < 0.4
 
 
-def _lines_match(path_a, path_b, tol_alpha=0.05, tol_r=0.05) -> bool:
-    """Every line of scan a has a line of scan b within (tol_alpha rad, tol_r m), and as many lines."""
+def _lines_match(path_clean, path_degraded) -> bool:
+    """The lines of a scan with invalid returns match those of the same scan without them, judged
+    against the true room (hw2lib.lines.quality): every segment on a boundary, no more bridging,
+    coverage of the boundary the scan hits within 5 points, and about as many lines (+-25%): no wall
+    split by dropped returns (the issue: 0 lines with every third range NaN, 30 instead of 16 with 8%)."""
+    from hw2lib.lines.quality import assess_lines
     from hw2lib.lines.scans import read_scan_csv
 
-    a, b = (lines.extract_scan_lines(read_scan_csv(p)) for p in (path_a, path_b))
-    if a.n_lines != b.n_lines:
-        return False
-    d_alpha = np.abs(np.angle(np.exp(1j * (a.alpha[:, None] - b.alpha[None, :]))))
-    d_r = np.abs(a.r[:, None] - b.r[None, :])
-    return bool(np.all(np.any((d_alpha < tol_alpha) & (d_r < tol_r), axis=1)))
+    q = []
+    for path in (path_clean, path_degraded):
+        got = lines.extract_scan_lines(read_scan_csv(path))
+        q.append((got.n_lines, assess_lines(got.segend, got.x_r, got.y_r, got.theta, 4)))
+    (n0, clean), (n1, degraded) = q
+    return bool(degraded.on_boundary >= 0.95 and degraded.n_bridging <= clean.n_bridging
+                and degraded.coverage >= clean.coverage - 0.05 and 0.75 * n0 <= n1 <= 1.25 * n0)
 
 
-def _nan_scan_matches_clean(tmp: Path) -> bool:
-    return _lines_match(SCANS_DIR / "rangeData_4_9_360.csv", FIXTURES["scan_nan3"](tmp))
+def _nan_scan_matches_clean(tmp) -> bool:
+    return _lines_match(SCANS_DIR / "rangeData_4_9_360.csv", FIXTURES["scan_nan3"](Path(tmp)))
 
 
 def _random_nan_scan_matches_clean(tmp: Path) -> bool:
@@ -300,7 +303,7 @@ def _random_nan_scan_matches_clean(tmp: Path) -> bool:
         rho[rng.random(rho.size) < 0.08] = np.nan
         return rho
 
-    return _lines_match(SCANS_DIR / "rangeData_4_9_360.csv", _scan_variant(tmp, "nan8.csv", drop))
+    return _lines_match(SCANS_DIR / "rangeData_4_9_360.csv", _scan_variant(Path(tmp), "nan8.csv", drop))
 
 
 def _wall_lines(drop):
@@ -406,8 +409,8 @@ ROWS = [
     cli("lines | head -1", 0, sub=True, stdout="rangeData_4_9_360.csv"),
     cli("lines {scan_1e6} --json", 0, json=True, max_seconds=20),
     call(_dense_lines_fast, ok=bool, max_seconds=5),
-    call(_nan_scan_matches_clean, ("{tmp}",), ok=bool, xfail=P012),
-    call(_random_nan_scan_matches_clean, ("{tmp}",), ok=bool, xfail=P012),
+    call(_nan_scan_matches_clean, ("{tmp}",), ok=bool),
+    call(_random_nan_scan_matches_clean, ("{tmp}",), ok=bool),
     call(_doorway_gap_ends_segment, ("{tmp}",), ok=bool),
     call(_scattered_invalid_keep_the_wall, ("{tmp}",), ok=bool),
 

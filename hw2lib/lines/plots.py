@@ -109,6 +109,8 @@ def plot_real_scan_lines(extracted, params, qualities=None, out=None, titles=Non
                              None if titles is None else titles[i])
     fig.tight_layout()
     if out is not None:
-        fig.savefig(out, dpi=110, bbox_inches="tight")
+        from hw2lib.safe_io import save_figure
+
+        save_figure(fig, out, dpi=110, bbox_inches="tight")  # atomic, in the format of out's suffix
         plt.close(fig)
     return fig
