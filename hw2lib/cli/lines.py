@@ -10,6 +10,9 @@ import math
 from pathlib import Path
 
 WARM_UP_MAX_BEAMS = 20_000
+# The quality figures ray-cast every beam through the room (17 s at 1e6 beams): above this many beams a
+# scan's lines are extracted (n log n) but not judged.
+QUALITY_MAX_BEAMS = 50_000
 HELP = "extract line segments from range scans by split-and-merge (Problem 2)"
 
 
@@ -111,7 +114,9 @@ def run(args) -> dict:
     results, extracted, qualities = [], [], []
     for scan in scans:
         lines = extract_scan_lines(scan, params)
-        if real:
+        if len(scan) > QUALITY_MAX_BEAMS:
+            q = None
+        elif real:
             q = scan_returns_quality(lines)
         else:
             q = assess_lines(lines.segend, lines.x_r, lines.y_r, lines.theta, params["MIN_POINTS_PER_SEGMENT"])
@@ -119,14 +124,14 @@ def run(args) -> dict:
         qualities.append(q)
         results.append({
             "file": scan.source, "n_points": len(scan), "n_invalid": lines.n_invalid, "n_lines": lines.n_lines,
-            "quality": q.as_dict(),
+            "quality": None if q is None else q.as_dict(),
             "segments": [[round(float(v), 5) for v in seg] for seg in lines.segend],
             "alpha": [round(float(a), 6) for a in lines.alpha], "r": [round(float(r), 5) for r in lines.r],
             "seconds": round(lines.seconds, 6)})
     result = {"scans": results, "real": real}
     if real:
         result["summary"] = {k: round(v, 4) if isinstance(v, float) else v
-                             for k, v in summarise_returns_quality(qualities).items()}
+                             for k, v in summarise_returns_quality([q for q in qualities if q]).items()}
     if args.plot:
         from hw2lib.lines.plots import plot_real_scan_lines, plot_scan_lines
 
@@ -140,7 +145,9 @@ def describe(result) -> str:
     lines = []
     for scan in result["scans"]:
         q = scan["quality"]
-        if result["real"]:
+        if q is None:
+            judged = f"quality not assessed (more than {QUALITY_MAX_BEAMS} beams)"
+        elif result["real"]:
             judged = (f"{q['returns_on_segments']:.0%} of returns on a segment, {q['n_unsupported']} unsupported "
                       "segments")
         else:
