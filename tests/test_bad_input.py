@@ -497,7 +497,10 @@ def _run_cli(row: Row, tmp: Path, capsys):
             out, err = proc.communicate(timeout=120)
             status = proc.returncode
     else:
-        status = main(shlex.split(command))
+        try:
+            status = main(shlex.split(command))
+        except SystemExit as done:  # argparse: --help or a bad flag
+            status = done.code
         captured = capsys.readouterr()
         out, err = captured.out, captured.err
     return status, out, err, time.perf_counter() - start

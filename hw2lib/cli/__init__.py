@@ -129,10 +129,7 @@ def _error_line(err: BaseException) -> str:
 def main(argv=None) -> int:
     """Run one command. Expected errors (EXPECTED_ERRORS) are one line on stderr and exit status 2;
     Ctrl-C and SIGTERM are one line and 128 + signal; a closed stdout (`| head`) exits quietly."""
-    try:
-        args = build_parser().parse_args(argv)
-    except SystemExit as done:  # --help, or a bad flag (argparse printed its usage and error)
-        return done.code if isinstance(done.code, int) else 2
+    args = build_parser().parse_args(argv)  # --help and bad flags: argparse exits (status 0 / 2)
     module = args._module
     try:
         with interrupts_raise():
