@@ -53,15 +53,11 @@ def parse_pose(text: str, option: str = "--goal") -> tuple[float, float, float]:
 EXPECTED_ERRORS = (InputError, FileExistsError, PermissionError)
 
 
-def seed_arg(text: str) -> int:
-    """argparse type of --seed: an integer >= 0 (argparse names the option in its error)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
+def check_seed(seed: int, option: str = "--seed") -> int:
+    """A seed from the command line: an integer >= 0, else a CommandError naming the option."""
+    if seed < 0:
+        raise CommandError(f"{option} {seed}: expected an integer >= 0")
+    return seed
 
 
 def finite_json(value):

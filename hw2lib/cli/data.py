@@ -4,7 +4,7 @@ import importlib
 import time
 from pathlib import Path
 
-from hw2lib.cli import CommandError, seed_arg
+from hw2lib.cli import CommandError, check_seed
 
 HELP = "generate the workbook's datasets (committed scans and chessboards, rendered caches)"
 
@@ -23,7 +23,7 @@ TARGETS = {
 def add_arguments(parser):
     parser.add_argument("target", nargs="?", default="all", choices=["all", *TARGETS],
                         help="which dataset to build")
-    parser.add_argument("--seed", type=seed_arg, default=0, help="random seed, an integer >= 0 (same seed, same bytes)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed, an integer >= 0 (same seed, same bytes)")
     parser.add_argument("--data-dir", type=Path, default=None, metavar="DIR",
                         help="scans, chessboards: write into DIR/<target> instead of the workbook's data/ folders")
     parser.add_argument("--from-inria", metavar="DIR", help="pedestrians: convert an INRIA-style folder (pos/, neg/)")
@@ -60,6 +60,7 @@ def _options(target, args) -> dict:
 
 
 def run(args) -> dict:
+    check_seed(args.seed)  # before anything is touched
     targets = list(TARGETS) if args.target == "all" else [args.target]
     if args.data_dir is not None and not args.data_dir.is_dir():
         raise CommandError(f"--data-dir {args.data_dir}: no such folder; create it first")

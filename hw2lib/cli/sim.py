@@ -7,7 +7,7 @@ import os
 import sys
 
 from hw2lib import safe_io
-from hw2lib.cli import CommandError, parse_pose
+from hw2lib.cli import CommandError, check_seed, parse_pose
 
 HELP = "run the TurtleBot in the MuJoCo signs world to --goal: detector, supervisor FSM, pose controller"
 
@@ -55,6 +55,7 @@ def add_arguments(parser):
 def run(args) -> dict:
     from pathlib import Path
 
+    check_seed(args.seed)
     goal, start = parse_pose(args.goal, "--goal"), parse_pose(args.start, "--start")
     if not (math.isfinite(args.seconds) and args.seconds > 0):
         raise CommandError(f"--seconds {args.seconds}: expected a positive, finite number of seconds")

@@ -63,14 +63,14 @@ class Mission:
 def build_mission(goal, world=None, start=None, detector="color", detector_rate=None, drop_rate: float = 0.0,
                   seed: int = 0, camera_hz=10.0, lidar_hz=5.0, camera_size=None, camera_noise: float = 0.0,
                   renderer=None, keep_frames: bool = False, bag=None, bag_storage: str = "sqlite3",
-                  sim_param: bool = True, detector_options: dict | None = None) -> Mission:
+                  sim_param: bool = True, detector_options: dict | None = None, video=None) -> Mission:
     """The Problem 5 graph: drivers, detector, pose controller, supervisor; the goal sent on /nav_pose."""
     from hw2lib.sim.worlds import signs_world
 
     world = world or signs_world()
     robot = Robot(world, seed=seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=renderer,
                   params={"sim": sim_param}, keep_frames=keep_frames, bag=bag, start=start,
-                  bag_storage=bag_storage, camera_size=camera_size, camera_noise=camera_noise)
+                  bag_storage=bag_storage, camera_size=camera_size, camera_noise=camera_noise, video=video)
     det = robot.add(Detector(detector, rate=detector_rate, drop_rate=drop_rate, seed=seed + 3,
                              **(detector_options or {})))
     controller = robot.add(SupervisedPoseController())
@@ -129,19 +129,15 @@ def run_mission(goal=None, seconds: float = 40.0, video=None, close: bool = True
     from hw2lib.sim.worlds import SIGNS_GOAL
 
     if video is not None:
-        check_video_path(video)
-        options["keep_frames"] = True
-    mission = build_mission(SIGNS_GOAL if goal is None else goal, **options)
+        check_video_path(video)  # before the run; the frames stream into the MP4 as they come (Robot(video=))
+    mission = build_mission(SIGNS_GOAL if goal is None else goal, video=video, **options)
     try:
         sim_seconds = mission.robot.run(seconds, until=mission.done)
         mission.summary = summarise(mission, sim_seconds)
         if video is not None:
-            from hw2lib.sim.video import write_mp4
-
-            write_mp4(video, mission.robot.recorder.frames, fps=options.get("camera_hz") or 10.0)
             mission.summary["video"] = str(video)
     finally:
-        if close:
+        if close or video is not None:  # closing finishes the MP4 (and the bag)
             mission.robot.close()
     if options.get("bag") is not None:
         mission.summary["bag"] = str(options["bag"])
