@@ -137,8 +137,11 @@ def run_mission(goal=None, seconds: float = 40.0, video=None, close: bool = True
         if video is not None:
             mission.summary["video"] = str(video)
     finally:
-        if close or video is not None:  # closing finishes the MP4 (and the bag)
-            mission.robot.close()
+        if close:
+            mission.robot.close()  # finishes the MP4 and the bag
+        elif mission.robot.video is not None:  # the simulator stays open; the MP4 is finished
+            mission.robot.video.close()
+            mission.robot.video = None
     if options.get("bag") is not None:
         mission.summary["bag"] = str(options["bag"])
     return mission.summary, mission
