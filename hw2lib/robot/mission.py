@@ -125,12 +125,15 @@ def run_mission(goal=None, seconds: float = 40.0, video=None, close: bool = True
     camera_hz, lidar_hz, camera_size, camera_noise, renderer, keep_frames, bag, ...). `video` writes
     the camera stream as an MP4. With `close=False` the simulator stays open (for more runs or plots).
     """
+    from hw2lib.robot.run import warn_outside
     from hw2lib.sim.video import check_video_path
     from hw2lib.sim.worlds import SIGNS_GOAL
 
     if video is not None:
         check_video_path(video)  # before the run; the frames stream into the MP4 as they come (Robot(video=))
-    mission = build_mission(SIGNS_GOAL if goal is None else goal, video=video, **options)
+    goal = SIGNS_GOAL if goal is None else goal
+    mission = build_mission(goal, video=video, **options)
+    warn_outside(mission.robot.world, goal, options.get("start"))
     try:
         sim_seconds = mission.robot.run(seconds, until=mission.done)
         mission.summary = summarise(mission, sim_seconds)
