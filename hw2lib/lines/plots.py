@@ -49,22 +49,28 @@ def draw_scan_lines(ax, lines, params, quality=None, title=None):
     ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
 
 
-def plot_scan_lines(extracted, params, qualities=None, out=None, titles=None):
-    """Side-by-side panels, one per scan (the handout's Problem 2 figures); `params` one dict or one
-    per panel. Saves to `out` if given."""
+def _panel_figure(draw, extracted, params, qualities, out, titles, panel_size):
+    """One panel per scan drawn by `draw(ax, lines, params, quality, title)`; `params` one dict or one
+    per panel. Saves to `out` (atomically, in the format of its suffix) if given."""
     n = len(extracted)
-    fig, axes = plt.subplots(1, n, figsize=(5.4 * n, 6.0), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(panel_size[0] * n, panel_size[1]), squeeze=False)
     per_panel = params if isinstance(params, (list, tuple)) else [params] * n
     for i, (ax, lines) in enumerate(zip(axes[0], extracted, strict=True)):
-        draw_scan_lines(ax, lines, per_panel[i], None if qualities is None else qualities[i],
-                        None if titles is None else titles[i])
+        draw(ax, lines, per_panel[i], None if qualities is None else qualities[i],
+             None if titles is None else titles[i])
     fig.tight_layout()
     if out is not None:
         from hw2lib.safe_io import save_figure
 
-        save_figure(fig, out, dpi=110, bbox_inches="tight")  # atomic, in the format of out's suffix
+        save_figure(fig, out, dpi=110, bbox_inches="tight")
         plt.close(fig)
     return fig
+
+
+def plot_scan_lines(extracted, params, qualities=None, out=None, titles=None):
+    """Side-by-side panels, one per scan (the handout's Problem 2 figures); `params` one dict or one
+    per panel. Saves to `out` if given."""
+    return _panel_figure(draw_scan_lines, extracted, params, qualities, out, titles, (5.4, 6.0))
 
 
 def draw_real_scan_lines(ax, lines, params, quality=None, title=None):
@@ -101,16 +107,4 @@ def draw_real_scan_lines(ax, lines, params, quality=None, title=None):
 def plot_real_scan_lines(extracted, params, qualities=None, out=None, titles=None):
     """Side-by-side panels of real scans (`draw_real_scan_lines`); `params` one dict or one per panel.
     Saves to `out` if given."""
-    n = len(extracted)
-    fig, axes = plt.subplots(1, n, figsize=(5.6 * n, 5.8), squeeze=False)
-    per_panel = params if isinstance(params, (list, tuple)) else [params] * n
-    for i, (ax, lines) in enumerate(zip(axes[0], extracted, strict=True)):
-        draw_real_scan_lines(ax, lines, per_panel[i], None if qualities is None else qualities[i],
-                             None if titles is None else titles[i])
-    fig.tight_layout()
-    if out is not None:
-        from hw2lib.safe_io import save_figure
-
-        save_figure(fig, out, dpi=110, bbox_inches="tight")  # atomic, in the format of out's suffix
-        plt.close(fig)
-    return fig
+    return _panel_figure(draw_real_scan_lines, extracted, params, qualities, out, titles, (5.6, 5.8))
