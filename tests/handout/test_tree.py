@@ -197,7 +197,8 @@ def perturb(value):
     if isinstance(value, float | np.floating):
         return value + 0.37 * (1 + abs(value))
     if isinstance(value, np.ndarray) and value.dtype.kind in "fiu":
-        return value + (0.37 * (1 + np.abs(value)) if value.dtype.kind == "f" else 1)
+        value = value + (0.37 * (1 + np.abs(value)) if value.dtype.kind == "f" else 1)
+        return value[::-1].copy() if value.ndim and len(value) > 1 else value  # and rows out of order
     if isinstance(value, tuple | list):
         return type(value)(perturb(v) for v in value)
     if isinstance(value, dict):
@@ -205,7 +206,8 @@ def perturb(value):
     if isinstance(value, str):
         return value + "\\nwrong: 1\\n"
     if type(value).__module__.startswith("torch") and getattr(value, "is_floating_point", lambda: False)():
-        return value + 0.37 * (1 + value.abs())  # a torch tensor (Problem 3's SVM)
+        value = value + 0.37 * (1 + value.abs())  # a torch tensor (Problem 3's SVM)
+        return value.flip(0) if value.dim() and len(value) > 1 else value
     return value
 '''
 
@@ -252,6 +254,9 @@ def _references() -> dict[str, set[str]]:
                 used = {n.id for n in ast.walk(node) if isinstance(n, ast.Name)}
                 used |= {n.attr for n in ast.walk(node) if isinstance(n, ast.Attribute)}
                 refs.setdefault(node.name, set()).update(used)
+            elif isinstance(node, ast.ClassDef):  # a class used (or called: nn.Module runs forward) reaches its methods
+                methods = {n.name for n in node.body if isinstance(n, ast.FunctionDef)}
+                refs.setdefault(node.name, set()).update(methods)
     return refs
 
 
