@@ -87,14 +87,16 @@ def cell_histograms(images, pixels_in_cell: int = PIXELS_IN_CELL, n_angle_bins: 
     lo = position.long()  # floor, as position > 0
     hi_weight = position.frac_().mul_(magnitude) if interpolate else torch.zeros_like(magnitude)
     lo_weight = magnitude.sub_(hi_weight)
-    # 4. sum the votes over each cell's p x p pixels: scatter into the bins along each cell row of p
-    #    pixels, then add the p rows and fold bins B.. onto 0..
-    cell_rows = (n, H // p, p, W // p, p)
-    hist = torch.zeros(n, H // p, p, W // p, 2 * n_angle_bins)
-    hist.scatter_add_(4, lo.view(cell_rows), lo_weight.view(cell_rows))
+    # 4. sum the votes over each cell's p x p pixels: along each band of p pixel rows (one cell row),
+    #    the pixel in column c votes into the slot (c // p) 2B + bin of that band's histograms, so one
+    #    long scatter per vote fills all the band's cells; then fold bins B.. onto 0..
+    band = (n, H // p, p * W)
+    lo.add_(torch.arange(W).div_(p, rounding_mode="floor").mul_(2 * n_angle_bins))  # + the cell's slot
+    hist = torch.zeros(n, H // p, W // p * 2 * n_angle_bins)
+    hist.scatter_add_(2, lo.view(band), lo_weight.view(band))
     if interpolate:
-        hist.scatter_add_(4, lo.add_(1).view(cell_rows), hi_weight.view(cell_rows))
-    hist = hist.sum(2)
+        hist.scatter_add_(2, lo.add_(1).view(band), hi_weight.view(band))
+    hist = hist.view(n, H // p, W // p, 2 * n_angle_bins)
     return hist[..., :n_angle_bins] + hist[..., n_angle_bins:]
     ### END SOLUTION
 
