@@ -17,13 +17,14 @@ rendered set's train / eval / test proportions.
 import json
 import os
 import re
-import tempfile
 import time
 import zipfile
 from pathlib import Path
 
 import cv2
 import numpy as np
+
+from hw2lib import safe_io
 
 WINDOW = (128, 64)  # rows, columns
 KEYS = ("train_pos", "train_neg", "eval_pos", "eval_neg", "test_pos", "test_neg")
@@ -78,24 +79,16 @@ def read_meta(path) -> dict | None:
 
 
 def save_npz(arrays: dict, path, meta: dict | None = None) -> Path:
-    """Write the six arrays to `path` atomically (a temp file in the same folder, then os.replace)."""
+    """Write the six arrays to `path` atomically (`hw2lib.safe_io.atomic_path`)."""
     path = Path(path)
     check_arrays(arrays, str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
+    with safe_io.atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
             np.savez_compressed(f, **{k: arrays[k] for k in KEYS})
         if meta is not None:
             with zipfile.ZipFile(tmp, "a") as z:
                 z.comment = json.dumps(meta).encode()
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

@@ -20,8 +20,6 @@ the same seed, size and generator version is already there (cached).
 import json
 import multiprocessing
 import os
-import shutil
-import tempfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +27,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from hw2lib import safe_io
 from hw2lib.paths import GENERATED_DIR
 
 LABELS = ("neg", "pedestrian", "stop_sign")
@@ -553,10 +552,7 @@ def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None,
     done = out / "manifest.json"
     if not force and done.exists() and json.loads(done.read_text()) == manifest:
         return {"files": files, "dir": str(out / "datasets"), "cached": True}
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
-    tmp.chmod(0o755)  # mkdtemp makes it private
-    try:
+    with safe_io.atomic_dir(out, owned=("datasets", "manifest.json")) as tmp:
         root = tmp / "datasets"
         workers = workers or min(2, os.cpu_count() or 1)
         pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
@@ -570,12 +566,4 @@ def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None,
             if pool:
                 pool.terminate()
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1))
-        if out.exists():
-            old = out.with_name(f".{out.name}-old-{os.getpid()}")
-            out.rename(old)
-            shutil.rmtree(old)
-        tmp.rename(out)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
     return {"files": files, "dir": str(out / "datasets"), "cached": False}
