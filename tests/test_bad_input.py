@@ -443,6 +443,17 @@ ROWS = [
     cli("data pedestrians --from-inria {tmp}", 2, ["--from-inria", "--out"]),
     cli("data pedestrians --data-dir {tmp}", 2, ["--data-dir", "--out"]),
     cli("data scans --out {tmp}/x.npz", 2, ["--out", "pedestrians"]),
+    cli("svm --type hog --data {tmp}/nothere.npz", 2, ["--data", "no such file"]),
+    cli("svm --type bogus", 2, ["--type", "invalid choice"]),
+    # P4 transfer: folders, models and images named in one line
+    cli("retrain --image_dir {tmp}/nothere", 2, ["nothere", "no such folder"]),
+    cli("retrain --image_dir {tmp}", 2, ["no label folders"]),
+    cli("classify --test_image_dir {tmp} --model {tmp}/nomodel", 2, ["nomodel", "no retrained model"]),
+    cli("detect --scheme brute --image {tmp}/none.jpg --model {tmp}/nomodel", 2, ["error"]),
+    cli("detect --scheme bogus --image {tmp}/none.jpg", 2, ["--scheme", "invalid choice"]),
+    # P5: the detector method and its model
+    cli("sim --detector bogus", 2, ["--detector", "invalid choice"]),
+    cli("sim --detector cnn --model {tmp}/nomodel --seconds 1", 2, ["--detector cnn", "no retrained model"]),
 ]
 
 
