@@ -22,7 +22,8 @@ def draw_state_diagram(ax, table, radius: float = 0.42) -> int:
     """
     for mode, (x, y) in MODE_XY.items():
         ax.add_patch(patches.Circle((x, y), radius, fc=MODE_COLOURS[mode], ec="k", alpha=0.85, zorder=2))
-        ax.text(x, y, mode.name, ha="center", va="center", color="white", fontsize=10, weight="bold", zorder=3)
+        ax.text(x, y, mode.name, ha="center", va="center", color="white", weight="bold", zorder=3,
+                fontsize=10 if len(mode.name) <= 5 else 8)  # MANUAL fits inside its circle
     pairs: dict = {}
     for source, event, target in table:
         pairs.setdefault((source, target), []).append(event)
@@ -31,7 +32,8 @@ def draw_state_diagram(ax, table, radius: float = 0.42) -> int:
         label = "\n".join(e.value for e in events)
         if source is target:
             x, y = MODE_XY[source]
-            ax.text(x, y - radius - 0.08, "self: " + label, ha="center", va="top", fontsize=6.5, color="0.3")
+            ax.text(x, y - radius - 0.08, "self: " + label, ha="center", va="top", fontsize=7.5, color="0.2",
+                    zorder=4, bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.85})
         else:
             _arrow(ax, MODE_XY[source], MODE_XY[target], label, radius, bend=0.3 if (target, source) in pairs else 0.0)
         drawn += len(events)
