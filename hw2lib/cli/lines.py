@@ -39,11 +39,12 @@ def add_arguments(parser):
                         help="MAX_GAP_BEAMS of the gap test: no segment spans two consecutive returns farther "
                              "apart than B beam spacings at their range and 2.5x their neighbours' spacing "
                              "(doorways, runs of invalid beams); 0 switches it off (the handout's algorithm)")
-    parser.add_argument("--max-gap", type=float, default=0.0, metavar="M",
-                        help="MAX_GAP_DIST: also cut a smoothly thinning stretch (a wall at a grazing angle) "
-                             "where consecutive returns are more than M metres (and B beam spacings) apart; "
-                             "0.3 meets both real-scan bars but cuts grazing faces of the course scans; 0: off")
-    parser.add_argument("--noise-k", type=float, default=3.0, metavar="K",
+    parser.add_argument("--max-gap", type=float, default=0.3, metavar="M",
+                        help="MAX_GAP_DIST: cut every segment where two consecutive returns are more than M "
+                             "metres apart (for beams 1 degree apart or closer; sparser scans scale M with "
+                             "their beam spacing), so no segment has a stretch farther than M/2 from every "
+                             "return; 0 switches it off")
+    parser.add_argument("--noise-k", type=float, default=5.0, metavar="K",
                         help="NOISE_K: the split threshold is max(--threshold, K x the range noise estimated "
                              "from the scan itself); 0 switches it off (the handout's fixed threshold)")
     parser.add_argument("--adaptive-lambda", type=float, default=None, metavar="DEG",

@@ -44,21 +44,25 @@ DEFAULT_PARAMS = {
     "MAX_GAP_BEAMS": 2.0,
     "GAP_RATIO": 2.5,                   # None: the beam-spacing bound alone
     "BEAM_SPACING": None,               # rad between neighbouring beams; None: from the angles
-    # Absolute cap of the gap test (m): a smoothly thinning stretch (a wall at a grazing angle) is cut
-    # too where consecutive returns are farther apart than this and than MAX_GAP_BEAMS beam spacings.
-    # None (default): off. 0.3 m (twice the 15 cm of the real-scan "unsupported" figure) meets both
-    # real-scan bars but cuts the course 360-beam scan's grazing box face (coverage 96% -> 84%).
-    "MAX_GAP_DIST": None,
+    # Largest gap a segment may span (beyond the handout; cut_at_gaps), in metres for beams 1 degree
+    # apart or closer; sparser scans scale it with their beam spacing (MAX_GAP_DIST dphi / 1 degree:
+    # the course's 2-degree scan 0.6 m, its 4-degree scan 1.2 m), so a wall a sparse scan sees head-on
+    # is not cut. Every line found is cut where two consecutive returns of it are farther apart, and
+    # the pieces with at least 2 returns are kept: no segment has a stretch farther than
+    # MAX_GAP_DIST / 2 = 15 cm from every return. None switches it off.
+    "MAX_GAP_DIST": 0.3,
     # Noise-adaptive split threshold (beyond the handout; ExtractLines): the threshold used is
     # max(LINE_POINT_DIST_THRESHOLD, NOISE_K sigma_hat), sigma_hat the range noise estimated from the
     # scan itself (`range_noise`), so a real scan with 1-3 cm noise or 5 cm range steps is not cut into
-    # pieces too short to keep; the handout's threshold stays the floor. None switches it off.
-    "NOISE_K": 3.0,
+    # pieces too short to keep; the handout's threshold stays the floor. 5 sigma: Gaussian noise puts
+    # a point that far from its line with p ~ 6e-7, so a 1000-return wall is split by noise alone with
+    # p < 1e-3 (at 3 sigma, 93%). None switches it off.
+    "NOISE_K": 5.0,
 }
 
 
 # The original handout's algorithm: the defaults without the gap test and the adaptive threshold.
-HANDOUT_PARAMS = {**DEFAULT_PARAMS, "MAX_GAP_BEAMS": None, "NOISE_K": None}
+HANDOUT_PARAMS = {**DEFAULT_PARAMS, "MAX_GAP_BEAMS": None, "MAX_GAP_DIST": None, "NOISE_K": None}
 
 
 class LineParamsError(validate.InputError):
@@ -288,9 +292,7 @@ def find_breakpoints(theta, rho, params=None) -> np.ndarray:
     two consecutive returns are farther apart than the gap test allows,
         g_i = |p_i+1 - p_i| > MAX_GAP_BEAMS max(rho_i, rho_i+1) dphi_beam   and   g_i > GAP_RATIO median(g_i-3..g_i+3)
     (dphi_beam = BEAM_SPACING, else estimated from theta; the returns are the valid ones, so a run of
-    invalid beams between two returns is a gap, and a single one, doubling one gap, is not; with
-    MAX_GAP_DIST set, g_i > MAX_GAP_DIST replaces the second condition's exemption of smooth thinning);
-    and, with
+    invalid beams between two returns is a gap, and a single one, doubling one gap, is not); and, with
     ADAPTIVE_LAMBDA set, where neighbours are farther apart than the adaptive distance of Borges &
     Aldon (2004), eq. (4): D_max = rho_{i-1} sin(dphi) / sin(lambda - dphi) + 3 sigma_r.
     """
@@ -307,8 +309,7 @@ def find_breakpoints(theta, rho, params=None) -> np.ndarray:
         hole = gap > params["MAX_GAP_BEAMS"] * np.maximum(rho[:-1], rho[1:]) * spacing
         if params["GAP_RATIO"] is not None and len(gap) >= 7:  # the gaps around it, itself included
             local = np.median(np.lib.stride_tricks.sliding_window_view(np.pad(gap, 3, mode="edge"), 7), axis=1)
-            cap = np.inf if params["MAX_GAP_DIST"] is None else params["MAX_GAP_DIST"]
-            hole &= (gap > params["GAP_RATIO"] * local) | (gap > cap)
+            hole &= gap > params["GAP_RATIO"] * local
         breaks |= hole
     lam = params["ADAPTIVE_LAMBDA"]
     if lam is not None:
@@ -366,6 +367,30 @@ def segment_endpoints(x, y, alpha, r, pointIdx) -> np.ndarray:
     return np.hstack(ends)
 
 
+def cut_at_gaps(theta, x, y, pointIdx, params) -> tuple[np.ndarray, np.ndarray]:
+    """Cut lines where two consecutive returns are farther apart than the largest gap allowed.
+
+    The gap allowed is MAX_GAP_DIST for beams 1 degree apart or closer and MAX_GAP_DIST dphi / 1 degree
+    for sparser scans (dphi = BEAM_SPACING, else estimated from the angles). A line of points [i, j)
+    becomes the pieces between its large gaps; pieces of a single return are dropped. Returns
+    (owner, pieceIdx): the line each piece belongs to (it keeps that line's alpha, r) and [start, end).
+    """
+    lines = np.arange(len(pointIdx))
+    if params["MAX_GAP_DIST"] is None or len(pointIdx) == 0:
+        return lines, pointIdx
+    spacing = params["BEAM_SPACING"] or beam_steps(theta)[1]
+    cap = params["MAX_GAP_DIST"] * max(1.0, spacing / np.deg2rad(1.0))
+    after_gap = np.flatnonzero(np.hypot(np.diff(x), np.diff(y)) > cap) + 1  # first return after a gap
+    owner, pieces = [], []
+    for line, (i, j) in zip(lines, pointIdx, strict=True):
+        cuts = after_gap[(after_gap > i) & (after_gap < j)]
+        bounds = np.concatenate([[i], cuts, [j]])
+        keep = np.diff(bounds) >= 2  # a piece keeps its line's fit (on >= MIN_POINTS_PER_SEGMENT returns)
+        pieces.append(np.stack([bounds[:-1], bounds[1:]], axis=1)[keep])
+        owner.append(np.full(int(keep.sum()), line))
+    return np.concatenate(owner).astype(int), np.concatenate(pieces).astype(int).reshape(-1, 2)
+
+
 # Runs longer than this are first cut at their corners (`presplit_long_run`); shorter runs, the course
 # scans' among them (90-360 beams; real 2-D lidars give up to a few thousand), go to
 # SplitLinesRecursive whole, exactly as the handout does.
@@ -407,7 +432,8 @@ def ExtractLines(theta, rho, params=None):
     1. Pre-split the scan at breakpoints (find_breakpoints: range jumps > MAX_P2P_DIST, ...).
     2. SplitLinesRecursive on every run (runs longer than LONG_RUN points first cut at their corners,
        `presplit_long_run`), then MergeColinearNeighbors within the run.
-    3. Drop lines shorter than MIN_SEG_LENGTH or with fewer than MIN_POINTS_PER_SEGMENT points.
+    3. Drop lines with fewer than MIN_POINTS_PER_SEGMENT points; with MAX_GAP_DIST set, cut the others
+       where consecutive returns are too far apart (cut_at_gaps); drop segments shorter than MIN_SEG_LENGTH.
 
     Returns alpha (L,), r (L,), segend (L, 4) rows x1, y1, x2, y2 and pointIdx (L, 2) rows [start, end).
     """
@@ -432,7 +458,9 @@ def ExtractLines(theta, rho, params=None):
     alpha = np.concatenate([np.zeros(0)] + [a for a, _, _ in runs])
     r = np.concatenate([np.zeros(0)] + [d for _, d, _ in runs])
     pointIdx = np.concatenate([np.zeros((0, 2), dtype=int)] + [idx for _, _, idx in runs]).astype(int)
+    enough = pointIdx[:, 1] - pointIdx[:, 0] >= params["MIN_POINTS_PER_SEGMENT"]
+    owner, pointIdx = cut_at_gaps(theta, sums.x, sums.y, pointIdx[enough], params)
+    alpha, r = alpha[enough][owner], r[enough][owner]
     segend = segment_endpoints(sums.x, sums.y, alpha, r, pointIdx)
-    seglen = np.hypot(segend[:, 2] - segend[:, 0], segend[:, 3] - segend[:, 1])
-    keep = (seglen >= params["MIN_SEG_LENGTH"]) & (pointIdx[:, 1] - pointIdx[:, 0] >= params["MIN_POINTS_PER_SEGMENT"])
+    keep = np.hypot(segend[:, 2] - segend[:, 0], segend[:, 3] - segend[:, 1]) >= params["MIN_SEG_LENGTH"]
     return alpha[keep], r[keep], segend[keep], pointIdx[keep]

@@ -49,9 +49,14 @@ def test_every_third_range_nan_still_gives_the_wall():
     full = extract_scan_lines(wall_scan())
     holes = extract_scan_lines(wall_scan(missing=range(0, 180, 3)))
     assert holes.n_invalid >= 60, holes.n_invalid
-    assert full.n_lines == 1 and holes.n_lines == 1, (full.n_lines, holes.n_lines)
-    np.testing.assert_allclose([holes.alpha[0], holes.r[0]], [0.0, 2.0], atol=0.01)
-    print("every third beam NaN: the wall is still one line x = 2")
+    assert full.n_lines == 1, full.n_lines
+    # One line x = 2; where the wall is seen at grazing angles the missing beams leave returns more than
+    # 0.3 m apart, and the gap cut leaves pieces of that one line there.
+    lengths = np.diff(holes.pointIdx, axis=1).ravel()
+    assert lengths.max() >= 0.8 * lengths.sum(), holes.pointIdx.tolist()
+    np.testing.assert_allclose(holes.alpha, 0.0, atol=0.01)
+    np.testing.assert_allclose(holes.r, 2.0, atol=0.01)
+    print(f"every third beam NaN: the wall is still the line x = 2 ({holes.n_lines} pieces)")
 
 
 def test_scattered_invalid_returns_leave_the_lines_of_a_course_scan_alone():
@@ -64,7 +69,8 @@ def test_scattered_invalid_returns_leave_the_lines_of_a_course_scan_alone():
     q_clean = assess_lines(clean.segend, scan.x_r, scan.y_r, clean.theta)
     q_holes = assess_lines(holes.segend, scan.x_r, scan.y_r, holes.theta)
     assert q_holes.on_boundary == 1.0 and q_holes.n_bridging == 0, q_holes.as_dict()
-    assert abs(q_holes.coverage - q_clean.coverage) < 0.02, (q_holes.coverage, q_clean.coverage)
+    # (a missing beam on a wall seen at a grazing angle may double a gap past the 0.3 m cut)
+    assert abs(q_holes.coverage - q_clean.coverage) < 0.04, (q_holes.coverage, q_clean.coverage)
     assert abs(holes.n_lines - clean.n_lines) <= 1, (holes.n_lines, clean.n_lines)
 
 
@@ -77,12 +83,26 @@ def test_a_run_of_invalid_beams_across_a_doorway_ends_the_segment():
     assert np.all(np.abs(ours.segend[:, [1, 3]]).min(axis=1) > 0.35), "a segment reaches into the doorway"
 
 
-def test_the_course_scans_keep_their_figures_with_the_gap_test():
-    for path, min_coverage in zip(course_scan_paths(), (0.95, 0.95, 0.95), strict=True):
+ROTATED_BOX_FACE = np.array([[6.5792, 8.5150, 9.2104, 7.5574]])  # seen from (4, 9) at a grazing angle
+
+
+def test_the_gap_cut_costs_the_course_scans_only_one_grazing_face():
+    """The 180- and 90-beam scans keep (or raise) their coverage with the default; the 360-beam scan
+    loses exactly the rotated box face that five beams see 0.35-0.81 m apart: any segment along it
+    would have a stretch 0.2-0.4 m from every return, what the real-scan bar calls unsupported."""
+    from hw2lib.lines.quality import hit_boundary_samples, point_segment_distance
+
+    for path, min_coverage in zip(course_scan_paths(), (0.80, 0.95, 0.95), strict=True):
         scan = read_scan_csv(path)
-        L = extract_scan_lines(scan)
-        q = assess_lines(L.segend, scan.x_r, scan.y_r, L.theta)
+        L, uncut = extract_scan_lines(scan), extract_scan_lines(scan, {"MAX_GAP_DIST": None})
+        q, q_uncut = (assess_lines(x.segend, scan.x_r, scan.y_r, x.theta) for x in (L, uncut))
         assert q.on_boundary == 1.0 and q.coverage >= min_coverage and q.n_bridging == 0, (path.name, q.as_dict())
+        assert q_uncut.coverage >= 0.95, (path.name, q_uncut.as_dict())
+        hits, _ = hit_boundary_samples(scan.x_r, scan.y_r, L.theta, 4)
+        lost = ((point_segment_distance(hits, L.segend).min(axis=1) > 0.05)
+                & (point_segment_distance(hits, uncut.segend).min(axis=1) <= 0.05))
+        on_face = point_segment_distance(hits[lost], ROTATED_BOX_FACE)[:, 0] <= 0.05
+        assert on_face.all(), (path.name, hits[lost][~on_face][:5])
 
 
 @pytest.mark.parametrize("name", list(LOGS))
@@ -130,26 +150,20 @@ def test_real_scans_with_the_default_parameters():
     """>= 100 scans from the five logs with the default parameters, judged against their own returns.
 
     Bars (issue 12): >= 75% of the returns within 5 cm of a segment (median over scans), <= 5% of the
-    segments with a stretch farther than 15 cm from every return. The noise-adaptive threshold meets
-    the first (measured 77.8%; 71.1% without it); the default leaves smoothly thinning stretches (walls
-    at grazing angles, returns 0.3-0.9 m apart) whole, because the course's 360-beam scan needs one
-    (a box face seen by five beams), so the second is not met (measured 14.1%): see the next test."""
+    segments with a stretch farther than 15 cm from every return. The noise-adaptive threshold (5 sigma)
+    keeps noisy walls whole; the gap cut (no segment spans consecutive returns more than 0.3 m apart)
+    keeps far and grazing walls from being bridged. Measured 76.1% / 1.5% (75.1-77.6% / 1.5-2.0% over
+    four different samples of 125-300 scans)."""
     median_on, unsupported = real_figures()
-    assert median_on >= 0.75, f"median {median_on:.1%} of returns on segments, bar 75% (measured 77.8%)"
-    assert unsupported <= 0.16, f"{unsupported:.1%} unsupported segments, measured 14.1%"
+    assert median_on >= 0.75, f"median {median_on:.1%} of returns on segments, bar 75% (measured 76.1%)"
+    assert unsupported <= 0.05, f"{unsupported:.1%} unsupported segments, bar 5% (measured 1.5%)"
 
 
-def test_real_scans_meet_both_bars_with_the_gap_cap():
-    """MAX_GAP_DIST = 0.3 m (no segment spans consecutive returns more than 0.3 m and 2 beam spacings
-    apart) meets both bars on the real logs (measured 76.0% / 5.0%), and costs the course's 360-beam
-    scan its grazing box face: the trade-off that keeps it out of the default."""
-    median_on, unsupported = real_figures({"MAX_GAP_DIST": 0.3})
-    assert median_on >= 0.75, f"median {median_on:.1%} of returns on segments, bar 75%"
-    assert unsupported <= 0.05, f"{unsupported:.1%} unsupported segments, bar 5%"
-    scan = read_scan_csv(course_scan_paths()[0])
-    L = extract_scan_lines(scan, {"MAX_GAP_DIST": 0.3})
-    q = assess_lines(L.segend, scan.x_r, scan.y_r, L.theta)
-    assert q.on_boundary == 1.0 and q.n_bridging == 0 and q.coverage < 0.90, q.as_dict()
+def test_without_the_gap_cut_real_scans_have_many_unsupported_segments():
+    """The gap cut is what meets the second bar: without it (MAX_GAP_DIST None) long segments reach
+    over far and grazing walls whose returns are 0.3-0.9 m apart (measured 16.8%)."""
+    _, unsupported = real_figures({"MAX_GAP_DIST": None})
+    assert unsupported > 0.10, f"{unsupported:.1%}"
 
 
 def test_laserscan_bag_round_trip(tmp_path):
