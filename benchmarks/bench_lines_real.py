@@ -7,9 +7,9 @@ over each log, and judges the segments against the scan's own valid returns:
     on: the share of the valid returns within 5 cm of a segment (median over the scans);
     unsupported: the share of segments with a stretch farther than 15 cm from every return.
 Bars (issue 12): on >= 75%, unsupported <= 5%, over all scans. Sets: the handout's algorithm; the
-default (noise-adaptive threshold, gap test); the default with MAX_GAP_DIST = 0.3 m (meets both bars,
-cuts the course 360-beam scan's grazing box face). Also prints the course scans' figures against the
-true room with each set. Not a test.
+default (noise-adaptive threshold, gap test, segments cut at gaps over 0.3 m); the default without
+that cut (MAX_GAP_DIST None). Also prints the course scans' figures against the true room with each
+set. Not a test.
 """
 
 import argparse
@@ -19,7 +19,7 @@ from hw2lib.lines.quality import assess_lines, scan_returns_quality, summarise_r
 from hw2lib.lines.scans import course_scan_paths, read_carmen_log, read_scan_csv
 from hw2lib.paths import REAL_LIDAR_DIR
 
-SETS = {"handout": HANDOUT_PARAMS, "default": line_params(), "+max gap 0.3": line_params({"MAX_GAP_DIST": 0.3})}
+SETS = {"handout": HANDOUT_PARAMS, "default": line_params(), "default, no cut": line_params({"MAX_GAP_DIST": None})}
 
 
 def main() -> int:
