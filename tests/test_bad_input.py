@@ -288,7 +288,7 @@ def _lines_match(path_clean, path_degraded) -> bool:
     q = []
     for path in (path_clean, path_degraded):
         got = lines.extract_scan_lines(read_scan_csv(path))
-        q.append((got.n_lines, assess_lines(got.segend, got.x_r, got.y_r, got.theta, 4)))
+        q.append((got.n_lines, assess_lines(got.segend, got.x_r, got.y_r, got.theta)))
     (n0, clean), (n1, degraded) = q
     return bool(degraded.on_boundary >= 0.95 and degraded.n_bridging <= clean.n_bridging
                 and degraded.coverage >= clean.coverage - 0.08 and 0.75 * n0 <= n1 <= 1.25 * n0)

@@ -120,7 +120,7 @@ def run(args) -> dict:
         elif real:
             q = scan_returns_quality(lines)
         else:
-            q = assess_lines(lines.segend, lines.x_r, lines.y_r, lines.theta, params["MIN_POINTS_PER_SEGMENT"])
+            q = assess_lines(lines.segend, lines.x_r, lines.y_r, lines.theta)
         extracted.append(lines)
         qualities.append(q)
         results.append({

@@ -205,8 +205,11 @@ def check_merge() -> str:
     return "merges four colinear pieces of a wall into one and keeps the perpendicular wall apart"
 
 
+# Coverage counts every face the returns hit, also one that two or three beams see: the 4-degree scan
+# sees many such faces (the best the handout's algorithm covers of its boundary is 78%, the others 93-95%).
+MIN_COVERAGE = {360: 0.90, 180: 0.90, 90: 0.75}
 CRITERIA = ("every segment within 5 cm of a true boundary, no segment bridging two objects, >= 90% of the hit "
-            "boundary covered")
+            "boundary covered (>= 75% on the sparse 90-beam scan)")
 
 
 # The knobs of the original handout; part (ii) tunes these, starting from HANDOUT_PARAMS.
@@ -254,9 +257,10 @@ def check_parameters(tuned=None) -> str:
                           f"{[p.name for p in paths]}; got {len(tuned)}")
     for path, params in zip(paths, tuned, strict=True):
         params = _handout_tuned(path.name, params)
-        lines = extract_scan_lines(read_scan_csv(path), params)
-        q = assess_lines(lines.segend, lines.x_r, lines.y_r, lines.theta, params["MIN_POINTS_PER_SEGMENT"])
-        if q.on_boundary < 1.0 or q.n_bridging or q.coverage < 0.90:
+        scan = read_scan_csv(path)
+        lines = extract_scan_lines(scan, params)
+        q = assess_lines(lines.segend, lines.x_r, lines.y_r, lines.theta)
+        if q.on_boundary < 1.0 or q.n_bridging or q.coverage < MIN_COVERAGE[len(scan)]:
             raise CheckFailed(f"with your parameters for {path.name}: {q.n_segments} segments, "
                               f"{q.on_boundary:.0%} on a true boundary, {q.n_bridging} bridging, {q.coverage:.0%} "
                               f"of the boundary covered; expected {CRITERIA}")

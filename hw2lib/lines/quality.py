@@ -2,8 +2,8 @@
 
 Three figures per scan, all against the exact geometry of `hw2lib.room.ROOM`:
 - on_boundary: fraction of segments that lie within `tol` of a true boundary along their whole length;
-- coverage: fraction of the boundary the scan really hits (elements with at least
-  MIN_POINTS_PER_SEGMENT returns) that lies within `tol` of some extracted segment;
+- coverage: fraction of the boundary the scan really hits (every stretch between two neighbouring
+  beams on the same element, also on a face that only two or three beams see) within `tol` of a segment;
 - n_bridging: segments that are not within `tol` of one single object along their whole length.
 """
 
@@ -67,31 +67,28 @@ class LineQuality:
                 "hit_length_m": round(self.hit_length, 3)}
 
 
-def hit_boundary_samples(x_r, y_r, theta, min_points: int, step: float = 0.01, room: Room = ROOM):
+def hit_boundary_samples(x_r, y_r, theta, step: float = 0.01, room: Room = ROOM):
     """Sample the boundary pieces that the beams `theta` (room frame) from (x_r, y_r) really hit.
 
-    A piece joins the true hit points of two neighbouring beams on the same element; only stretches
-    seen by at least `min_points` consecutive beams count (a shorter stretch cannot give a segment).
+    A piece joins the true hit points of two neighbouring beams on the same element. Every such piece
+    counts, also on a face that only two or three beams see (fewer than MIN_POINTS_PER_SEGMENT): a
+    parameter set that loses such a face scores lower for it.
     Returns (S, 2) sample points and their (S,) weights in metres (summing to the hit length).
     """
     rho, element = ray_cast((x_r, y_r), theta, room)
     hits = np.stack([x_r + rho * np.cos(theta), y_r + rho * np.sin(theta)], axis=1)
-    run_start = np.flatnonzero(np.concatenate([[True], element[1:] != element[:-1]]))
-    run_length = np.diff(np.concatenate([run_start, [len(element)]]))
-    beam_run_length = np.repeat(run_length, run_length)
-    same = (element[:-1] == element[1:]) & (element[:-1] >= 0) & (beam_run_length[:-1] >= min_points)
+    same = (element[:-1] == element[1:]) & (element[:-1] >= 0)
     starts, ends = hits[:-1][same], hits[1:][same]
-    pieces = np.hstack([starts, ends])
-    if len(pieces) == 0:
+    if len(starts) == 0:
         return np.zeros((0, 2)), np.zeros(0)
-    points, owner = sample_segments(pieces, step)
+    points, owner = sample_segments(np.hstack([starts, ends]), step)
     length = np.hypot(*(ends - starts).T)
-    n_per = np.bincount(owner, minlength=len(pieces))
+    n_per = np.bincount(owner, minlength=len(starts))
     return points, (length / n_per)[owner]
 
 
-def assess_lines(segend: np.ndarray, x_r: float, y_r: float, theta: np.ndarray, min_points: int = 4,
-                 tol: float = 0.05, room: Room = ROOM) -> LineQuality:
+def assess_lines(segend: np.ndarray, x_r: float, y_r: float, theta: np.ndarray, tol: float = 0.05,
+                 room: Room = ROOM) -> LineQuality:
     """The three quality figures of segments `segend` (room frame) from a scan at (x_r, y_r).
 
     `theta` are the room-frame angles of the scan's valid beams (with a robot heading of 0, the
@@ -110,7 +107,7 @@ def assess_lines(segend: np.ndarray, x_r: float, y_r: float, theta: np.ndarray, 
     else:
         single_object = np.zeros(0, dtype=bool)
 
-    hit_points, weight = hit_boundary_samples(x_r, y_r, np.asarray(theta), min_points, room=room)
+    hit_points, weight = hit_boundary_samples(x_r, y_r, np.asarray(theta), room=room)
     if len(hit_points) and n:
         covered = point_segment_distance(hit_points, segend).min(axis=1) <= tol
     else:

@@ -25,8 +25,10 @@ from hw2lib.lines.split_merge import HANDOUT_PARAMS, find_breakpoints
 SCAN_PARAMS = {360: {}, 180: {}, 90: {"MAX_P2P_DIST": 0.3}}
 # The library's default cuts every segment at gaps over 0.3 m (MAX_GAP_DIST, 1-degree beams), and
 # from (4, 9) the rotated box's face 6.58,8.52-9.21,7.56 is seen by five 1-degree beams 0.35-0.81 m
-# apart: it has no segment, and the 360-beam coverage is 82.5% (96.3% without the cut).
-MIN_COVERAGE_DEFAULT = {360: 0.80, 180: 0.95, 90: 0.95}
+# apart: it has no segment. Coverage counts every face the returns hit, also the many that only two or
+# three beams see (no segment of 4 points there). Measured with the default: 78.5% / 81.1% / 62.8%
+# (the handout's algorithm 93.0% / 81.4% / 63.0%); these floors guard that.
+MIN_COVERAGE_DEFAULT = {360: 0.75, 180: 0.78, 90: 0.58}
 
 
 def _polar(points):
@@ -106,7 +108,7 @@ def test_quality_against_the_known_room(shared_data, source, x_r, y_r, n):
     lines = extract_scan_lines(scan, SCAN_PARAMS[n])
     q = assess_lines(lines.segend, scan.x_r, scan.y_r, lines.theta)
     assert q.on_boundary == 1.0, f"segments off the boundary: max error {q.max_error.max():.3f} m"
-    assert q.coverage >= min(0.90, MIN_COVERAGE_DEFAULT[n]), q.as_dict()
+    assert q.coverage >= MIN_COVERAGE_DEFAULT[n], q.as_dict()
     assert q.n_bridging == 0
 
 
@@ -116,10 +118,10 @@ def test_handout_parameters_bridge_once_on_the_sparse_scan_and_the_gap_test_or_a
     assert assess_lines(handout.segend, 7, 2, handout.theta).n_bridging == 1
     default = extract_scan_lines(scan)  # with the gap test
     q = assess_lines(default.segend, 7, 2, default.theta)
-    assert q.n_bridging == 0 and q.on_boundary == 1.0 and q.coverage >= 0.95, q.as_dict()
+    assert q.n_bridging == 0 and q.on_boundary == 1.0 and q.coverage >= MIN_COVERAGE_DEFAULT[90], q.as_dict()
     adaptive = extract_scan_lines(scan, {**HANDOUT_PARAMS, "ADAPTIVE_LAMBDA": np.deg2rad(30)})
     q = assess_lines(adaptive.segend, 7, 2, adaptive.theta)
-    assert q.n_bridging == 0 and q.on_boundary == 1.0 and q.coverage >= 0.95
+    assert q.n_bridging == 0 and q.on_boundary == 1.0 and q.coverage >= MIN_COVERAGE_DEFAULT[90], q.as_dict()
 
 
 def test_clockwise_scans_work_with_and_without_adaptive_breakpoints():
@@ -133,7 +135,7 @@ def test_clockwise_scans_work_with_and_without_adaptive_breakpoints():
             assert q_cw.on_boundary == 1.0 and abs(q_cw.coverage - q_ccw.coverage) < 0.05, (path.name, params)
             assert abs(cw_lines.n_lines - ccw_lines.n_lines) <= 1
             if not params:
-                assert q_cw.coverage >= min(0.9, MIN_COVERAGE_DEFAULT[len(scan)]), (path.name, q_cw.as_dict())
+                assert q_cw.coverage >= MIN_COVERAGE_DEFAULT[len(scan)], (path.name, q_cw.as_dict())
 
 
 def test_the_2pi_seam_does_not_cut_a_wall():
@@ -174,7 +176,7 @@ def test_partial_scans_and_offset_angles_work():
         lines = extract_scan_lines(scan)
         q = assess_lines(lines.segend, 4, 9, lines.theta)
         # (the half scan facing the rotated box: its grazing face, lost to the gap cut, weighs more)
-        assert q.on_boundary >= 0.9 and q.coverage >= 0.75 and q.n_bridging <= 1, q.as_dict()
+        assert q.on_boundary >= 0.9 and q.coverage >= 0.70 and q.n_bridging <= 1, q.as_dict()
 
 
 def test_invalid_returns_are_dropped_and_counted():
@@ -184,7 +186,7 @@ def test_invalid_returns_are_dropped_and_counted():
     lines = extract_scan_lines(Scan(scan.x_r, scan.y_r, scan.theta, rho))
     assert lines.n_invalid == 5 and len(lines.rho) == len(rho) - 5
     q = assess_lines(lines.segend, scan.x_r, scan.y_r, lines.theta)
-    assert q.on_boundary == 1.0 and q.coverage >= 0.9
+    assert q.on_boundary == 1.0 and q.coverage >= MIN_COVERAGE_DEFAULT[180], q.as_dict()
 
 
 def test_a_dropout_gap_breaks_the_scan():
@@ -314,14 +316,18 @@ def test_the_adaptive_threshold_keeps_the_handout_threshold_as_floor():
 
 
 def test_the_parameter_check_wants_the_handout_algorithm():
-    """P2 (ii): the library's defaults (gap test, adaptive threshold) are not an answer; the handout's
-    parameters alone leave the 90-beam scan's bridge; the handout's algorithm with MAX_P2P_DIST lowered
-    on that scan passes."""
+    """P2 (ii): the library's defaults (gap test, gap cut, adaptive threshold) are not an answer; the
+    handout's parameters alone cover too little of the 180-beam scan (faces seen by 2-3 returns);
+    MIN_POINTS_PER_SEGMENT = 3 covers them but leaves the 90-beam scan's bridge; with MAX_P2P_DIST
+    lowered on that scan too, it passes."""
     from hw2lib.handout import CheckFailed
     from hw2lib.lines.checks import check_parameters
 
     with pytest.raises(CheckFailed, match="MAX_GAP_BEAMS, MAX_GAP_DIST, NOISE_K"):
         check_parameters(tuned=[line_params()] * 3)
-    with pytest.raises(CheckFailed, match="1 bridging"):
+    with pytest.raises(CheckFailed, match=r"rangeData_5_5_180.csv: 14 segments, 100% on a true boundary, 0 bridging, 81%"):
         check_parameters(tuned=[HANDOUT_PARAMS] * 3)
-    assert "on all 3 scans" in check_parameters(tuned=[{}, {}, {"MAX_P2P_DIST": 0.3}])
+    three = {"MIN_POINTS_PER_SEGMENT": 3}
+    with pytest.raises(CheckFailed, match=r"rangeData_7_2_90.csv: .* 1 bridging"):
+        check_parameters(tuned=[{}, three, three])
+    assert "on all 3 scans" in check_parameters(tuned=[{}, three, {**three, "MAX_P2P_DIST": 0.3}])
