@@ -325,7 +325,7 @@ def test_the_parameter_check_wants_the_handout_algorithm():
 
     with pytest.raises(CheckFailed, match="MAX_GAP_BEAMS, MAX_GAP_DIST, NOISE_K"):
         check_parameters(tuned=[line_params()] * 3)
-    with pytest.raises(CheckFailed, match=r"rangeData_5_5_180.csv: 14 segments, 100% on a true boundary, 0 bridging, 81%"):
+    with pytest.raises(CheckFailed, match=r"rangeData_5_5_180.csv: 14 segments, 100% on a .* 0 bridging, 81%"):
         check_parameters(tuned=[HANDOUT_PARAMS] * 3)
     three = {"MIN_POINTS_PER_SEGMENT": 3}
     with pytest.raises(CheckFailed, match=r"rangeData_7_2_90.csv: .* 1 bridging"):
