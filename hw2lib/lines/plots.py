@@ -11,10 +11,15 @@ from hw2lib.viz import draw_room
 
 def params_text(params) -> str:
     """The parameters of a panel, on two lines."""
-    text = (f"threshold {params['LINE_POINT_DIST_THRESHOLD']:.3g} m, min points {params['MIN_POINTS_PER_SEGMENT']}, "
+    threshold = f"threshold {params['LINE_POINT_DIST_THRESHOLD']:.3g} m"
+    if params.get("NOISE_K") is not None:
+        threshold = f"threshold max({params['LINE_POINT_DIST_THRESHOLD']:.3g} m, {params['NOISE_K']:.3g} sigma)"
+    text = (f"{threshold}, min points {params['MIN_POINTS_PER_SEGMENT']}, "
             f"min length {params['MIN_SEG_LENGTH']:.3g} m\nmax p2p {params['MAX_P2P_DIST']:.3g} m")
     text += (f", gap test {params['MAX_GAP_BEAMS']:.3g} beams" if params.get("MAX_GAP_BEAMS") is not None
              else ", no gap test")
+    if params.get("MAX_GAP_DIST") is not None:
+        text += f", gap cut {params['MAX_GAP_DIST']:.3g} m"
     if params.get("ADAPTIVE_LAMBDA") is not None:
         text += f", adaptive lambda {math.degrees(params['ADAPTIVE_LAMBDA']):.0f} deg"
     return text
@@ -100,7 +105,8 @@ def draw_real_scan_lines(ax, lines, params, quality=None, title=None):
         ax.set_ylim(min(lo[1], lines.y_r) - pad, max(hi[1], lines.y_r) + pad)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.text(0.5, -0.17, params_text(params), transform=ax.transAxes, ha="center", va="top", fontsize=8)
+    ax.annotate(params_text(params), xy=(0.5, 0), xycoords="axes fraction", xytext=(0, -36),  # under the x label
+                textcoords="offset points", ha="center", va="top", fontsize=8)
     ax.legend(loc="best", fontsize=7, framealpha=0.9)
 
 
