@@ -4,7 +4,8 @@
 
 The reference refits every candidate line with FitLine (O(n) sums per fit, numpy), as a plain port
 of the handout would; ours fits from prefix sums in O(1). Both run the same split, merge and filter
-rules. Figures are medians of `--repeat` runs, printed side by side with their ratio, and the growth
+rules (the default's gap test; not its noise-adaptive threshold or gap cut, switched off in both
+here). Figures are medians of `--repeat` runs, printed side by side with their ratio, and the growth
 of our cost with n as a log-log slope (n log n gives about 1.1 per decade at these sizes).
 """
 
@@ -23,6 +24,8 @@ def reference_extract(theta, rho, params):
     m = params["MIN_POINTS_PER_SEGMENT"]
 
     def split(i, j):
+        if j - i < 2:  # a one-point piece (FindSplit cuts a far end point off): dropped by the filter below
+            return [(i, j, 0.0, 0.0)]
         alpha, r = FitLine(theta[i:j], rho[i:j])
         k = FindSplit(theta[i:j], rho[i:j], alpha, r, params) if j - i >= m else -1
         return [(i, j, alpha, r)] if k < 0 else split(i, i + k) + split(i + k, j)
@@ -63,7 +66,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
-    params = line_params()
+    params = line_params({"NOISE_K": None, "MAX_GAP_DIST": None})  # what the reference implements
     print(f"{'beams':>7} {'ours [us]':>11} {'plain numpy [us]':>17} {'speed-up':>9} {'lines':>6} {'same lines':>11}"
           f" {'slope':>6}")
     previous = None
