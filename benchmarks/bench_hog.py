@@ -2,8 +2,8 @@
 
     python benchmarks/bench_hog.py [--windows 2048] [--threads 2] [--repeat 3]
 
-Ours: the batched torch HOG of hw2lib.pedestrians (1152-d original, 3780-d Dalal-Triggs), on
-`--threads` threads. References, in the same run on the same windows: skimage.feature.hog (one window
+Ours: the batched torch HOG of hw2lib.pedestrians (1152-d original, 3780-d Dalal-Triggs), on one thread
+and on `--threads` threads. References, in the same run on the same windows: skimage.feature.hog (one window
 at a time, with matching settings) and cv2.HOGDescriptor.compute (OpenCV's C++, one window at a time,
 16x16 blocks = 3780-d and 8x8 blocks = 1152-d). OpenCV 5 dropped HOGDescriptor: `make bench`
 installs the OpenCV 4.x of benchmarks/requirements-bench.txt into build/bench-cv4, and only this
@@ -85,6 +85,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
 
     from hw2lib.pedestrians import hog_descriptor
+    from hw2lib.pedestrians.hog import default_batch_size
 
     kept = not args.no_mallopt and keep_freed_memory()
     x, source = windows_for_bench(args.windows)
@@ -97,9 +98,12 @@ def main(argv=None):
             return hog_descriptor(x, variant, batch_size=batch)
         return run, len(x)
 
-    runs = {"ours 1152-d, 1 thread, batch 8": ours("original", 1, 8),
+    torch.set_num_threads(1)
+    one = default_batch_size()  # the library's default batch on one thread
+    runs = {f"ours 1152-d, 1 thread, batch {one}": ours("original", 1, one),
+            "ours 1152-d, 1 thread, batch 8": ours("original", 1, 8),
             f"ours 1152-d, {args.threads} threads, batch 128": ours("original", args.threads, 128),
-            "ours 3780-d, 1 thread, batch 8": ours("dalal-triggs", 1, 8)}
+            f"ours 3780-d, 1 thread, batch {one}": ours("dalal-triggs", 1, one)}
     if args.compile:
         torch.set_num_threads(args.threads)
         runs["ours 1152-d, torch.compile"] = (compiled_hog(x), len(x))

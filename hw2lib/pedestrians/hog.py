@@ -20,6 +20,15 @@ Two departures from the original, both to match Dalal-Triggs and skimage: theta 
 the column axis towards the row axis (the original swapped the two kernels' names, so its
 angles are pi/2 - theta), and the gradient at the outermost rows and columns is zero (the
 original's zero "SAME" padding drew a strong false edge along every window border).
+
+How it is computed, batched, with no loop over pixels or cells: the gradients of all the channels
+as differences of shifted slices, the strongest channel picked arithmetically, and, for uint8
+windows, a table lookup in place of the per-pixel square root, arctangent and split. A uint8
+window's gradient is one of 511^2 integer pairs, so the vote of every possible gradient is computed
+once (``VOTE_TABLES``), each pixel's gradient is named by a code into that table, and one
+``embedding_bag`` sums the looked-up votes of each cell's 64 pixels. Float windows go through the
+same vote arithmetic pixel by pixel. With the lookup this batched torch HOG computes more windows
+per second than OpenCV's C++ HOGDescriptor (benchmarks/bench_hog.py).
 """
 
 from __future__ import annotations
@@ -28,12 +37,14 @@ import math
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 PIXELS_IN_CELL = 8
 N_ANGLE_BINS = 9
 VARIANTS = {"original": dict(cells_in_block=1, method="L2"),
             "dalal-triggs": dict(cells_in_block=2, method="L2-Hys")}
 EPS = 1e-5  # as skimage: v / sqrt(|v|^2 + eps^2)
+VOTE_TABLES: dict = {}  # (n_angle_bins, interpolate) -> the votes of every uint8 gradient (cell_histograms)
 
 
 def as_batch(images) -> torch.Tensor:
@@ -61,43 +72,49 @@ def cell_histograms(images, pixels_in_cell: int = PIXELS_IN_CELL, n_angle_bins: 
     if H % p or W % p:
         raise ValueError(f"HOG: window {H}x{W} is not a whole number of {p}x{p}-pixel cells")
     ### BEGIN SOLUTION [P3 (v) hog] gradients with [-1,0,1], strongest channel, 9 unsigned bins interpolated, 8x8 cells
-    # 1. per-channel gradients, channels first so that every slice below is contiguous; zero on the
-    #    outermost rows (g_row) and columns (g_col)
-    x = x.permute(0, 3, 1, 2).to(torch.float32, memory_format=torch.contiguous_format)  # (N, 3, H, W)
-    g_row, g_col = torch.empty_like(x), torch.empty_like(x)
+    def votes(g_row, g_col):  # 3. (..., B): |g| (1 - f) in bin k, |g| f in bin k + 1 mod B, theta B / pi = k + f
+        magnitude = torch.hypot(g_row, g_col)
+        # atan(g_row / g_col) in [-pi/2, pi/2] is theta mod pi up to a shift of pi: in bin units it is
+        # position - B, position in [B/2, 3B/2]. 0 / 0 (no gradient, no vote) gives NaN: any bin will do.
+        position = torch.atan(g_row / g_col).nan_to_num_(0.0).mul_(n_angle_bins / math.pi).add_(n_angle_bins)
+        lo, hi_weight = position.long(), position.frac_().mul_(magnitude) if interpolate else magnitude * 0
+        out = torch.zeros(*magnitude.shape, n_angle_bins)
+        out.scatter_add_(-1, lo.remainder(n_angle_bins)[..., None], (magnitude - hi_weight)[..., None])
+        return out.scatter_add_(-1, lo.add_(1).remainder_(n_angle_bins)[..., None], hi_weight[..., None])
+
+    def strongest(mag2, *per_channel):  # 2. each (N, 3, H, W) at the channel of largest mag2, the first on ties
+        best, picked, take = mag2[:, 0], [v[:, 0] for v in per_channel], torch.empty_like(mag2[:, 0])
+        for ch in (1, 2):  # take = 1.0 where channel ch is stronger, and there lerp(a, b, take) is exactly b
+            torch.gt(mag2[:, ch], best, out=take)
+            picked = [torch.lerp(a, v[:, ch], take) for a, v in zip(picked, per_channel, strict=True)]
+            if ch == 1:  # (not needed after the last channel)
+                best = torch.maximum(best, mag2[:, ch])
+        return picked
+
+    # 1. per-channel float32 gradients, channels first so that every slice below is contiguous; zero on
+    #    the outermost rows (g_row) and columns (g_col). From uint8 (subtracted as int16, half the bytes of
+    #    float32 to read) they are integers in [-255, 255].
+    lookup = x.dtype == torch.uint8
+    x = x.permute(0, 3, 1, 2).contiguous().to(torch.int16 if lookup else torch.float32)  # (N, 3, H, W)
+    g_row, g_col = torch.empty(x.shape, dtype=torch.float32), torch.empty(x.shape, dtype=torch.float32)
     torch.sub(x[:, :, 2:], x[:, :, :-2], out=g_row[:, :, 1:-1])  # I(r+1, c) - I(r-1, c)
     torch.sub(x[:, :, :, 2:], x[:, :, :, :-2], out=g_col[:, :, :, 1:-1])  # I(r, c+1) - I(r, c-1)
-    g_row[:, :, 0], g_row[:, :, -1] = 0.0, 0.0
-    g_col[:, :, :, 0], g_col[:, :, :, -1] = 0.0, 0.0
-    # 2. per pixel, the channel with the largest |g|^2 (the first one on ties), picked arithmetically:
-    #    take = 1.0 where channel ch is stronger, and lerp(a, b, take) = b there, a elsewhere
-    mag2 = g_row.square().addcmul_(g_col, g_col)
-    best, gr, gc = mag2[:, 0], g_row[:, 0], g_col[:, 0]
-    take = torch.empty_like(best)
-    for ch in (1, 2):
-        torch.gt(mag2[:, ch], best, out=take)
-        gr = torch.lerp(gr, g_row[:, ch], take)
-        gc = torch.lerp(gc, g_col[:, ch], take)
-        best = torch.maximum(best, mag2[:, ch])
-    magnitude = best.sqrt_()  # (N, H, W)
-    # 3. unsigned orientation: atan(g_row / g_col) in [-pi/2, pi/2] is theta mod pi up to a shift of pi.
-    #    In bin units, position = atan(.) B / pi + B lies in [B/2, 3B/2]; bins B..2B-1 are bins 0..B-1 again.
-    #    0 / 0 (no gradient, no vote) gives NaN: any bin will do.
-    position = torch.atan_(gr / gc).nan_to_num_(0.0).mul_(n_angle_bins / math.pi).add_(n_angle_bins)
-    lo = position.long()  # floor, as position > 0
-    hi_weight = position.frac_().mul_(magnitude) if interpolate else torch.zeros_like(magnitude)
-    lo_weight = magnitude.sub_(hi_weight)
-    # 4. sum the votes over each cell's p x p pixels: along each band of p pixel rows (one cell row),
-    #    the pixel in column c votes into the slot (c // p) 2B + bin of that band's histograms, so one
-    #    long scatter per vote fills all the band's cells; then fold bins B.. onto 0..
-    band = (n, H // p, p * W)
-    lo.add_(torch.arange(W).div_(p, rounding_mode="floor").mul_(2 * n_angle_bins))  # + the cell's slot
-    hist = torch.zeros(n, H // p, W // p * 2 * n_angle_bins)
-    hist.scatter_add_(2, lo.view(band), lo_weight.view(band))
-    if interpolate:
-        hist.scatter_add_(2, lo.add_(1).view(band), hi_weight.view(band))
-    hist = hist.view(n, H // p, W // p, 2 * n_angle_bins)
-    return hist[..., :n_angle_bins] + hist[..., n_angle_bins:]
+    g_row[:, :, 0], g_row[:, :, -1], g_col[:, :, :, 0], g_col[:, :, :, -1] = 0.0, 0.0, 0.0, 0.0
+    mag2, cells = torch.mul(g_row, g_row).addcmul_(g_col, g_col), (n, H // p, p, W // p, p)
+    if not lookup:  # 2.-4. float windows: the strongest gradient's vote, summed over each cell's pixels
+        return votes(*strongest(mag2, g_row, g_col)).view(*cells, n_angle_bins).sum((2, 4))
+    # 2. a uint8 window's gradient is one of 511^2, named up to its sign (which the unsigned theta ignores)
+    #    by the code s = |511 g_row + g_col|: take the strongest channel's code
+    code, = strongest(mag2, torch.add(g_col, g_row, alpha=511))
+    if (n_angle_bins, interpolate) not in VOTE_TABLES:  # 3. the votes of all codes, once: row s of the table
+        s = torch.arange(255 * 511 + 256)  # is the vote of g_row = (s + 255) // 511 >= 0, g_col = s - 511 g_row
+        g = torch.div(s + 255, 511, rounding_mode="floor")
+        VOTE_TABLES[n_angle_bins, interpolate] = votes(g.float(), (s - 511 * g).float())
+    # 4. a cell's histogram is the sum of its p x p pixels' rows of the table: one embedding_bag over the
+    #    codes laid out cell by cell
+    code = code.abs_().view(cells).transpose(2, 3).to(torch.int32, memory_format=torch.contiguous_format)
+    hist = F.embedding_bag(code.view(-1, p * p), VOTE_TABLES[n_angle_bins, interpolate], mode="sum")
+    return hist.view(n, H // p, W // p, n_angle_bins)
     ### END SOLUTION
 
 
@@ -144,13 +161,11 @@ def hog_descriptor(images, variant: str = "original", batch_size: int | None = N
     """HOG descriptors of many windows, ``variant`` "original" (1152-d) or "dalal-triggs" (3780-d).
 
     Works through the windows ``batch_size`` at a time and returns a float32 numpy array (N, d).
-    The default batch is 8 windows on one torch thread (small temporaries, reused by the allocator)
-    and 128 on more (enough work per operation to share out).
+    The default (:func:`default_batch_size`) is 16 windows on one torch thread and 128 on more.
     """
     if variant not in VARIANTS:
         raise ValueError(f"HOG: unknown variant {variant!r} (one of {', '.join(VARIANTS)})")
-    if batch_size is None:
-        batch_size = 8 if torch.get_num_threads() == 1 else 128
+    batch_size = batch_size or default_batch_size()
     x = as_batch(images)
     starts = range(0, len(x), batch_size)
     if progress:
@@ -161,6 +176,13 @@ def hog_descriptor(images, variant: str = "original", batch_size: int | None = N
     if not parts:
         return np.zeros((0, descriptor_size(tuple(x.shape[1:3]), variant)), np.float32)
     return torch.cat(parts).numpy()
+
+
+def default_batch_size() -> int:
+    """Windows per batch: 16 on one torch thread (temporaries of a few MB, reused by the allocator;
+    fewer pay more per-operation overhead, more spill out of the cache) and 128 on more (enough work
+    per operation to share out). benchmarks/bench_hog.py measures the choice."""
+    return 16 if torch.get_num_threads() == 1 else 128
 
 
 def descriptor_size(window=(128, 64), variant: str = "original") -> int:

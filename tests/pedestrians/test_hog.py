@@ -50,6 +50,19 @@ def test_cell_histograms_match_per_pixel_reference(windows, interpolate):
         np.testing.assert_allclose(ours[i], reference_cells(w, interpolate=interpolate), rtol=1e-4, atol=1e-2)
 
 
+def test_extreme_gradients_and_float_windows_match_reference(windows):
+    # 0/255 noise: gradients of +-255 (the corners of the uint8 vote table) and many channel ties
+    binary = np.random.default_rng(5).integers(0, 2, (2, 24, 16, 3)).astype(np.uint8) * 255
+    x = np.concatenate([windows, binary])
+    ours = cell_histograms(x).numpy()
+    for i in (-2, -1):
+        np.testing.assert_allclose(ours[i], reference_cells(x[i]), rtol=1e-4, atol=1e-2)
+    # float windows take the per-pixel arithmetic instead of the table: the same histograms
+    np.testing.assert_allclose(cell_histograms(x.astype(np.float32)).numpy(), ours, rtol=1e-5, atol=1e-2)
+    np.testing.assert_allclose(cell_histograms(x.astype(np.float32), interpolate=False).numpy(),
+                               cell_histograms(x, interpolate=False).numpy(), rtol=1e-5, atol=1e-2)
+
+
 def test_interpolation_splits_votes_between_bin_centres():
     # a vertical ramp I = 2 r has g_row = 4, g_col = 0: theta = 90 deg = 4.5 bins: half to bins 4 and 5
     img = np.repeat((2 * np.arange(16))[:, None, None], 8, 1).repeat(3, 2).astype(np.uint8)
