@@ -99,21 +99,22 @@ def cell_histograms(images, pixels_in_cell: int = PIXELS_IN_CELL, n_angle_bins: 
     g_row, g_col = torch.empty(x.shape, dtype=torch.float32), torch.empty(x.shape, dtype=torch.float32)
     torch.sub(x[:, :, 2:], x[:, :, :-2], out=g_row[:, :, 1:-1])  # I(r+1, c) - I(r-1, c)
     torch.sub(x[:, :, :, 2:], x[:, :, :, :-2], out=g_col[:, :, :, 1:-1])  # I(r, c+1) - I(r, c-1)
-    g_row[:, :, 0], g_row[:, :, -1], g_col[:, :, :, 0], g_col[:, :, :, -1] = 0.0, 0.0, 0.0, 0.0
+    g_row[:, :, :: H - 1], g_col[:, :, :, :: W - 1] = 0.0, 0.0  # the first and last rows, columns
     mag2, cells = torch.mul(g_row, g_row).addcmul_(g_col, g_col), (n, H // p, p, W // p, p)
     if not lookup:  # 2.-4. float windows: the strongest gradient's vote, summed over each cell's pixels
         return votes(*strongest(mag2, g_row, g_col)).view(*cells, n_angle_bins).sum((2, 4))
     # 2. a uint8 window's gradient is one of 511^2, named up to its sign (which the unsigned theta ignores)
     #    by the code s = |511 g_row + g_col|: take the strongest channel's code
-    code, = strongest(mag2, torch.add(g_col, g_row, alpha=511))
+    code, = strongest(mag2, g_col.add_(g_row, alpha=511))  # (in g_col's memory: no longer needed)
     if (n_angle_bins, interpolate) not in VOTE_TABLES:  # 3. the votes of all codes, once: row s of the table
         s = torch.arange(255 * 511 + 256)  # is the vote of g_row = (s + 255) // 511 >= 0, g_col = s - 511 g_row
         g = torch.div(s + 255, 511, rounding_mode="floor")
         VOTE_TABLES[n_angle_bins, interpolate] = votes(g.float(), (s - 511 * g).float())
     # 4. a cell's histogram is the sum of its p x p pixels' rows of the table: one embedding_bag over the
-    #    codes laid out cell by cell
+    #    codes laid out cell by cell (int32 codes and bag offsets alike: mixed types take a slower path)
     code = code.abs_().view(cells).transpose(2, 3).to(torch.int32, memory_format=torch.contiguous_format)
-    hist = F.embedding_bag(code.view(-1, p * p), VOTE_TABLES[n_angle_bins, interpolate], mode="sum")
+    bags = torch.arange(0, code.numel(), p * p, dtype=torch.int32)
+    hist = F.embedding_bag(code.view(-1), VOTE_TABLES[n_angle_bins, interpolate], bags, mode="sum")
     return hist.view(n, H // p, W // p, n_angle_bins)
     ### END SOLUTION
 
@@ -133,7 +134,7 @@ def normalize_blocks(cell_hogs: torch.Tensor, cells_in_block: int = 1, method: s
     blocks = blocks.permute(0, 1, 2, 4, 5, 3).reshape(n, hc - b + 1, wc - b + 1, b * b * nb)
 
     def l2(v):
-        return v / (v.square().sum(-1, keepdim=True) + EPS**2).sqrt()
+        return v * torch.linalg.vecdot(v, v).add_(EPS**2).rsqrt_().unsqueeze(-1)
 
     if method == "L2":
         out = l2(blocks)
