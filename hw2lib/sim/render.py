@@ -121,9 +121,14 @@ class Camera:
         """An RGB uint8 image (height x width x 3) from the camera at the state in `data`."""
         return self._impl.render(data)
 
-    def segment(self, data: mujoco.MjData) -> np.ndarray:
-        """(height, width) int array: the id of the geom seen at each pixel, -1 where nothing is hit."""
-        return self._impl.segment(data)
+    def segment(self, data: mujoco.MjData, groups=None) -> np.ndarray:
+        """(height, width) int array: the id of the geom seen at each pixel, -1 where nothing is hit.
+
+        `groups`: only the geoms of these geom groups are drawn (an object's unoccluded silhouette)."""
+        if groups is None:
+            return self._impl.segment(data)
+        only = np.array([g in groups for g in range(6)], np.uint8) & self.visible_groups
+        return self._impl.segment_groups(data, only)
 
     def world_to_optical(self, data: mujoco.MjData, points) -> np.ndarray:
         """(N, 3) world points in the optical frame (x right, y down, z forward) of the camera."""
@@ -180,6 +185,14 @@ class _GLCamera:
         geom = int(mujoco.mjtObj.mjOBJ_GEOM)
         return np.where(ids[..., 1] == geom, ids[..., 0], -1).astype(np.int32)
 
+    def segment_groups(self, data, only_groups):
+        shown = self.option.geomgroup.copy()
+        self.option.geomgroup[:] = only_groups
+        try:
+            return self.segment(data)
+        finally:
+            self.option.geomgroup[:] = shown
+
     def close(self):
         self.renderer.close()
 
@@ -233,6 +246,14 @@ class _SharedContextGLCamera:
             if g.segid >= 0 and g.objtype == geom:
                 lookup[g.segid + 1] = g.objid
         return lookup[np.clip(segid, 0, self.scene.ngeom)]
+
+    def segment_groups(self, data, only_groups):
+        shown = self.option.geomgroup.copy()
+        self.option.geomgroup[:] = only_groups
+        try:
+            return self.segment(data)
+        finally:
+            self.option.geomgroup[:] = shown
 
     def close(self):
         if self.context is not None:
@@ -528,6 +549,15 @@ class RayCastCamera:
     def segment(self, data):
         self.render(data)
         return self.geom_id.reshape(self.shape).copy()
+
+    def segment_groups(self, data, only_groups):
+        shown, self.geomgroup = self.geomgroup, only_groups
+        self._last_state = None  # the cached frame was cast with every group
+        try:
+            self._render(data)
+            return self.geom_id.reshape(self.shape).copy()
+        finally:
+            self.geomgroup, self._last_state = shown, None
 
     def close(self):
         if self._pool is not None:
