@@ -50,14 +50,14 @@ class Classifier:
         return features @ self.W + self.b
 
     def probabilities(self, images) -> np.ndarray:
-        """(N, n_labels) softmax probabilities of RGB uint8 images (one array or a list)."""
+        """(N, n_labels) softmax probabilities (float64) of RGB uint8 images (one array or a list)."""
         feats = torch.from_numpy(bn.compute(images if isinstance(images, list) else [images]))
-        return torch.softmax(self.logits_of_features(feats), dim=1).numpy()
+        return softmax64(self.logits_of_features(feats))
 
     def probabilities_of_files(self, paths, progress: bool = False) -> np.ndarray:
         """Like `probabilities`, through the bottleneck cache."""
         feats = torch.from_numpy(bn.bottlenecks(paths, progress=progress, desc="classify"))
-        return torch.softmax(self.logits_of_features(feats), dim=1).numpy()
+        return softmax64(self.logits_of_features(feats))
 
     def grid_logits(self, image_rgb: np.ndarray) -> torch.Tensor:
         """(7, 7, n_labels) final-layer logits on each cell of the final feature grid (one forward pass)."""
@@ -66,8 +66,18 @@ class Classifier:
             return self.logits_of_features(grid.permute(1, 2, 0))
 
     def grid_probabilities(self, image_rgb: np.ndarray) -> tuple[np.ndarray, list[str]]:
-        """((7, 7, n_labels) softmax per cell, labels): the convolutional 7x7 classification of one image."""
-        return torch.softmax(self.grid_logits(image_rgb), dim=-1).numpy(), self.labels
+        """((7, 7, n_labels) softmax per cell (float64), labels): the convolutional 7x7 classification of one image."""
+        return softmax64(self.grid_logits(image_rgb)), self.labels
+
+    def grid_log_probabilities(self, image_rgb: np.ndarray) -> np.ndarray:
+        """(7, 7, n_labels) log-softmax per cell: ranks cells by probability where float probabilities of
+        confident cells all round to 1.0 (and would tie)."""
+        return torch.log_softmax(self.grid_logits(image_rgb).double(), dim=-1).numpy()
+
+
+def softmax64(logits: torch.Tensor) -> np.ndarray:
+    """Softmax over the last axis in float64 (float32 rounds confident cells to exactly 1.0, so they tie)."""
+    return torch.softmax(logits.double(), dim=-1).numpy()
 
 
 def load_classifier(path=None) -> Classifier:

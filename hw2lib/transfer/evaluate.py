@@ -12,7 +12,7 @@ import numpy as np
 from hw2lib.paths import SHARED_DATA
 from hw2lib.transfer.classifier import Classifier
 from hw2lib.transfer.data import read_boxes
-from hw2lib.transfer.detect import brute_force_classification, convolutional_classification, hit
+from hw2lib.transfer.detect import brute_force_classification, hit
 from hw2lib.transfer.images import image_files, load_image
 
 REAL_STOP_SIGNS = Path(os.environ.get("HW2_STOP_SIGNS_REAL", SHARED_DATA.parent / "stop_signs_real_dev"))
@@ -53,13 +53,16 @@ def roc_auc(positive_scores, negative_scores) -> float:
 
 
 def hit_rates(clf: Classifier, both_dir, schemes=("brute", "conv"), nH: int = 8, nW: int = 8) -> dict:
-    """Per scheme and class, the fraction of both/ scenes whose highest-probability cell overlaps the object."""
+    """Per scheme and class, the fraction of both/ scenes whose highest-probability cell overlaps the object.
+
+    conv ranks its cells by log-probability: the head's cell logits spread over tens of nats, so many
+    cells' probabilities round to exactly 1.0 and the first of them in row order would win the tie."""
     both_dir = Path(both_dir)
     scenes = image_files(both_dir)
     if not scenes:
         raise FileNotFoundError(f"{both_dir}: no both/ scenes")
     run = {"brute": lambda im: brute_force_classification(clf, im, nH, nW),
-           "conv": lambda im: convolutional_classification(clf, im)}
+           "conv": lambda im: clf.grid_log_probabilities(im)}
     hits = {s: {c: [] for c in ("stop_sign", "pedestrian")} for s in schemes}
     for path in scenes:
         image, boxes = load_image(path), read_boxes(path.with_suffix(".json"))
