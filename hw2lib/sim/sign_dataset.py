@@ -11,7 +11,17 @@ What makes it transfer to real photos (DESIGN.md, Problem 4): the STOP lettering
 in every class textured walls and floors drawn from a bank (facades, foliage, brick, asphalt,
 posters, red walls), coloured sky, random lights, furniture and clutter, red distractor objects and
 other sign shapes (yield, no entry, speed, ...; more of them in neg); partial occlusion by boxes; and
-camera effects (gamma, white balance, blur, noise, JPEG). Each image is seeded by (seed, split,
+camera effects (gamma, white balance, blur, noise, JPEG).
+
+Every label is unambiguous (version 6): the person shows at least MIN_VISIBLE of its silhouette drawn
+alone (so a wall, a piece of furniture or a sign in front of it counts, not only the occluder box),
+targets stand inside the room (not behind a low wall), and the signs in the background are never
+red-faced look-alikes (no entry, do not enter, ...): far off, a red disc or square on a post passes for
+a small stop sign, so a look-alike is only shown close up, LOOKALIKE_MIN_PX wide or more, where its
+shape and lettering tell it apart. The hardest cases are rebalanced: a sign close up stands in
+CLOSE_OTHER_SIGN of the scenes, most in neg (so a sign close up does not by itself say stop_sign);
+SMALL_SIGN[0] of the stop signs are 20-40 px wide, the rest 45-140 px, turned up to SIGN_TURN from
+facing the camera; people stand PERSON_DISTANCE from it. Each image is seeded by (seed, split,
 label, index), so the same seed gives the same bytes; train and test scenes are disjoint. The folder
 is written to a temporary sibling and renamed into place (atomic), and skipped when a manifest of
 the same seed, size and generator version is already there (cached).
@@ -31,7 +41,7 @@ from hw2lib import safe_io
 from hw2lib.paths import GENERATED_DIR
 
 LABELS = ("neg", "pedestrian", "stop_sign")
-VERSION = 5
+VERSION = 6
 VIEWS_PER_SCENE = 4
 IMAGE_SIZE = 300
 SIGN_PX = (20, 150)  # sign width in pixels
@@ -46,8 +56,14 @@ class Size:
 
 
 SIZES = {"full": Size(400, 80, 24), "quick": Size(36, 12, 6)}
-CLOSE_OTHER_SIGN = 0.35  # share of scenes (every class) with another sign close up
-RED_SIGN_SHARE = 0.3  # of the other signs, the share with red on them (no entry, no parking, ...)
+# Share of scenes with another sign close up, at a stop sign's scale: more of them in neg, so that a sign
+# close up does not by itself say "stop_sign".
+CLOSE_OTHER_SIGN = {"neg": 0.7, "pedestrian": 0.2, "stop_sign": 0.2, "both": 0.35}
+RED_SIGN_SHARE = 0.3  # of the close-up other signs, the share of red-faced look-alikes (no entry, ...)
+LOOKALIKE_MIN_PX = 70  # a red-faced other sign is only shown this wide or wider: smaller, it passes for a stop sign
+TARGET_GROUP = 2  # geom group of the target sign and person (drawn alone for their unoccluded silhouettes)
+ROOM_MARGIN = 0.3  # m, targets stay this far inside the room's walls
+PERSON_DISTANCE = (1.2, 2.6)  # m from the camera: about 110 to 250 px tall
 
 
 def dataset_dir(size: str = "full") -> Path:
@@ -160,11 +176,11 @@ def background_texture(rng, size: int = 256, red: bool = False) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- scenes
-def person_parts(name: str, rng):
+def person_parts(name: str, rng, group: int = 0):
     """An articulated figure (hw2lib.sim.people, shared with Problem 3) named `name`, at the origin."""
     from hw2lib.sim import people
 
-    return people.person_parts(people.random_person(rng), (0.0, 0.0, 0.0), name)
+    return people.person_parts(people.random_person(rng), (0.0, 0.0, 0.0), name, group=group)
 
 
 @dataclass
@@ -177,21 +193,38 @@ class Scene:
     camera: object
     bodies: dict  # role -> body id
     geoms: dict  # role -> array of geom ids (for the visible-pixel masks)
+    close_lookalike: bool = False  # the close-up other sign is red-faced (shown LOOKALIKE_MIN_PX wide or more)
 
 
-def _face_materials(rng, label, n_other):
+def is_lookalike(name: str) -> bool:
+    """Whether another sign has a red face (no entry, do not enter, ...): small, it passes for a stop sign."""
+    from hw2lib.sim import signs
+
+    return signs.OTHER_SIGNS[name][1] == signs.RED
+
+
+def _face_materials(rng, label, n_other, close_other):
+    """Sign faces: the stop sign's (stop_sign, both), `n_other` background signs that are never red-faced
+    look-alikes (far off they would pass for a stop sign), and the close-up one, a look-alike at
+    RED_SIGN_SHARE. Returns ({material: (shape, image)}, whether the close-up sign is a look-alike)."""
     from hw2lib.sim import signs
 
     faces = {}
     if label in ("stop_sign", "both"):
         faces["stopface"] = ("octagon", signs.stop_face(rng))
     names = list(signs.OTHER_SIGNS)
-    red = np.array([signs.OTHER_SIGNS[n][1] == signs.RED or signs.OTHER_SIGNS[n][2] == signs.RED for n in names])
-    p = np.where(red, RED_SIGN_SHARE / red.sum(), (1 - RED_SIGN_SHARE) / (~red).sum())
+    lookalike = np.array([is_lookalike(n) for n in names])
+    plain = [n for n, red in zip(names, lookalike, strict=True) if not red]
     for k in range(n_other):
-        name = names[rng.choice(len(names), p=p)]
+        name = plain[rng.integers(len(plain))]
         faces[f"other{k}"] = (signs.OTHER_SIGNS[name][0], signs.other_face(name, rng))
-    return faces
+    close_lookalike = False
+    if close_other:
+        p = np.where(lookalike, RED_SIGN_SHARE / lookalike.sum(), (1 - RED_SIGN_SHARE) / (~lookalike).sum())
+        name = names[rng.choice(len(names), p=p)]
+        faces[f"other{n_other}"] = (signs.OTHER_SIGNS[name][0], signs.other_face(name, rng))
+        close_lookalike = is_lookalike(name)
+    return faces, close_lookalike
 
 
 def _scene_parts(rng, label, spec):
@@ -200,13 +233,13 @@ def _scene_parts(rng, label, spec):
 
     # The same background population in every class: only the stop sign or the person tells them apart.
     n_other = int(rng.integers(1, 4))
-    close_other = rng.random() < CLOSE_OTHER_SIGN  # another sign close up, at a stop sign's scale
-    faces = _face_materials(rng, label, n_other + close_other)
+    close_other = rng.random() < CLOSE_OTHER_SIGN[label]  # another sign close up, at a stop sign's scale
+    faces, close_lookalike = _face_materials(rng, label, n_other, close_other)
     xml, person_assets = [], ("", {})
     if label in ("stop_sign", "both"):
-        xml.append(signs.sign_body_xml("target_sign", "octagon", "stopface"))
+        xml.append(signs.sign_body_xml("target_sign", "octagon", "stopface", group=TARGET_GROUP))
     if label in ("pedestrian", "both"):
-        person = person_parts("target_person", rng)
+        person = person_parts("target_person", rng, TARGET_GROUP)
         xml.append(person.body_xml)
         person_assets = (person.assets_xml, person.assets)
     if close_other:
@@ -222,7 +255,7 @@ def _scene_parts(rng, label, spec):
     colour = " ".join(f"{v:.3f}" for v in rng.uniform(0.1, 0.9, 3))
     xml.append(f'<body name="occluder" pos="0 0 -5"><geom name="occluder_box" type="box" size="0.05 0.05 0.1" '
                f'rgba="{colour} 1" contype="0" conaffinity="0"/></body>')
-    return "\n    ".join(xml), faces, person_assets
+    return "\n    ".join(xml), faces, person_assets, close_lookalike
 
 
 def _sky(rng) -> str:
@@ -253,7 +286,7 @@ def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Sce
     spec = random_scene_spec(scene_seed, n_signs=(0, 0), n_distractors=(0, 3),
                              n_furniture=(2, 6), n_clutter=(3, 12), warn=False)
     spec.room = (*spec.room[:2], float(rng.uniform(0.5, 3.5)))  # low yard walls to building-high ones
-    spec.extra_xml, faces, (person_xml, person_files) = _scene_parts(rng, label, spec)
+    spec.extra_xml, faces, (person_xml, person_files), close_lookalike = _scene_parts(rng, label, spec)
     sign_xml, sign_files = signs.sign_assets(faces)
     spec.extra_assets_xml, spec.extra_assets = sign_xml + person_xml, sign_files | person_files
     world = scene_world(spec)
@@ -275,7 +308,7 @@ def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Sce
     geom_names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(model.ngeom)]
     geoms = {"target_sign": np.array([g for g, n in enumerate(geom_names) if n == "target_sign_board"]),
              "target_person": np.array([g for g, n in enumerate(geom_names) if n.startswith("target_person")])}
-    return Scene(world, model, data, camera, bodies, geoms)
+    return Scene(world, model, data, camera, bodies, geoms, close_lookalike)
 
 
 # ---------------------------------------------------------------- views
@@ -325,21 +358,47 @@ def _mask_box(mask):
     return [int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1]
 
 
+SMALL_SIGN = (0.05, 40)  # share of signs log-uniform in 22-40 px wide (the rest: 45-140 px)
+SIGN_TURN = 0.6  # rad, a sign turns up to this far from facing the camera
+
+
 def _sign_width(rng) -> float:
-    """Sign width in pixels: 15 % log-uniform in 20-40 px, the rest log-uniform in 40-140 px."""
-    lo, hi = (SIGN_PX[0] + 2, 40) if rng.random() < 0.15 else (40, SIGN_PX[1] - 10)
+    """Sign width in pixels: SMALL_SIGN[0] of them log-uniform in 22-40 px, the rest log-uniform in 45-140 px
+    (before turning and occlusion, which take some off)."""
+    share, edge = SMALL_SIGN
+    lo, hi = (SIGN_PX[0] + 2, edge) if rng.random() < share else (edge + 5, SIGN_PX[1] - 10)
     return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
 
 
+def room_reach(room, cam, angle: float) -> float:
+    """Distance from the camera at `cam` along world direction `angle` to ROOM_MARGIN inside the walls of a
+    room (x, y sizes, centred on the origin)."""
+    direction = np.array([np.cos(angle), np.sin(angle)])
+    half = np.array(room[:2]) / 2 - ROOM_MARGIN
+    with np.errstate(divide="ignore"):
+        reach = (half - np.sign(direction) * np.asarray(cam)) / np.abs(direction)
+    return float(reach.min())
+
+
 def _place_sign(scene, rng, cam, yaw, width_px, bearing, role="target_sign"):
+    """A sign `width_px` wide at `bearing`, facing the camera give or take SIGN_TURN; None when it would stand
+    outside the room."""
     d = FOCAL * 0.2 / width_px
+    if d > room_reach(scene.world.info["spec"].room, cam, yaw + bearing):
+        return None
     x, y = cam[0] + d * np.cos(yaw + bearing), cam[1] + d * np.sin(yaw + bearing)
     h = float(np.clip(0.2 + d * np.tan(rng.uniform(-0.35, 0.35)), 0.1, 0.5))
-    _put(scene, role, x, y, _facing(x, y, cam) + rng.uniform(-0.9, 0.9), h - 0.25)
+    _put(scene, role, x, y, _facing(x, y, cam) + rng.uniform(-SIGN_TURN, SIGN_TURN), h - 0.25)
     return d, 0.1, h
 
 
-def _place_person(scene, rng, cam, yaw, d, bearing):
+def _place_person(scene, rng, cam, yaw, distance, bearing):
+    """The person at (bearing, a distance in the range `distance`, cut to stay in the room); None when the
+    room is too small for it there."""
+    reach = room_reach(scene.world.info["spec"].room, cam, yaw + bearing)
+    if reach < distance[0]:
+        return None
+    d = rng.uniform(distance[0], min(distance[1], reach))
     x, y = cam[0] + d * np.cos(yaw + bearing), cam[1] + d * np.sin(yaw + bearing)
     _put(scene, "target_person", x, y, rng.uniform(-np.pi, np.pi))
     return d, 0.25, 0.9
@@ -377,10 +436,12 @@ def _sign_ok(scene, seg):
     return full.sum() > 0 and _visible(scene, seg, "target_sign").sum() >= MIN_VISIBLE * full.sum()
 
 
-def _person_ok(scene, seg, seg_free):
-    vis, free = _visible(scene, seg, "target_person"), _visible(scene, seg_free, "target_person")
+def _person_ok(scene, seg, seg_alone):
+    """Whether the person shows at least 40 px tall and 400 px, with at least MIN_VISIBLE of its silhouette
+    (drawn alone, so walls, furniture, signs and the occluder all count) left in view."""
+    vis, alone = _visible(scene, seg, "target_person"), _visible(scene, seg_alone, "target_person")
     box = _mask_box(vis)
-    return box is not None and vis.sum() >= 400 and box[3] - box[1] >= 40 and vis.sum() >= MIN_VISIBLE * free.sum()
+    return box is not None and vis.sum() >= 400 and box[3] - box[1] >= 40 and vis.sum() >= MIN_VISIBLE * alone.sum()
 
 
 def _aim_at_something(scene, rng):
@@ -395,6 +456,39 @@ def _aim_at_something(scene, rng):
     return float(rng.uniform(-np.pi, np.pi))
 
 
+def _place_targets(scene, rng, label, cam, yaw) -> list | None:
+    """Place the target sign and/or person and the close-up other sign for one view; the targets as
+    (role, bearing, distance, half-width, top) for the occluder, None when one does not fit in the room."""
+    targets = []
+    side = rng.choice([-1, 1])
+    if "target_sign" in scene.bodies:
+        if label == "both":
+            width, bearing = np.exp(rng.uniform(np.log(35), np.log(110))), side * rng.uniform(0.15, 0.5)
+        else:
+            width = _sign_width(rng)
+            bearing = rng.uniform(-1, 1) * max(HALF_FOV - np.arctan(0.1 / (FOCAL * 0.2 / width)) - 0.05, 0.0)
+        placed = _place_sign(scene, rng, cam, yaw, width, bearing)
+        if placed is None:
+            return None
+        targets.append(("target_sign", bearing, *placed))
+    if "target_person" in scene.bodies:
+        if label == "both":
+            distance, bearing = (1.5, 3.5), -side * rng.uniform(0.2, 0.5)
+        else:
+            distance, bearing = PERSON_DISTANCE, rng.uniform(-1, 1) * (HALF_FOV - 0.15)
+        placed = _place_person(scene, rng, cam, yaw, distance, bearing)
+        if placed is None:
+            return None
+        targets.append(("target_person", bearing, *placed))
+    if "close_other" in scene.bodies:  # in view, on the side away from the target
+        lo = LOOKALIKE_MIN_PX if scene.close_lookalike else None
+        width = np.exp(rng.uniform(np.log(lo), np.log(SIGN_PX[1] - 10))) if lo else _sign_width(rng)
+        bearing = -side * rng.uniform(0.1, 0.6) if targets else rng.uniform(-0.6, 0.6)
+        if _place_sign(scene, rng, cam, yaw, width, bearing, "close_other") is None:
+            return None
+    return targets
+
+
 def _try_view(scene, rng, label):
     """One random placement of robot, target(s) and occluder; (image, boxes) or None when it fails a check."""
     import hw2lib.sim
@@ -405,37 +499,19 @@ def _try_view(scene, rng, label):
     yaw = _aim_at_something(scene, rng) if label == "neg" else float(rng.uniform(-np.pi, np.pi))
     scene.data.qpos[:7] = [0, 0, 0.001, *_quat(yaw)]
     cam = (CAMERA_X * np.cos(yaw), CAMERA_X * np.sin(yaw))
-    targets = []
-    side = rng.choice([-1, 1])
-    if "target_sign" in scene.bodies:
-        if label == "both":
-            width, bearing = np.exp(rng.uniform(np.log(35), np.log(110))), side * rng.uniform(0.15, 0.5)
-        else:
-            width = _sign_width(rng)
-            bearing = rng.uniform(-1, 1) * max(HALF_FOV - np.arctan(0.1 / (FOCAL * 0.2 / width)) - 0.05, 0.0)
-        targets.append(("target_sign", bearing, *_place_sign(scene, rng, cam, yaw, width, bearing)))
-    if "target_person" in scene.bodies:
-        if label == "both":
-            d, bearing = rng.uniform(1.5, 3.5), -side * rng.uniform(0.2, 0.5)
-        else:
-            d, bearing = rng.uniform(1.3, 3.5), rng.uniform(-1, 1) * (HALF_FOV - 0.15)
-        targets.append(("target_person", bearing, *_place_person(scene, rng, cam, yaw, d, bearing)))
-    if "close_other" in scene.bodies:  # in view, on the side away from the target
-        width = _sign_width(rng)
-        bearing = -side * rng.uniform(0.1, 0.6) if targets else rng.uniform(-0.6, 0.6)
-        _place_sign(scene, rng, cam, yaw, width, bearing, "close_other")
+    targets = _place_targets(scene, rng, label, cam, yaw)
+    if targets is None:
+        return None
     mujoco.mj_forward(scene.model, scene.data)
-    seg_free = scene.camera.segment(scene.data)
+    seg_alone = scene.camera.segment(scene.data, groups=(TARGET_GROUP,)) if targets else None
     if targets and label != "both" and rng.random() < 0.25:
         _, bearing, d, half, top = targets[rng.integers(len(targets))]
         _place_occluder(scene, rng, cam, yaw, bearing, d, half, top)
         mujoco.mj_forward(scene.model, scene.data)
-        seg = scene.camera.segment(scene.data)
-    else:
-        seg = seg_free
+    seg = scene.camera.segment(scene.data)
     if "target_sign" in scene.bodies and not _sign_ok(scene, seg):
         return None
-    if "target_person" in scene.bodies and not _person_ok(scene, seg, seg_free):
+    if "target_person" in scene.bodies and not _person_ok(scene, seg, seg_alone):
         return None
     boxes = {BOX_LABEL[role]: _mask_box(_visible(scene, seg, role)) for role in scene.geoms if role in scene.bodies}
     if label == "both":

@@ -139,19 +139,19 @@ def sign_assets(faces: dict) -> tuple[str, dict]:
 
 
 def sign_body_xml(name: str, shape: str, material: str, pose=(0.0, 0.0, 0.0), height: float = 0.25,
-                  post_rgba=(0.55, 0.55, 0.57, 1)) -> str:
+                  post_rgba=(0.55, 0.55, 0.57, 1), group: int = 0) -> str:
     """A sign of `shape` with `material` on a post, face normal the body's -y axis, centre `height` up.
 
     The board geom is `{name}_board` (for segmentation and the ray-cast texture map). The post reaches
     `POST_BELOW` m under the floor, so the body may be raised (`body_pos` z up to POST_BELOW - 0.05)
-    to lift the sign without a gap under its post.
+    to lift the sign without a gap under its post. Both geoms are in geom `group`.
     """
     x, y, yaw = pose
     top = height - SIGN_RADIUS * 0.9
     half, centre = (top + POST_BELOW) / 2, (top - POST_BELOW) / 2
     return (f'<body name="{name}" pos="{x} {y} 0" euler="0 0 {yaw}">'
             f'<geom name="{name}_board" type="mesh" mesh="sign_{shape}" material="{material}" pos="0 0 {height}" '
-            f'group="0" contype="0" conaffinity="0"/>'
+            f'group="{group}" contype="0" conaffinity="0"/>'
             f'<geom name="{name}_post" type="cylinder" pos="0 {THICKNESS / 2 + 0.012} {centre}" '
-            f'size="0.012 {half}" rgba="{" ".join(map(str, post_rgba))}" group="0" contype="0" conaffinity="0"/>'
+            f'size="0.012 {half}" rgba="{" ".join(map(str, post_rgba))}" group="{group}" contype="0" conaffinity="0"/>'
             f'</body>')

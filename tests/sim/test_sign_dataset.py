@@ -77,3 +77,69 @@ def test_background_bank_varies():
     assert len({im.tobytes() for im in images}) == 12
     red = data.background_texture(np.random.default_rng(1), 64, red=True).reshape(-1, 3).mean(0)
     assert red[0] > red[1] + 20
+
+
+def test_room_reach_is_the_distance_to_the_margin_inside_the_walls():
+    room = (6.0, 4.0)
+    assert data.room_reach(room, (0.0, 0.0), 0.0) == pytest.approx(3.0 - data.ROOM_MARGIN)
+    assert data.room_reach(room, (0.0, 0.0), np.pi / 2) == pytest.approx(2.0 - data.ROOM_MARGIN)
+    assert data.room_reach(room, (0.5, 0.0), np.pi) == pytest.approx(3.5 - data.ROOM_MARGIN)
+    diagonal = data.room_reach(room, (0.0, 0.0), np.pi / 4)  # the nearer wall (y) first
+    assert diagonal == pytest.approx((2.0 - data.ROOM_MARGIN) * np.sqrt(2))
+
+
+def _red_share(face):
+    rgb = face.astype(int)
+    return float(np.mean((rgb[..., 0] > 140) & (rgb[..., 0] > rgb[..., 1] + rgb[..., 2])))
+
+
+def test_background_signs_are_never_red_faced_look_alikes():
+    """Far off, a red-faced sign passes for a stop sign: only the close-up sign may be one (and then wide)."""
+    from hw2lib.sim import signs
+
+    red_faced = [n for n in signs.OTHER_SIGNS if data.is_lookalike(n)]
+    assert red_faced and all(_red_share(signs.other_face(n, np.random.default_rng(0))) > 0.3 for n in red_faced)
+    close_lookalikes = 0
+    for seed in range(40):
+        faces, close_lookalike = data._face_materials(np.random.default_rng(seed), "neg", 3, True)
+        for k in range(3):
+            assert _red_share(faces[f"other{k}"][1]) < 0.3, (seed, k)
+        close_lookalikes += close_lookalike
+        assert close_lookalike == (_red_share(faces["other3"][1]) > 0.3)
+    assert 0 < close_lookalikes < 40
+
+
+def test_pedestrian_views_show_most_of_the_person_inside_the_room():
+    """The person's visible pixels are >= MIN_VISIBLE of its silhouette drawn alone (walls, furniture and
+    signs count as occluders), and it stands inside the room's walls."""
+    for seed in (11, 12, 13):
+        scene = data.build_scene(seed, "pedestrian")
+        try:
+            for view in range(2):
+                assert data.render_view(scene, np.random.default_rng(view), "pedestrian") is not None
+                seen = np.isin(scene.camera.segment(scene.data), scene.geoms["target_person"]).sum()
+                alone = np.isin(scene.camera.segment(scene.data, groups=(data.TARGET_GROUP,)),
+                                scene.geoms["target_person"]).sum()
+                assert seen >= data.MIN_VISIBLE * alone > 0, (seed, view, seen, alone)
+                x, y = scene.data.xpos[scene.bodies["target_person"]][:2]
+                room = scene.world.info["spec"].room
+                assert abs(x) < room[0] / 2 and abs(y) < room[1] / 2, (seed, view, x, y, room)
+        finally:
+            scene.camera.close()
+
+
+@pytest.mark.parametrize("renderer", [None, "raycast"])
+def test_segment_of_some_groups_draws_only_their_geoms(renderer):
+    scene = data.build_scene(21, "stop_sign", renderer)
+    try:
+        assert data.render_view(scene, np.random.default_rng(0), "stop_sign") is not None
+        full = scene.camera.segment(scene.data)
+        alone = scene.camera.segment(scene.data, groups=(data.TARGET_GROUP,))
+        target = set(np.flatnonzero(scene.model.geom_group == data.TARGET_GROUP))
+        assert set(np.unique(alone)) - {-1} <= target and set(np.unique(alone)) & target
+        assert len(set(np.unique(full)) - target - {-1}) > 3  # walls, floor, furniture, ...
+        sign = np.isin(alone, scene.geoms["target_sign"])
+        assert (sign & ~np.isin(full, scene.geoms["target_sign"])).sum() <= sign.sum()  # hidden <= whole
+        assert np.array_equal(scene.camera.segment(scene.data), full)  # the groups come back
+    finally:
+        scene.camera.close()

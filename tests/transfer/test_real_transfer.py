@@ -24,10 +24,10 @@ def full(tmp_path_factory):
     return root, model, info, load_classifier(model)
 
 
-# Measured on the full set (seed 0, dataset v5): rendered test accuracy 0.85, conv hit rates 0.79 (sign) /
-# 0.71 (person). The issue's targets (0.95; 0.8 each) are not met yet: the floors below guard what is
-# reached, the xfail tests track the targets.
-RENDERED_FLOOR, HIT_FLOOR = 0.8, 0.6
+# Measured on the full set (seed 0, dataset v6): rendered test accuracy 0.92 (validation 0.91); both/ hit
+# rates brute 1.00 / 1.00, conv 0.96 (sign) / 0.88 (person). The hit-rate target (0.8 each) is met and
+# asserted; the accuracy target (0.95) is not yet: the floor guards what is reached, the xfail tracks it.
+RENDERED_FLOOR = 0.9
 
 
 @pytest.fixture(scope="module")
@@ -43,17 +43,11 @@ def test_rendered_test_accuracy_floor(rendered):
     assert rendered[0]["accuracy"] >= RENDERED_FLOOR, rendered[0]["confusion"]
 
 
-def test_hit_rates_floor(rendered):
-    hits = rendered[1]
-    assert all(hits[s][c] >= HIT_FLOOR for s in ("brute", "conv") for c in ("stop_sign", "pedestrian")), hits
-
-
-@pytest.mark.xfail(reason="issue 10 target (>= 0.95 rendered test accuracy) not reached yet: 0.85", strict=False)
+@pytest.mark.xfail(reason="issue 10 target (>= 0.95 rendered test accuracy) not reached yet: 0.92", strict=False)
 def test_rendered_test_accuracy_target(rendered):
     assert rendered[0]["accuracy"] >= 0.95
 
 
-@pytest.mark.xfail(reason="issue 10 target (>= 0.8 hit rate each) not reached yet for conv", strict=False)
 def test_hit_rates_target(rendered):
     hits = rendered[1]
     assert all(hits[s][c] >= 0.8 for s in ("brute", "conv") for c in ("stop_sign", "pedestrian")), hits
