@@ -88,9 +88,14 @@ def test_room_reach_is_the_distance_to_the_margin_inside_the_walls():
     assert diagonal == pytest.approx((2.0 - data.ROOM_MARGIN) * np.sqrt(2))
 
 
-def _red_share(face):
+def _red_share(shape, face):
+    """Share of a sign face (inside its shape) that is strongly red: R > 2 (G + B)."""
+    from hw2lib.sim import signs
+
+    inside = np.zeros(face.shape[:2], np.uint8)
+    signs._fill(inside, signs.SHAPES[shape], 1.0, 1)
     rgb = face.astype(int)
-    return float(np.mean((rgb[..., 0] > 140) & (rgb[..., 0] > rgb[..., 1] + rgb[..., 2])))
+    return float((rgb[..., 0] > 2 * (rgb[..., 1] + rgb[..., 2]))[inside > 0].mean())
 
 
 def test_background_signs_are_never_red_faced_look_alikes():
@@ -98,14 +103,15 @@ def test_background_signs_are_never_red_faced_look_alikes():
     from hw2lib.sim import signs
 
     red_faced = [n for n in signs.OTHER_SIGNS if data.is_lookalike(n)]
-    assert red_faced and all(_red_share(signs.other_face(n, np.random.default_rng(0))) > 0.3 for n in red_faced)
+    assert red_faced and all(_red_share(signs.OTHER_SIGNS[n][0], signs.other_face(n, np.random.default_rng(0))) > 0.34
+                             for n in red_faced)
     close_lookalikes = 0
     for seed in range(40):
         faces, close_lookalike = data._face_materials(np.random.default_rng(seed), "neg", 3, True)
         for k in range(3):
-            assert _red_share(faces[f"other{k}"][1]) < 0.3, (seed, k)
+            assert _red_share(*faces[f"other{k}"]) < 0.34, (seed, k)
         close_lookalikes += close_lookalike
-        assert close_lookalike == (_red_share(faces["other3"][1]) > 0.3)
+        assert close_lookalike == (_red_share(*faces["other3"]) > 0.34), seed
     assert 0 < close_lookalikes < 40
 
 
