@@ -52,9 +52,9 @@ def test_saliency_matches_finite_differences(quick_model, quick_signs):
         grads = []
         for ch in range(3):
             e = torch.zeros_like(x)
-            e[0, ch, ii, jj] = 1e-3
-            grads.append((score(x + e) - score(x - e)) / 2e-3)
-        assert abs(max(abs(g) for g in grads) - M[ii, jj]) <= 0.05 * M.max() + 1e-6
+            e[0, ch, ii, jj] = 1e-5  # small: a step of 1e-3 can cross a ReLU6 kink (5 % off on the quick set v6)
+            grads.append((score(x + e) - score(x - e)) / 2e-5)
+        assert abs(max(abs(g) for g in grads) - M[ii, jj]) <= 0.01 * M.max() + 1e-6
 
 
 def test_hit_is_overlap_of_the_best_cell():
