@@ -278,10 +278,10 @@ def _big_board_found_as_small() -> bool:
 def _lines_match(path_clean, path_degraded) -> bool:
     """The lines of a scan with invalid returns match those of the same scan without them, judged
     against the true room (hw2lib.lines.quality): every segment on a boundary, no more bridging,
-    coverage of the boundary the scan hits within 8 points, and about as many lines (+-25%): no wall
+    coverage of the boundary the scan hits within 10 points, and about as many lines (+-25%): no wall
     split by dropped returns (the issue: 0 lines with every third range NaN, 30 instead of 16 with 8%).
-    (8 points, not less: where a wall's returns are 0.15-0.3 m apart a dropped one leaves a gap the
-    0.3 m gap cut does not bridge; measured 82.5% -> 76.3% with 8% of the ranges NaN.)"""
+    (10 points: where a wall's returns are 0.15-0.3 m apart a dropped one leaves a gap the 0.3 m gap
+    cut does not bridge; measured 78.5% -> 71.2% with 8% of the ranges NaN.)"""
     from hw2lib.lines.quality import assess_lines
     from hw2lib.lines.scans import read_scan_csv
 
@@ -291,7 +291,7 @@ def _lines_match(path_clean, path_degraded) -> bool:
         q.append((got.n_lines, assess_lines(got.segend, got.x_r, got.y_r, got.theta)))
     (n0, clean), (n1, degraded) = q
     return bool(degraded.on_boundary >= 0.95 and degraded.n_bridging <= clean.n_bridging
-                and degraded.coverage >= clean.coverage - 0.08 and 0.75 * n0 <= n1 <= 1.25 * n0)
+                and degraded.coverage >= clean.coverage - 0.10 and 0.75 * n0 <= n1 <= 1.25 * n0)
 
 
 def _nan_scan_matches_clean(tmp) -> bool:

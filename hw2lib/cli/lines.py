@@ -42,7 +42,7 @@ def add_arguments(parser):
     parser.add_argument("--max-gap", type=float, default=0.3, metavar="M",
                         help="MAX_GAP_DIST: cut every segment where two consecutive returns are more than M "
                              "metres apart (for beams 1 degree apart or closer; sparser scans scale M with "
-                             "their beam spacing), so no segment has a stretch farther than M/2 from every "
+                             "their beam spacing), so along its line no segment is farther than M/2 from a "
                              "return; 0 switches it off")
     parser.add_argument("--noise-k", type=float, default=5.0, metavar="K",
                         help="NOISE_K: the split threshold is max(--threshold, K x the range noise estimated "

@@ -206,7 +206,7 @@ def check_merge() -> str:
 
 
 # Coverage counts every face the returns hit, also one that two or three beams see: the 4-degree scan
-# sees many such faces (the best the handout's algorithm covers of its boundary is 78%, the others 93-95%).
+# sees many such faces (the handout's algorithm covers about 81% of its boundary at best, the others 93-95%).
 MIN_COVERAGE = {360: 0.90, 180: 0.90, 90: 0.75}
 CRITERIA = ("every segment within 5 cm of a true boundary, no segment bridging two objects, >= 90% of the hit "
             "boundary covered (>= 75% on the sparse 90-beam scan)")
@@ -262,7 +262,7 @@ def check_parameters(tuned=None) -> str:
         q = assess_lines(lines.segend, lines.x_r, lines.y_r, lines.theta)
         if q.on_boundary < 1.0 or q.n_bridging or q.coverage < MIN_COVERAGE[len(scan)]:
             raise CheckFailed(f"with your parameters for {path.name}: {q.n_segments} segments, "
-                              f"{q.on_boundary:.0%} on a true boundary, {q.n_bridging} bridging, {q.coverage:.0%} "
+                              f"{q.on_boundary:.0%} on a true boundary, {q.n_bridging} bridging, {q.coverage:.1%} "
                               f"of the boundary covered; expected {CRITERIA}")
     return f"on all {len(paths)} scans, the handout's algorithm with your {', '.join(HANDOUT_KNOBS)}: {CRITERIA}"
 

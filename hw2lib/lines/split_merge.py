@@ -48,8 +48,9 @@ DEFAULT_PARAMS = {
     # apart or closer; sparser scans scale it with their beam spacing (MAX_GAP_DIST dphi / 1 degree:
     # the course's 2-degree scan 0.6 m, its 4-degree scan 1.2 m), so a wall a sparse scan sees head-on
     # is not cut. Every line found is cut where two consecutive returns of it are farther apart, and
-    # the pieces with at least 2 returns are kept: no segment has a stretch farther than
-    # MAX_GAP_DIST / 2 = 15 cm from every return. None switches it off.
+    # the pieces with at least 2 returns are kept (with their line's fit, so a piece may have fewer
+    # returns than MIN_POINTS_PER_SEGMENT): along its line no segment is farther than MAX_GAP_DIST / 2
+    # = 15 cm from a return (returns off the line add their distance). None switches it off.
     "MAX_GAP_DIST": 0.3,
     # Noise-adaptive split threshold (beyond the handout; ExtractLines): the threshold used is
     # max(LINE_POINT_DIST_THRESHOLD, NOISE_K sigma_hat), sigma_hat the range noise estimated from the

@@ -6,7 +6,6 @@ those tests skip with a reason when the folder is absent. Everything else builds
 
 import functools
 import gzip
-import os
 from pathlib import Path
 
 import numpy as np
@@ -87,7 +86,7 @@ ROTATED_BOX_FACE = np.array([[6.5792, 8.5150, 9.2104, 7.5574]])  # seen from (4,
 
 
 def test_the_gap_cut_costs_the_course_scans_only_one_grazing_face():
-    """The 180- and 90-beam scans keep (or raise) their coverage with the default; the 360-beam scan
+    """The 180- and 90-beam scans keep their coverage with the default; the 360-beam scan
     loses exactly the rotated box face that five beams see 0.35-0.81 m apart: any segment along it
     would have a stretch 0.2-0.4 m from every return, what the real-scan bar calls unsupported."""
     from hw2lib.lines.quality import hit_boundary_samples, point_segment_distance
@@ -129,8 +128,8 @@ def test_carmen_format_errors_name_the_file_and_line(tmp_path):
 
 @functools.lru_cache(maxsize=1)
 def real_scans():
-    """25 scans spread over each of the five logs (8 with HW2_QUICK=1)."""
-    per_log = 8 if os.environ.get("HW2_QUICK") else 25
+    """25 scans spread over each of the five logs (the issue's bars are over >= 100 scans; ~8 s)."""
+    per_log = 25
     scans = []
     for name in LOGS:
         log = read_carmen_log(log_path(name))

@@ -325,9 +325,28 @@ def test_the_parameter_check_wants_the_handout_algorithm():
 
     with pytest.raises(CheckFailed, match="MAX_GAP_BEAMS, MAX_GAP_DIST, NOISE_K"):
         check_parameters(tuned=[line_params()] * 3)
-    with pytest.raises(CheckFailed, match=r"rangeData_5_5_180.csv: 14 segments, 100% on a .* 0 bridging, 81%"):
+    with pytest.raises(CheckFailed, match=r"rangeData_5_5_180.csv: 14 segments, 100% on a .* 0 bridging, 81.4%"):
         check_parameters(tuned=[HANDOUT_PARAMS] * 3)
     three = {"MIN_POINTS_PER_SEGMENT": 3}
     with pytest.raises(CheckFailed, match=r"rangeData_7_2_90.csv: .* 1 bridging"):
         check_parameters(tuned=[{}, three, three])
-    assert "on all 3 scans" in check_parameters(tuned=[{}, three, {**three, "MAX_P2P_DIST": 0.3}])
+    assert "on all 3 scans" in check_parameters(tuned=[{}, three, {**three, "MAX_P2P_DIST": 0.4}])
+
+
+def test_cut_at_gaps_cuts_at_large_gaps_drops_lone_returns_and_scales_with_beam_spacing():
+    from hw2lib.lines.split_merge import cut_at_gaps
+
+    # a wall x = 2: ten returns 0.1 m apart, a 0.5 m gap, ten more, then a lone return 0.7 m further on
+    y = np.r_[np.arange(10) * 0.1, 1.4 + np.arange(10) * 0.1, 3.0]
+    x = np.full_like(y, 2.0)
+    theta, line = np.arctan2(y, x), np.array([[0, len(y)]])
+    owner, pieces = cut_at_gaps(theta, x, y, line, line_params({"BEAM_SPACING": np.deg2rad(1.0)}))
+    assert pieces.tolist() == [[0, 10], [10, 20]] and owner.tolist() == [0, 0], pieces.tolist()
+    # 4-degree beams: the cut allowed is 1.2 m, nothing is cut; switched off, nothing either
+    assert cut_at_gaps(theta, x, y, line, line_params({"BEAM_SPACING": np.deg2rad(4.0)}))[1].tolist() == [[0, 21]]
+    assert cut_at_gaps(theta, x, y, line, line_params({"MAX_GAP_DIST": None}))[1].tolist() == [[0, 21]]
+    # a gap of 0.29 m is kept, one of 0.31 m cut
+    y2 = np.r_[np.arange(5) * 0.1, 0.4 + 0.29 + np.arange(5) * 0.1, 0.4 + 0.29 + 0.4 + 0.31 + np.arange(5) * 0.1]
+    x2 = np.full_like(y2, 2.0)
+    got = cut_at_gaps(np.arctan2(y2, x2), x2, y2, np.array([[0, 15]]), line_params({"BEAM_SPACING": np.deg2rad(0.5)}))
+    assert got[1].tolist() == [[0, 10], [10, 15]], got[1].tolist()
