@@ -160,6 +160,16 @@ class Camera:
         getattr(self._impl, "close", lambda: None)()
 
 
+def _gl_segment_groups(camera, data, only_groups):
+    """`camera.segment` with only the geom groups `only_groups` drawn (a GL camera's `option.geomgroup`)."""
+    shown = camera.option.geomgroup.copy()
+    camera.option.geomgroup[:] = only_groups
+    try:
+        return camera.segment(data)
+    finally:
+        camera.option.geomgroup[:] = shown
+
+
 class _GLCamera:
     def __init__(self, model, camera_id, width, height, visible_groups):
         if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
@@ -185,13 +195,7 @@ class _GLCamera:
         geom = int(mujoco.mjtObj.mjOBJ_GEOM)
         return np.where(ids[..., 1] == geom, ids[..., 0], -1).astype(np.int32)
 
-    def segment_groups(self, data, only_groups):
-        shown = self.option.geomgroup.copy()
-        self.option.geomgroup[:] = only_groups
-        try:
-            return self.segment(data)
-        finally:
-            self.option.geomgroup[:] = shown
+    segment_groups = _gl_segment_groups
 
     def close(self):
         self.renderer.close()
@@ -247,13 +251,7 @@ class _SharedContextGLCamera:
                 lookup[g.segid + 1] = g.objid
         return lookup[np.clip(segid, 0, self.scene.ngeom)]
 
-    def segment_groups(self, data, only_groups):
-        shown = self.option.geomgroup.copy()
-        self.option.geomgroup[:] = only_groups
-        try:
-            return self.segment(data)
-        finally:
-            self.option.geomgroup[:] = shown
+    segment_groups = _gl_segment_groups
 
     def close(self):
         if self.context is not None:
