@@ -61,6 +61,9 @@ def _params(args):
 
     if args.adaptive_lambda is not None and not 0 < args.adaptive_lambda < 90:
         raise CommandError(f"--adaptive-lambda is an angle in degrees in (0, 90), got {args.adaptive_lambda}")
+    for flag, value in (("--gap-beams", args.gap_beams), ("--max-gap", args.max_gap), ("--noise-k", args.noise_k)):
+        if not value >= 0:  # 0 switches the feature off; a negative value is a mistake, not "off"
+            raise CommandError(f"{flag} must be >= 0 (0 switches it off), got {value}")
     try:
         return line_params({
             "LINE_POINT_DIST_THRESHOLD": args.threshold, "MIN_POINTS_PER_SEGMENT": args.min_points,
