@@ -68,6 +68,8 @@ def cnn_detector(model=None, threshold: float = CELL_THRESHOLD, classifier=None,
     import torch
     from scipy.special import expit
 
+    from hw2lib.transfer.classifier import log_odds
+
     torch.set_num_threads(min(threads, torch.get_num_threads()))
     clf = classifier if classifier is not None else load_problem4_classifier(model)
 
@@ -77,9 +79,7 @@ def cnn_detector(model=None, threshold: float = CELL_THRESHOLD, classifier=None,
             raise ValueError(f"the CNN's labels {labels} have no {STOP_SIGN!r}: retrain on the signs set")
         k = labels.index(STOP_SIGN)
         if hasattr(clf, "grid_logits"):
-            logits = np.asarray(clf.grid_logits(rgb), float)
-            others = np.logaddexp.reduce(np.delete(logits, k, axis=-1), axis=-1)
-            ranking = logits[..., k] - others  # log-odds of stop_sign: exact where p rounds to 1
+            ranking = log_odds(clf.grid_logits(rgb))[..., k]  # exact where p rounds to 1
             p = expit(ranking)
         else:
             probabilities, _ = clf.grid_probabilities(rgb)

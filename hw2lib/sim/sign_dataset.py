@@ -367,6 +367,10 @@ def _sign_width(rng) -> float:
     (before turning and occlusion, which take some off)."""
     share, edge = SMALL_SIGN
     lo, hi = (SIGN_PX[0] + 2, edge) if rng.random() < share else (edge + 5, SIGN_PX[1] - 10)
+    return _log_uniform(rng, lo, hi)
+
+
+def _log_uniform(rng, lo: float, hi: float) -> float:
     return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
 
 
@@ -482,7 +486,7 @@ def _place_targets(scene, rng, label, cam, yaw) -> list | None:
         targets.append(("target_person", bearing, *placed))
     if "close_other" in scene.bodies:  # in view, on the side away from the target
         lo = LOOKALIKE_MIN_PX if scene.close_lookalike else None
-        width = np.exp(rng.uniform(np.log(lo), np.log(SIGN_PX[1] - 10))) if lo else _sign_width(rng)
+        width = _log_uniform(rng, lo, SIGN_PX[1] - 10) if lo else _sign_width(rng)
         bearing = -side * rng.uniform(0.1, 0.6) if targets else rng.uniform(-0.6, 0.6)
         if _place_sign(scene, rng, cam, yaw, width, bearing, "close_other") is None:
             return None

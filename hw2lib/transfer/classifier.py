@@ -69,10 +69,18 @@ class Classifier:
         """((7, 7, n_labels) softmax per cell (float64), labels): the convolutional 7x7 classification of one image."""
         return softmax64(self.grid_logits(image_rgb)), self.labels
 
-    def grid_log_probabilities(self, image_rgb: np.ndarray) -> np.ndarray:
-        """(7, 7, n_labels) log-softmax per cell: ranks cells by probability where float probabilities of
-        confident cells all round to 1.0 (and would tie)."""
-        return torch.log_softmax(self.grid_logits(image_rgb).double(), dim=-1).numpy()
+    def grid_log_odds(self, image_rgb: np.ndarray) -> np.ndarray:
+        """(7, 7, n_labels) log-odds per cell and class (`log_odds`)."""
+        return log_odds(self.grid_logits(image_rgb))
+
+
+def log_odds(logits) -> np.ndarray:
+    """(..., n) log(p_c / (1 - p_c)) of every class c of softmax(logits) over the last axis, as
+    logit_c - logsumexp(the other logits): monotone in p_c, and exact where p_c rounds to 1.0 (even in
+    float64 beyond ~37 nats), so it ranks the confident cells that probabilities would tie."""
+    z = np.asarray(logits, float)
+    return np.stack([z[..., c] - np.logaddexp.reduce(np.delete(z, c, axis=-1), axis=-1)
+                     for c in range(z.shape[-1])], axis=-1)
 
 
 def softmax64(logits: torch.Tensor) -> np.ndarray:

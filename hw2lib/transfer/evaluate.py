@@ -55,14 +55,14 @@ def roc_auc(positive_scores, negative_scores) -> float:
 def hit_rates(clf: Classifier, both_dir, schemes=("brute", "conv"), nH: int = 8, nW: int = 8) -> dict:
     """Per scheme and class, the fraction of both/ scenes whose highest-probability cell overlaps the object.
 
-    conv ranks its cells by log-probability: the head's cell logits spread over tens of nats, so many
-    cells' probabilities round to exactly 1.0 and the first of them in row order would win the tie."""
+    conv ranks its cells by log-odds (`classifier.log_odds`): the head's cell logits spread over tens of
+    nats, so many cells' probabilities round to exactly 1.0 and the first of them in row order would win."""
     both_dir = Path(both_dir)
     scenes = image_files(both_dir)
     if not scenes:
         raise FileNotFoundError(f"{both_dir}: no both/ scenes")
     run = {"brute": lambda im: brute_force_classification(clf, im, nH, nW),
-           "conv": lambda im: clf.grid_log_probabilities(im)}
+           "conv": lambda im: clf.grid_log_odds(im)}
     hits = {s: {c: [] for c in ("stop_sign", "pedestrian")} for s in schemes}
     for path in scenes:
         image, boxes = load_image(path), read_boxes(path.with_suffix(".json"))
