@@ -8,8 +8,9 @@ brute force (64 padded windows batched through EfficientNet-Lite0) and of the co
 and bottleneck images per second at batch 16 (anchor 45/s). Medians of --repeat runs after a warm-up.
 
 Accuracy (unless --no-accuracy): the rendered set of `hw2 data signs` (cached), a final layer retrained
-with `hw2 retrain`'s defaults, its rendered test accuracy (target >= 0.95), the both/ hit rates of
-brute and conv (target >= 0.8 each), and "stop sign or not" balanced accuracy on the real photos of
+with `hw2 retrain`'s defaults, its rendered test accuracy (target >= 0.95) and that accuracy per stratum of
+what the images show (views.json: sign width, close-up signs, occluder), the both/ hit rates of brute
+and conv (target >= 0.8 each), and "stop sign or not" balanced accuracy on the real photos of
 ../shared/data/stop_signs_real_dev (target >= 0.9; skipped when the folder is absent).
 """
 
@@ -50,9 +51,9 @@ def speed(repeat: int) -> dict:
 
 
 def accuracy(size: str) -> dict:
-    from hw2lib.sim.sign_dataset import write_signs
+    from hw2lib.sim.sign_dataset import read_views, write_signs
     from hw2lib.transfer.classifier import classify, load_classifier
-    from hw2lib.transfer.evaluate import hit_rates, real_stop_signs_dir, stop_sign_or_not
+    from hw2lib.transfer.evaluate import accuracy_by_stratum, hit_rates, real_stop_signs_dir, stop_sign_or_not
     from hw2lib.transfer.retrain import retrain
 
     start = time.perf_counter()
@@ -66,7 +67,7 @@ def accuracy(size: str) -> dict:
         hits = hit_rates(clf, root / "both")
         real = stop_sign_or_not(clf) if real_stop_signs_dir() else None
     return {"render_s": render_s, "cached": data["cached"], "validation": info["validation_accuracy"],
-            "test": test["accuracy"], "hits": hits, "real": real}
+            "test": test["accuracy"], "hits": hits, "real": real, "strata": accuracy_by_stratum(test, read_views(root))}
 
 
 def main():
@@ -88,6 +89,8 @@ def main():
     how = "cached" if a["cached"] else f"rendered in {a['render_s']:.0f} s"
     print(f"\nrendered set ({args.size}): {how}")
     print(f"{'rendered test accuracy':<34}{a['test']:>12.3f}{'>= 0.95':>12}")
+    for r in a["strata"]:
+        print(f"{'  ' + r['label'] + ': ' + r['stratum']:<44}{r['accuracy']:>6.3f}   ({r['correct']}/{r['n']})")
     for scheme in ("brute", "conv"):
         h = a["hits"][scheme]
         print(f"{'both/ hit rate ' + scheme + ' (sign, person)':<34}{h['stop_sign']:>6.2f},{h['pedestrian']:>5.2f}"

@@ -6,6 +6,7 @@ robot's 300x300 camera into the original's folder layout:
     data/generated/signs/datasets/train/<label>/*.jpg   (>= 300 per class)
     data/generated/signs/datasets/test/<label>/*.jpg    (>= 80 per class)
     data/generated/signs/datasets/both/*.jpg + *.json   (a stop sign and a pedestrian apart, pixel boxes)
+    data/generated/signs/views.json                      (what each image shows: `read_views`)
 
 What makes it transfer to real photos (DESIGN.md, Problem 4): the STOP lettering on varied sign faces;
 in every class textured walls and floors drawn from a bank (facades, foliage, brick, asphalt,
@@ -25,6 +26,11 @@ facing the camera; people stand PERSON_DISTANCE from it. Each image is seeded by
 label, index), so the same seed gives the same bytes; train and test scenes are disjoint. The folder
 is written to a temporary sibling and renamed into place (atomic), and skipped when a manifest of
 the same seed, size and generator version is already there (cached).
+
+views.json (version 7; the images are those of version 6, byte for byte) records per image what the
+classifier is up against: the target boxes, the stop sign's width in pixels, whether another sign stands
+close up and whether it is a red-faced look-alike, whether the occluder box was placed. It sits beside
+datasets/, so that datasets/ keeps the original layout exactly.
 """
 
 import json
@@ -41,7 +47,7 @@ from hw2lib import safe_io
 from hw2lib.paths import GENERATED_DIR
 
 LABELS = ("neg", "pedestrian", "stop_sign")
-VERSION = 6
+VERSION = 7
 VIEWS_PER_SCENE = 4
 IMAGE_SIZE = 300
 SIGN_PX = (20, 150)  # sign width in pixels
@@ -494,7 +500,7 @@ def _place_targets(scene, rng, label, cam, yaw) -> list | None:
 
 
 def _try_view(scene, rng, label):
-    """One random placement of robot, target(s) and occluder; (image, boxes) or None when it fails a check."""
+    """One random placement of robot, target(s) and occluder; (image, `view_facts`) or None when it fails a check."""
     import hw2lib.sim
 
     mujoco = hw2lib.sim.mujoco  # imported by hw2lib.sim after it chose the GL platform
@@ -508,7 +514,8 @@ def _try_view(scene, rng, label):
         return None
     mujoco.mj_forward(scene.model, scene.data)
     seg_alone = scene.camera.segment(scene.data, groups=(TARGET_GROUP,)) if targets else None
-    if targets and label != "both" and rng.random() < 0.25:
+    occluded = bool(targets) and label != "both" and rng.random() < 0.25
+    if occluded:
         _, bearing, d, half, top = targets[rng.integers(len(targets))]
         _place_occluder(scene, rng, cam, yaw, bearing, d, half, top)
         mujoco.mj_forward(scene.model, scene.data)
@@ -522,11 +529,24 @@ def _try_view(scene, rng, label):
         (a0, _, a1, _), (b0, _, b1, _) = boxes["stop_sign"], boxes["pedestrian"]
         if min(a1, b1) - max(a0, b0) > -10:  # boxes overlap horizontally or are nearly touching
             return None
-    return scene.camera.render(scene.data), boxes
+    return scene.camera.render(scene.data), view_facts(scene, boxes, occluded)
+
+
+def view_facts(scene, boxes: dict, occluded: bool) -> dict:
+    """What a view shows (a views.json entry): the target boxes, the stop sign's width in pixels (its board's
+    outline, turned; None without one), another sign close up and whether it is a red-faced look-alike,
+    the occluder box placed."""
+    width = None
+    if "target_sign" in scene.bodies:
+        uv, _ = _sign_outline_px(scene)
+        width = round(float(uv[:, 0].max() - uv[:, 0].min()), 1)
+    close = "close_other" in scene.bodies
+    return {"boxes": boxes, "sign_width_px": width, "close_other_sign": close,
+            "close_lookalike": close and scene.close_lookalike, "occluded": occluded}
 
 
 def render_view(scene, rng, label, tries: int = 40):
-    """A view of `label` that passes the checks (size, visibility, apart), lights jittered; (image, boxes)."""
+    """A view of `label` that passes the checks (size, visibility, apart), lights jittered; (image, facts)."""
     base = scene.model.light_diffuse.copy()
     try:
         for _ in range(tries):
@@ -551,7 +571,7 @@ def camera_effects(image: np.ndarray, rng) -> tuple[np.ndarray, int]:
 
 # ---------------------------------------------------------------- the dataset on disk
 def _scene_images(task) -> list:
-    """Worker: render the views of one scene; a list of (JPEG bytes, boxes) in view order (failed views left out)."""
+    """Worker: render the views of one scene; a list of (JPEG bytes, facts) in view order (failed views left out)."""
     label, scene_seed, n_views, renderer = task
     scene = build_scene(scene_seed, label, renderer)
     out = []
@@ -570,39 +590,43 @@ def _scene_images(task) -> list:
 
 
 def _rendered(pool, label, n, views, seed_of, renderer):
-    """Yield (scene index, view index, JPEG, boxes) until n images, scenes rendered in order (deterministic)."""
+    """Yield (scene index, view index, JPEG, facts) until n images, scenes rendered in order (deterministic)."""
     written, s = 0, 0
     while written < n:
         batch = range(s, s + max(2, int(np.ceil((n - written) / views)) + 1))
         tasks = [(label, seed_of(k), views, renderer) for k in batch]
         for k, images in zip(batch, pool.imap(_scene_images, tasks) if pool else map(_scene_images, tasks),
                              strict=True):
-            for v, (jpg, boxes) in enumerate(images):
+            for v, (jpg, facts) in enumerate(images):
                 if written < n:
                     written += 1
-                    yield k, v, jpg, boxes
+                    yield k, v, jpg, facts
         s = batch.stop
 
 
-def _render_class(root: Path, split: str, label: str, n: int, seed: int, renderer, bar, pool) -> None:
-    """n images of `label` into root/<split>/<label>/, VIEWS_PER_SCENE views per scene."""
+def _render_class(root: Path, split: str, label: str, n: int, seed: int, renderer, bar, pool, views: dict) -> None:
+    """n images of `label` into root/<split>/<label>/, VIEWS_PER_SCENE views per scene; their facts into views."""
     folder = root / split / label
     folder.mkdir(parents=True, exist_ok=True)
-    for k, v, jpg, _ in _rendered(pool, label, n, VIEWS_PER_SCENE, lambda k: _seed(seed, split, label, k), renderer):
-        (folder / f"{label}_{k:04d}_nohash_{v}.jpg").write_bytes(jpg)  # one scene's views stay in one split
+    seed_of = lambda k: _seed(seed, split, label, k)  # noqa: E731
+    for k, v, jpg, facts in _rendered(pool, label, n, VIEWS_PER_SCENE, seed_of, renderer):
+        name = f"{label}_{k:04d}_nohash_{v}.jpg"  # one scene's views stay in one split
+        (folder / name).write_bytes(jpg)
+        views[f"{split}/{label}/{name}"] = {"label": label, "scene_seed": seed_of(k), **facts}
         bar.update(1)
 
 
-def _render_both(root: Path, n: int, seed: int, renderer, bar, pool) -> None:
+def _render_both(root: Path, n: int, seed: int, renderer, bar, pool, views: dict) -> None:
     """n scenes with a stop sign and a pedestrian apart: both/<k>.jpg and both/<k>.json (pixel boxes)."""
     folder = root / "both"
     folder.mkdir(parents=True, exist_ok=True)
-    for written, (k, _, jpg, boxes) in enumerate(_rendered(pool, "both", n, 1, lambda k: _seed(seed, "both", k),
+    for written, (k, _, jpg, facts) in enumerate(_rendered(pool, "both", n, 1, lambda k: _seed(seed, "both", k),
                                                            renderer)):
         name = f"both_{written:03d}"
         (folder / f"{name}.jpg").write_bytes(jpg)
+        views[f"both/{name}.jpg"] = {"label": "both", "scene_seed": _seed(seed, "both", k), **facts}
         meta = {"image": f"{name}.jpg", "width": IMAGE_SIZE, "height": IMAGE_SIZE, "scene_seed": _seed(seed, "both", k),
-                "box_format": "[xmin, ymin, xmax, ymax] pixel edges of the visible pixels", "boxes": boxes}
+                "box_format": "[xmin, ymin, xmax, ymax] pixel edges of the visible pixels", "boxes": facts["boxes"]}
         (folder / f"{name}.json").write_text(json.dumps(meta, indent=1))
         bar.update(1)
 
@@ -610,6 +634,19 @@ def _render_both(root: Path, n: int, seed: int, renderer, bar, pool) -> None:
 def read_boxes(json_path) -> dict:
     """{label: [xmin, ymin, xmax, ymax]} of a both/ scene's json."""
     return json.loads(Path(json_path).read_text())["boxes"]
+
+
+VIEWS_FILE = "views.json"
+
+
+def read_views(datasets_dir) -> dict:
+    """{path under datasets/ ("test/stop_sign/<file>.jpg"): facts} of a rendered set (`view_facts`, plus its
+    label and scene seed), read from the views.json beside datasets_dir."""
+    path = Path(datasets_dir).parent / VIEWS_FILE
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no {VIEWS_FILE} (not a rendered sign set of version {VERSION}; "
+                                f"render one with `hw2 data signs`)")
+    return json.loads(path.read_text())["views"]
 
 
 def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None, force: bool = False,
@@ -632,18 +669,22 @@ def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None,
     done = out / "manifest.json"
     if not force and done.exists() and json.loads(done.read_text()) == manifest:
         return {"files": files, "dir": str(out / "datasets"), "cached": True}
-    with safe_io.atomic_dir(out, owned=("datasets", "manifest.json")) as tmp:
+    with safe_io.atomic_dir(out, owned=("datasets", "manifest.json", VIEWS_FILE)) as tmp:
         root = tmp / "datasets"
         workers = workers or min(2, os.cpu_count() or 1)
         pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
+        views = {}
         try:
             with tqdm(total=files, desc=f"signs ({size}, seed {seed})", unit="img") as bar:
                 for split, n in (("train", counts.train), ("test", counts.test)):
                     for label in LABELS:
-                        _render_class(root, split, label, n, seed, renderer, bar, pool)
-                _render_both(root, counts.both, seed, renderer, bar, pool)
+                        _render_class(root, split, label, n, seed, renderer, bar, pool, views)
+                _render_both(root, counts.both, seed, renderer, bar, pool, views)
         finally:
             if pool:
                 pool.terminate()
+        entries = ",\n".join(f"{json.dumps(k)}: {json.dumps(v)}" for k, v in views.items())  # a line per image
+        (tmp / VIEWS_FILE).write_text('{"box_format": "[xmin, ymin, xmax, ymax] pixel edges of the visible pixels",\n'
+                                      f'"views": {{\n{entries}\n}}}}\n')
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1))
     return {"files": files, "dir": str(out / "datasets"), "cached": False}

@@ -71,3 +71,48 @@ def hit_rates(clf: Classifier, both_dir, schemes=("brute", "conv"), nH: int = 8,
             for c in hits[s]:
                 hits[s][c].append(hit(probs, clf.labels.index(c), boxes[c], image.shape))
     return {s: {c: float(np.mean(v)) for c, v in per.items()} | {"n": len(scenes)} for s, per in hits.items()}
+
+
+WIDTH_BANDS = ((20, 50), (50, 65), (65, 80), (80, 100), (100, 151))  # px, stop-sign width bands
+
+
+def _strata(facts: dict) -> list[str]:
+    """The strata a rendered image belongs to (its label's; see `accuracy_by_stratum`)."""
+    label, out = facts["label"], []
+    if label == "stop_sign":
+        w = facts["sign_width_px"]
+        out += [f"sign {lo}-{hi - 1} px" for lo, hi in WIDTH_BANDS if lo <= w < hi]
+    if label == "neg":
+        out.append("close-up look-alike" if facts["close_lookalike"] else
+                   "close-up other sign" if facts["close_other_sign"] else "no sign close up")
+    else:
+        out.append("another sign close up" if facts["close_other_sign"] else "no other sign close up")
+        if facts["occluded"]:
+            out.append("occluder box")
+    return out
+
+
+def accuracy_by_stratum(result: dict, views: dict, split: str = "test") -> list[dict]:
+    """Accuracy of a `classify` result on a rendered set, per class and per stratum of what the images show
+    (`sign_dataset.read_views`): stop signs by width band, with or without another sign close up, partly
+    hidden by the occluder box; pedestrians likewise; negatives by their close-up sign (none, plain, red
+    look-alike). An image counts in each of its strata.
+    Rows {"label", "stratum", "n", "correct", "accuracy", "width_px": [lo, hi] of a width band or None} in a
+    fixed order."""
+    entries = {k[len(split) + 1:]: v for k, v in views.items() if k.startswith(f"{split}/")}
+    if len(entries) != result["n_images"]:
+        raise ValueError(f"views.json describes {len(entries)} {split} images, the classified folder held "
+                         f"{result['n_images']}: not the folder the views were rendered with")
+    wrong = set(result["misclassified"])
+    counts = {}
+    for name, facts in entries.items():
+        for stratum in _strata(facts):
+            n, ok = counts.get((facts["label"], stratum), (0, 0))
+            counts[facts["label"], stratum] = (n + 1, ok + (name not in wrong))
+    order = [f"sign {lo}-{hi - 1} px" for lo, hi in WIDTH_BANDS] + [
+        "no sign close up", "close-up other sign", "close-up look-alike", "no other sign close up",
+        "another sign close up", "occluder box"]
+    bands = {f"sign {lo}-{hi - 1} px": [lo, hi - 1] for lo, hi in WIDTH_BANDS}
+    rows = [{"label": label, "stratum": stratum, "n": n, "correct": ok, "accuracy": ok / n,
+             "width_px": bands.get(stratum)} for (label, stratum), (n, ok) in counts.items()]
+    return sorted(rows, key=lambda r: (r["label"], order.index(r["stratum"])))

@@ -85,3 +85,20 @@ def saliency_figure(image, saliency, label: str, title: str = ""):
         ax.axis("off")
     fig.tight_layout()
     return fig
+
+
+def strata_figure(rows: list[dict], title: str = "test accuracy by what the image shows"):
+    """Horizontal bars of `evaluate.accuracy_by_stratum` rows, one group per class, n beside each bar."""
+    fig, ax = plt.subplots(figsize=(7.5, 0.3 * len(rows) + 1.2))
+    colours = {"neg": "tab:grey", "pedestrian": "tab:blue", "stop_sign": "tab:red"}
+    y = np.arange(len(rows))[::-1]
+    ax.barh(y, [r["accuracy"] for r in rows], color=[colours.get(r["label"], "tab:green") for r in rows])
+    for yi, r in zip(y, rows, strict=True):
+        ax.text(1.015, yi, f"{r['correct']}/{r['n']}", va="center", fontsize=8)
+    ax.set_yticks(y, [f"{r['label']}: {r['stratum']}" for r in rows], fontsize=8)
+    ax.set_xlim(0, 1.13)
+    ax.axvline(0.95, color="k", lw=0.8, ls="--")
+    ax.set_xlabel("accuracy (dashed: 0.95)")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return fig

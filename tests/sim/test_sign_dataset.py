@@ -47,12 +47,42 @@ def test_both_boxes_lie_on_red_and_apart(quick_signs):
         assert min(sign[2], person[2]) <= max(sign[0], person[0]), f"{meta_path.name}: boxes overlap"
 
 
+def test_views_json_describes_every_image(quick_signs):
+    """views.json has an entry for each image and no other; a stop sign's outline width lies in 20-150 px and
+    holds its visible box; a look-alike is a close-up sign; neg images have no target boxes; both/ boxes agree."""
+    root = Path(quick_signs)
+    views = data.read_views(root)
+    on_disk = {str(f.relative_to(root)) for f in root.rglob("*.jpg")}
+    assert set(views) == on_disk
+    for name, facts in views.items():
+        split, *rest = name.split("/")
+        assert facts["label"] == ("both" if split == "both" else rest[0]), name
+        assert not facts["close_lookalike"] or facts["close_other_sign"], name
+        if facts["label"] in ("stop_sign", "both"):
+            x0, _, x1, _ = facts["boxes"]["stop_sign"]
+            assert data.SIGN_PX[0] <= facts["sign_width_px"] <= data.SIGN_PX[1], name
+            # the visible pixels lie inside the board's outline (its edge shows when turned), most of it seen
+            assert 0.3 * facts["sign_width_px"] <= x1 - x0 <= 1.1 * facts["sign_width_px"] + 2, name
+        else:
+            assert facts["sign_width_px"] is None and "stop_sign" not in facts["boxes"], name
+        assert ("pedestrian" in facts["boxes"]) == (facts["label"] in ("pedestrian", "both")), name
+        if facts["label"] == "both":
+            assert facts["boxes"] == data.read_boxes((root / name).with_suffix(".json")), name
+    assert any(f["occluded"] for f in views.values()) and any(f["close_other_sign"] for f in views.values())
+
+
+def test_read_views_names_a_set_without_them(tmp_path):
+    (tmp_path / "datasets").mkdir()
+    with pytest.raises(FileNotFoundError, match="views.json"):
+        data.read_views(tmp_path / "datasets")
+
+
 def test_same_seed_same_pixels_and_views_pass_checks():
     a = data._scene_images(("stop_sign", 123, 2, None))
     b = data._scene_images(("stop_sign", 123, 2, None))
     assert len(a) == 2 and [x[0] for x in a] == [x[0] for x in b]
-    for _, boxes in a:
-        x0, _, x1, _ = boxes["stop_sign"]
+    for _, facts in a:
+        x0, _, x1, _ = facts["boxes"]["stop_sign"]
         assert 15 <= x1 - x0 <= 150  # the visible part of a 20-150 px sign
     c = data._scene_images(("stop_sign", 124, 1, None))
     assert c[0][0] != a[0][0]
