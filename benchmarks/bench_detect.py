@@ -90,7 +90,8 @@ def main():
     print(f"\nrendered set ({args.size}): {how}")
     print(f"{'rendered test accuracy':<34}{a['test']:>12.3f}{'>= 0.95':>12}")
     for r in a["strata"]:
-        print(f"{'  ' + r['label'] + ': ' + r['stratum']:<44}{r['accuracy']:>6.3f}   ({r['correct']}/{r['n']})")
+        called = "".join(f", {n} -> {label}" for label, n in sorted(r["called"].items()))
+        print(f"{'  ' + r['label'] + ': ' + r['stratum']:<44}{r['accuracy']:>6.3f}   ({r['correct']}/{r['n']}{called})")
     for scheme in ("brute", "conv"):
         h = a["hits"][scheme]
         print(f"{'both/ hit rate ' + scheme + ' (sign, person)':<34}{h['stop_sign']:>6.2f},{h['pedestrian']:>5.2f}"

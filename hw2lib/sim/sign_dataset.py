@@ -28,9 +28,9 @@ is written to a temporary sibling and renamed into place (atomic), and skipped w
 the same seed, size and generator version is already there (cached).
 
 views.json (version 7; the images are those of version 6, byte for byte) records per image what the
-classifier is up against: the target boxes, the stop sign's width in pixels, whether another sign stands
-close up and whether it is a red-faced look-alike, whether the occluder box was placed. It sits beside
-datasets/, so that datasets/ keeps the original layout exactly.
+classifier is up against (`view_facts`): the target boxes, the stop sign's width in pixels, whether
+another sign stands close up and whether it is a red-faced look-alike, how much of the target the
+occluder box hides. It sits beside datasets/, so that datasets/ keeps the original layout exactly.
 """
 
 import json
@@ -514,9 +514,10 @@ def _try_view(scene, rng, label):
         return None
     mujoco.mj_forward(scene.model, scene.data)
     seg_alone = scene.camera.segment(scene.data, groups=(TARGET_GROUP,)) if targets else None
-    occluded = bool(targets) and label != "both" and rng.random() < 0.25
-    if occluded:
-        _, bearing, d, half, top = targets[rng.integers(len(targets))]
+    hidden_role, seg_open = None, None
+    if targets and label != "both" and rng.random() < 0.25:
+        hidden_role, bearing, d, half, top = targets[rng.integers(len(targets))]
+        seg_open = scene.camera.segment(scene.data)  # before the box (no random draw: the images stay the same)
         _place_occluder(scene, rng, cam, yaw, bearing, d, half, top)
         mujoco.mj_forward(scene.model, scene.data)
     seg = scene.camera.segment(scene.data)
@@ -529,20 +530,25 @@ def _try_view(scene, rng, label):
         (a0, _, a1, _), (b0, _, b1, _) = boxes["stop_sign"], boxes["pedestrian"]
         if min(a1, b1) - max(a0, b0) > -10:  # boxes overlap horizontally or are nearly touching
             return None
-    return scene.camera.render(scene.data), view_facts(scene, boxes, occluded)
+    hidden = 0.0
+    if hidden_role:
+        before = _visible(scene, seg_open, hidden_role).sum()
+        hidden = 1.0 - _visible(scene, seg, hidden_role).sum() / before if before else 0.0
+    return scene.camera.render(scene.data), view_facts(scene, boxes, hidden)
 
 
-def view_facts(scene, boxes: dict, occluded: bool) -> dict:
-    """What a view shows (a views.json entry): the target boxes, the stop sign's width in pixels (its board's
-    outline, turned; None without one), another sign close up and whether it is a red-faced look-alike,
-    the occluder box placed."""
+def view_facts(scene, boxes: dict, occluder_hides: float) -> dict:
+    """What a view shows (a views.json entry): the target boxes; the stop sign's width in pixels (its board's
+    whole outline, turned, also where it runs out of the frame; None without a stop sign); another sign close
+    up and whether it is a red-faced look-alike; the share of the target's visible pixels the occluder box
+    hides (0 without one: a box placed beside the target often hides nothing)."""
     width = None
     if "target_sign" in scene.bodies:
         uv, _ = _sign_outline_px(scene)
         width = round(float(uv[:, 0].max() - uv[:, 0].min()), 1)
     close = "close_other" in scene.bodies
     return {"boxes": boxes, "sign_width_px": width, "close_other_sign": close,
-            "close_lookalike": close and scene.close_lookalike, "occluded": occluded}
+            "close_lookalike": close and scene.close_lookalike, "occluder_hides": round(float(occluder_hides), 3)}
 
 
 def render_view(scene, rng, label, tries: int = 40):
@@ -620,12 +626,12 @@ def _render_both(root: Path, n: int, seed: int, renderer, bar, pool, views: dict
     """n scenes with a stop sign and a pedestrian apart: both/<k>.jpg and both/<k>.json (pixel boxes)."""
     folder = root / "both"
     folder.mkdir(parents=True, exist_ok=True)
-    for written, (k, _, jpg, facts) in enumerate(_rendered(pool, "both", n, 1, lambda k: _seed(seed, "both", k),
-                                                           renderer)):
+    seed_of = lambda k: _seed(seed, "both", k)  # noqa: E731
+    for written, (k, _, jpg, facts) in enumerate(_rendered(pool, "both", n, 1, seed_of, renderer)):
         name = f"both_{written:03d}"
         (folder / f"{name}.jpg").write_bytes(jpg)
-        views[f"both/{name}.jpg"] = {"label": "both", "scene_seed": _seed(seed, "both", k), **facts}
-        meta = {"image": f"{name}.jpg", "width": IMAGE_SIZE, "height": IMAGE_SIZE, "scene_seed": _seed(seed, "both", k),
+        views[f"both/{name}.jpg"] = {"label": "both", "scene_seed": seed_of(k), **facts}
+        meta = {"image": f"{name}.jpg", "width": IMAGE_SIZE, "height": IMAGE_SIZE, "scene_seed": seed_of(k),
                 "box_format": "[xmin, ymin, xmax, ymax] pixel edges of the visible pixels", "boxes": facts["boxes"]}
         (folder / f"{name}.json").write_text(json.dumps(meta, indent=1))
         bar.update(1)
@@ -667,7 +673,7 @@ def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None,
                 "both": counts.both, "labels": list(LABELS)}
     files = 3 * (counts.train + counts.test) + counts.both
     done = out / "manifest.json"
-    if not force and done.exists() and json.loads(done.read_text()) == manifest:
+    if not force and done.exists() and json.loads(done.read_text()) == manifest and (out / VIEWS_FILE).exists():
         return {"files": files, "dir": str(out / "datasets"), "cached": True}
     with safe_io.atomic_dir(out, owned=("datasets", "manifest.json", VIEWS_FILE)) as tmp:
         root = tmp / "datasets"

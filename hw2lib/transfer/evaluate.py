@@ -73,46 +73,50 @@ def hit_rates(clf: Classifier, both_dir, schemes=("brute", "conv"), nH: int = 8,
     return {s: {c: float(np.mean(v)) for c, v in per.items()} | {"n": len(scenes)} for s, per in hits.items()}
 
 
-WIDTH_BANDS = ((20, 50), (50, 65), (65, 80), (80, 100), (100, 151))  # px, stop-sign width bands
-
-
-def _strata(facts: dict) -> list[str]:
-    """The strata a rendered image belongs to (its label's; see `accuracy_by_stratum`)."""
-    label, out = facts["label"], []
-    if label == "stop_sign":
-        w = facts["sign_width_px"]
-        out += [f"sign {lo}-{hi - 1} px" for lo, hi in WIDTH_BANDS if lo <= w < hi]
-    if label == "neg":
-        out.append("close-up look-alike" if facts["close_lookalike"] else
-                   "close-up other sign" if facts["close_other_sign"] else "no sign close up")
-    else:
-        out.append("another sign close up" if facts["close_other_sign"] else "no other sign close up")
-        if facts["occluded"]:
-            out.append("occluder box")
-    return out
+# Stop-sign width bands, lo <= width < hi px.
+WIDTH_BANDS = {f"sign {lo}-{min(hi, 150)} px": (lo, hi)
+               for lo, hi in ((20, 50), (50, 65), (65, 80), (80, 100), (100, 151))}
+OCCLUDER_HIDES = 0.05  # the occluder-box stratum: the box hides at least this share of the target
+CLOSE_UP = ("no sign close up", "close-up other sign", "close-up look-alike")
+# The strata in the order they are reported: name -> test on a views.json entry.
+STRATA = {
+    **{name: lambda f, lo=lo, hi=hi: lo <= f["sign_width_px"] < hi for name, (lo, hi) in WIDTH_BANDS.items()},
+    "no sign close up": lambda f: not f["close_other_sign"],
+    "close-up other sign": lambda f: f["close_other_sign"] and not f["close_lookalike"],
+    "close-up look-alike": lambda f: f["close_lookalike"],
+    "occluder box hides some": lambda f: f["occluder_hides"] >= OCCLUDER_HIDES,
+}
+STRATA_OF = {"stop_sign": list(STRATA), "pedestrian": [*CLOSE_UP, "occluder box hides some"], "neg": list(CLOSE_UP)}
 
 
 def accuracy_by_stratum(result: dict, views: dict, split: str = "test") -> list[dict]:
     """Accuracy of a `classify` result on a rendered set, per class and per stratum of what the images show
-    (`sign_dataset.read_views`): stop signs by width band, with or without another sign close up, partly
-    hidden by the occluder box; pedestrians likewise; negatives by their close-up sign (none, plain, red
-    look-alike). An image counts in each of its strata.
-    Rows {"label", "stratum", "n", "correct", "accuracy", "width_px": [lo, hi] of a width band or None} in a
-    fixed order."""
+    (`sign_dataset.read_views`): every class by the sign close up (none, a plain one, a red-faced look-alike),
+    stop signs also by width band, stop signs and pedestrians also when the occluder box hides some of them
+    (>= OCCLUDER_HIDES). An image counts in each of its strata; empty strata are left out. Rows {"label", "stratum",
+    "n", "correct", "accuracy", "called": {label: n} of the wrong ones, "width_px": [lo, hi) of a width band
+    or None} in STRATA's order, class by class."""
     entries = {k[len(split) + 1:]: v for k, v in views.items() if k.startswith(f"{split}/")}
     if len(entries) != result["n_images"]:
         raise ValueError(f"views.json describes {len(entries)} {split} images, the classified folder held "
                          f"{result['n_images']}: not the folder the views were rendered with")
-    wrong = set(result["misclassified"])
-    counts = {}
-    for name, facts in entries.items():
-        for stratum in _strata(facts):
-            n, ok = counts.get((facts["label"], stratum), (0, 0))
-            counts[facts["label"], stratum] = (n + 1, ok + (name not in wrong))
-    order = [f"sign {lo}-{hi - 1} px" for lo, hi in WIDTH_BANDS] + [
-        "no sign close up", "close-up other sign", "close-up look-alike", "no other sign close up",
-        "another sign close up", "occluder box"]
-    bands = {f"sign {lo}-{hi - 1} px": [lo, hi - 1] for lo, hi in WIDTH_BANDS}
-    rows = [{"label": label, "stratum": stratum, "n": n, "correct": ok, "accuracy": ok / n,
-             "width_px": bands.get(stratum)} for (label, stratum), (n, ok) in counts.items()]
-    return sorted(rows, key=lambda r: (r["label"], order.index(r["stratum"])))
+    wrong = {Path(m["file"]).as_posix(): m["predicted"] for m in result["misclassified_as"]}
+    unknown = sorted(set(wrong) - set(entries))
+    if unknown:
+        raise ValueError(f"misclassified {', '.join(unknown[:3])} not in views.json: not the folder the views "
+                         f"were rendered with")
+    rows = []
+    for label in sorted(STRATA_OF):
+        for stratum in STRATA_OF[label]:
+            names = [n for n, f in entries.items() if f["label"] == label and STRATA[stratum](f)]
+            if not names:
+                continue
+            called = {}
+            for n in names:
+                if n in wrong:
+                    called[wrong[n]] = called.get(wrong[n], 0) + 1
+            correct = len(names) - sum(called.values())
+            rows.append({"label": label, "stratum": stratum, "n": len(names), "correct": correct,
+                         "accuracy": correct / len(names), "called": called,
+                         "width_px": list(WIDTH_BANDS[stratum]) if stratum in WIDTH_BANDS else None})
+    return rows

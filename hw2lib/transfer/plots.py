@@ -88,15 +88,18 @@ def saliency_figure(image, saliency, label: str, title: str = ""):
 
 
 def strata_figure(rows: list[dict], title: str = "test accuracy by what the image shows"):
-    """Horizontal bars of `evaluate.accuracy_by_stratum` rows, one group per class, n beside each bar."""
-    fig, ax = plt.subplots(figsize=(7.5, 0.3 * len(rows) + 1.2))
+    """Horizontal bars of `evaluate.accuracy_by_stratum` rows, one colour per class; beside each bar the count
+    right and what the wrong ones were called."""
+    fig, ax = plt.subplots(figsize=(9, 0.3 * len(rows) + 1.2))
     colours = {"neg": "tab:grey", "pedestrian": "tab:blue", "stop_sign": "tab:red"}
     y = np.arange(len(rows))[::-1]
     ax.barh(y, [r["accuracy"] for r in rows], color=[colours.get(r["label"], "tab:green") for r in rows])
     for yi, r in zip(y, rows, strict=True):
-        ax.text(1.015, yi, f"{r['correct']}/{r['n']}", va="center", fontsize=8)
+        called = ", ".join(f"{n} -> {label}" for label, n in sorted(r["called"].items()))
+        ax.text(1.015, yi, f"{r['correct']}/{r['n']}" + (f"  ({called})" if called else ""), va="center", fontsize=8)
     ax.set_yticks(y, [f"{r['label']}: {r['stratum']}" for r in rows], fontsize=8)
-    ax.set_xlim(0, 1.13)
+    ax.set_xlim(0, 1.45)
+    ax.set_xticks(np.linspace(0, 1, 6))
     ax.axvline(0.95, color="k", lw=0.8, ls="--")
     ax.set_xlabel("accuracy (dashed: 0.95)")
     ax.set_title(title, fontsize=10)

@@ -49,7 +49,8 @@ def test_both_boxes_lie_on_red_and_apart(quick_signs):
 
 def test_views_json_describes_every_image(quick_signs):
     """views.json has an entry for each image and no other; a stop sign's outline width lies in 20-150 px and
-    holds its visible box; a look-alike is a close-up sign; neg images have no target boxes; both/ boxes agree."""
+    holds its visible box; the occluder hides some targets, never more than the visibility check allows; neg
+    images have no target boxes, some a close-up look-alike; both/ boxes agree with their json."""
     root = Path(quick_signs)
     views = data.read_views(root)
     on_disk = {str(f.relative_to(root)) for f in root.rglob("*.jpg")}
@@ -57,7 +58,7 @@ def test_views_json_describes_every_image(quick_signs):
     for name, facts in views.items():
         split, *rest = name.split("/")
         assert facts["label"] == ("both" if split == "both" else rest[0]), name
-        assert not facts["close_lookalike"] or facts["close_other_sign"], name
+        assert 0 <= facts["occluder_hides"] <= 0.5, name  # a view keeps >= 70 % of the target's full outline
         if facts["label"] in ("stop_sign", "both"):
             x0, _, x1, _ = facts["boxes"]["stop_sign"]
             assert data.SIGN_PX[0] <= facts["sign_width_px"] <= data.SIGN_PX[1], name
@@ -68,7 +69,8 @@ def test_views_json_describes_every_image(quick_signs):
         assert ("pedestrian" in facts["boxes"]) == (facts["label"] in ("pedestrian", "both")), name
         if facts["label"] == "both":
             assert facts["boxes"] == data.read_boxes((root / name).with_suffix(".json")), name
-    assert any(f["occluded"] for f in views.values()) and any(f["close_other_sign"] for f in views.values())
+    assert any(f["occluder_hides"] >= 0.05 for f in views.values())  # the box does hide targets
+    assert any(f["close_lookalike"] and f["label"] == "neg" for f in views.values())
 
 
 def test_read_views_names_a_set_without_them(tmp_path):
