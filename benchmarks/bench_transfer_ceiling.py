@@ -49,7 +49,7 @@ def main():
     from sklearn.linear_model import LogisticRegression
 
     from hw2lib.paths import GENERATED_DIR
-    from hw2lib.sim.sign_dataset import LABELS, read_views, write_signs
+    from hw2lib.sim.sign_dataset import LABELS, write_signs
     from hw2lib.transfer import bottlenecks as bn
     from hw2lib.transfer import retrain as rt
 
@@ -96,11 +96,18 @@ def main():
     for r in rows:
         print(f"{'  ' + r['label'] + ': ' + r['stratum']:<44}{r['accuracy']:>6.3f}   ({r['correct']}/{r['n']})")
 
-    views = read_views(roots[1])
-    right = {}
+    _without_hard_cases(roots[1], predicted)
+
+
+def _without_hard_cases(root, predicted: dict) -> None:
+    """The retrain head's mean class accuracy on the images left when small stop signs and/or close-up
+    look-alikes are taken out; predicted: {split: (files, y, predicted labels)}."""
+    from hw2lib.sim.sign_dataset import LABELS, read_views
+
+    views, right = read_views(root), {}
     for split, (files, ys, ps) in predicted.items():
         for f, a, b in zip(files, ys, ps, strict=True):
-            right[f"{split}/{f.relative_to(roots[1] / split).as_posix()}"] = a == b
+            right[f"{split}/{f.relative_to(root / split).as_posix()}"] = a == b
     print("\nhw2 retrain's head on the same images without the hard cases (mean of the class accuracies)")
     for min_width in (0, 65, 80):
         for lookalikes in (True, False):
