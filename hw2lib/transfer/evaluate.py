@@ -5,6 +5,7 @@ real photos of ../shared/data/stop_signs_real_dev (stop_sign/ vs neg/; never cop
 """
 
 import os
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -111,10 +112,7 @@ def accuracy_by_stratum(result: dict, views: dict, split: str = "test") -> list[
             names = [n for n, f in entries.items() if f["label"] == label and STRATA[stratum](f)]
             if not names:
                 continue
-            called = {}
-            for n in names:
-                if n in wrong:
-                    called[wrong[n]] = called.get(wrong[n], 0) + 1
+            called = dict(Counter(wrong[n] for n in names if n in wrong))
             correct = len(names) - sum(called.values())
             rows.append({"label": label, "stratum": stratum, "n": len(names), "correct": correct,
                          "accuracy": correct / len(names), "called": called,
