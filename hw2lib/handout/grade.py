@@ -10,17 +10,19 @@ from the tree this module belongs to.
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
 import queue
 import re
+import shutil
 import signal
 import subprocess
 import sys
 import tempfile
 import threading
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from hw2lib.handout import markers
@@ -29,14 +31,16 @@ from hw2lib.handout.checks import PART_RE
 RUNNER = Path(__file__).with_name("runner.py")
 INSTRUCTOR_ROOT = Path(__file__).resolve().parents[2]
 IMPORT_TIMEOUT = 180.0
+JUDGE_MARGIN = 60.0   # s: the judge stops a part's worker at its limit; this is for the judge itself
 PROBLEMS = ("P0", "P1", "P2", "P3", "P4", "P5")
+STATUSES = ("solved", "not yet", "wrong", "missing")
 ROMAN = ["i", "ii", "iii", "iv", "v", "vi", "vii", "viii", "ix", "x", "xi", "xii"]
 
 
 @dataclass
 class Result:
     part: str
-    status: str          # "solved", "not yet" or "wrong"
+    status: str          # one of STATUSES
     hint: str = ""
     verified: str = ""
 
@@ -105,17 +109,19 @@ def code_parts(tree: Path) -> list[str]:
 
 
 class _Run:
-    """One runner process and its event stream."""
+    """One judge process and its event stream."""
 
-    def __init__(self, tree: Path, problems, skip, instructor: Path | None, *, list_only: bool = False):
-        cmd = [sys.executable, str(RUNNER), "--tree", str(tree), "--problems", ",".join(problems or []),
-               "--skip", json.dumps(sorted(skip))] + (["--list"] if list_only else [])
-        if instructor is not None:
-            cmd += ["--instructor", str(instructor)]
-        env = dict(os.environ, PYTHONPATH=str(tree), MPLBACKEND="Agg")
+    def __init__(self, judge: Path, worker_tree: Path, problems, skip, *, hidden: bool, sandboxed: bool,
+                 hide=(), timeout: float | None = None, list_only: bool = False):
+        cmd = [sys.executable, str(RUNNER), "--judge", str(judge), "--worker-tree", str(worker_tree),
+               "--problems", ",".join(problems or []), "--skip", json.dumps(sorted(skip)),
+               "--hide", json.dumps([str(h) for h in hide])]
+        cmd += (["--hidden"] if hidden else []) + (["--sandbox"] if sandboxed else [])
+        cmd += (["--timeout", repr(float(timeout))] if timeout else []) + (["--list"] if list_only else [])
+        env = dict(os.environ, PYTHONPATH=str(judge), MPLBACKEND="Agg", TQDM_DISABLE="1")
         env.setdefault("OMP_NUM_THREADS", "1")
         self.stderr = tempfile.TemporaryFile()
-        self.proc = subprocess.Popen(cmd, cwd=tree, env=env, stdout=subprocess.PIPE, stderr=self.stderr,
+        self.proc = subprocess.Popen(cmd, cwd=judge, env=env, stdout=subprocess.PIPE, stderr=self.stderr,
                                      stdin=subprocess.DEVNULL, start_new_session=True)
         self.events: queue.Queue = queue.Queue()
         threading.Thread(target=self._read, daemon=True).start()
@@ -131,7 +137,13 @@ class _Run:
             line = self.events.get(timeout=max(timeout, 0.0))
         except queue.Empty:
             return "timeout"
-        return None if line is None else json.loads(line)
+        if line is None:
+            return None
+        try:
+            event = json.loads(line)
+        except ValueError:
+            return None
+        return event if isinstance(event, dict) else None
 
     def kill(self):
         try:
@@ -146,12 +158,13 @@ class _Run:
         lines = [ln.strip() for ln in self.stderr.read().decode("utf-8", errors="replace").splitlines() if ln.strip()]
         fatal = [ln for ln in lines if ln.startswith("Fatal Python error")]
         detail = fatal[0] if fatal else (lines[-1] if lines else "")
-        return f"crashed (exit status {self.proc.returncode}){': ' + detail if detail else ''}"
+        return f"the judge crashed (exit status {self.proc.returncode}){': ' + detail if detail else ''}"
 
 
-def registered_parts(tree: Path) -> tuple[list[str], list[dict]]:
+def registered_parts(tree: Path, *, hidden: bool = False) -> tuple[list[str], list[dict]]:
     """The parts with checks registered in ``tree`` and the check modules' import errors."""
-    run = _Run(Path(tree).resolve(), None, (), None, list_only=True)
+    tree = Path(tree).resolve()
+    run = _Run(tree, tree, None, (), hidden=hidden, sandboxed=False, list_only=True)
     event = run.next(IMPORT_TIMEOUT)
     if not isinstance(event, dict):
         crash = run.crash_line() if event is None else f"timed out after {IMPORT_TIMEOUT:.0f} s"
@@ -161,43 +174,50 @@ def registered_parts(tree: Path) -> tuple[list[str], list[dict]]:
     return [p["part"] for p in event["parts"]], event["errors"]
 
 
-def run_checks(tree: Path, problems=None, *, instructor: Path | None = None, timeout: float | None = None):
+def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = False, sandboxed: bool = False,
+               hide=(), timeout: float | None = None):
     """Results of the registered code parts and the check modules' import errors."""
     done: dict[str, Result] = {}
     errors: list[dict] = []
+    limits: dict[str, float] = {}
     while True:
-        run, current, deadline, limits, finished = _Run(tree, problems, done, instructor), None, None, {}, False
+        run = _Run(judge, worker_tree, problems, done, hidden=hidden, sandboxed=sandboxed, hide=hide,
+                   timeout=timeout)
+        current, finished, before = None, False, len(done)
         deadline = time.monotonic() + IMPORT_TIMEOUT
-        before = len(done)
-        while True:
-            event = run.next(deadline - time.monotonic())
-            if event == "timeout":
-                run.kill()
-                if current is None:
-                    errors.append({"module": "(import)", "error": f"timed out after {IMPORT_TIMEOUT:.0f} s"})
-                    return done, errors, limits
-                done[current] = Result(current, "wrong", f"timed out after {limits[current]:.0f} s (the time limit "
-                                                         "of this part)")
-                break
-            if event is None:
-                crash = run.crash_line()
-                if current is not None:
-                    done[current] = Result(current, "wrong", crash)
-                elif not finished:
-                    errors.append({"module": "(runner)", "error": crash})
-                    return done, errors, limits
-                break
-            if event["event"] == "parts":
-                limits = {p["part"]: timeout or p["timeout"] for p in event["parts"]}
-                errors = event["errors"]
-            elif event["event"] == "start":
-                current = event["part"]
-                deadline = time.monotonic() + limits[current]
-            elif event["event"] == "result":
-                done[event["part"]] = Result(event["part"], event["status"], event["hint"], event["verified"])
-                current, deadline = None, time.monotonic() + IMPORT_TIMEOUT
-            elif event["event"] == "done":
-                finished = True
+        try:
+            while True:
+                event = run.next(deadline - time.monotonic())
+                if event == "timeout":
+                    run.kill()
+                    if current is None:
+                        errors.append({"module": "(import)", "error": f"timed out after {IMPORT_TIMEOUT:.0f} s"})
+                        return done, errors, limits
+                    done[current] = Result(current, "wrong", f"timed out after {limits[current]:.0f} s (the time "
+                                                             "limit of this part)")
+                    break
+                if event is None:
+                    crash = run.crash_line()
+                    if current is not None:
+                        done[current] = Result(current, "wrong", crash)
+                    elif not finished:
+                        errors.append({"module": "(runner)", "error": crash})
+                        return done, errors, limits
+                    break
+                kind = event.get("event")
+                if kind == "parts":
+                    limits = {p["part"]: float(p["timeout"]) for p in event["parts"]}
+                    errors = event["errors"]
+                elif kind == "start":
+                    current = event["part"]
+                    deadline = time.monotonic() + limits[current] + JUDGE_MARGIN
+                elif kind == "result":
+                    done[event["part"]] = Result(event["part"], event["status"], event["hint"], event["verified"])
+                    current, deadline = None, time.monotonic() + IMPORT_TIMEOUT
+                elif kind == "done":
+                    finished = True
+        finally:
+            run.kill()
         if finished or len(done) == before or all(p in done for p in limits):
             return done, errors, limits
 
@@ -214,18 +234,12 @@ def _declared_parts(root: Path, module: str, *, hidden: bool) -> list[str]:
     return list(dict.fromkeys(m.group("part") for m in found if hidden or "hidden=True" not in m.group("rest")))
 
 
-def grade(tree: Path, problems=None, *, instructor: Path | None = None, timeout: float | None = None) -> list[Result]:
-    """Every part of ``tree`` (of ``problems``, default all), in handout order; with ``instructor``
-    (a solution tree, :data:`INSTRUCTOR_ROOT` for `hw2 grade --hidden`) its checks, hidden tests
-    included, run on ``tree``'s code."""
-    tree = Path(tree).resolve()
-    problems = list(problems or [])
-    done, errors, _ = run_checks(tree, problems, instructor=instructor, timeout=timeout)
-    results = dict(done)
+def _merge(results: dict, errors: list[dict], judge: Path, tree: Path, problems, *, hidden: bool) -> None:
+    """Parts whose checks did not load, and code parts with no check at all, as "wrong"."""
     broken = (f"{errors[0]['module']}: {errors[0]['error']}" + (f"; {len(errors) - 1} more" if len(errors) > 1 else "")
               if errors else "")
     for error in errors:
-        for part in _declared_parts(instructor or tree, error["module"], hidden=instructor is not None):
+        for part in _declared_parts(judge, error["module"], hidden=hidden):
             if part not in results and (not problems or part.split(" ")[0] in problems):
                 results[part] = Result(part, "wrong", f"its checks did not load ({error['module']}: {error['error']})")
     covered = set(results) | {markers.label_of(p) for p in results}
@@ -235,10 +249,186 @@ def grade(tree: Path, problems=None, *, instructor: Path | None = None, timeout:
         hint = (f"its checks did not load ({broken})" if broken else
                 "no check is registered for this part (instructor: add one to the problem's checks.py)")
         results[name] = Result(name, "wrong", hint)
+
+
+def grade(tree: Path, problems=None, *, instructor: Path | None = None, timeout: float | None = None) -> list[Result]:
+    """Every part of ``tree`` (of ``problems``, default all), in handout order: the tree's own
+    (visible) checks judge, its student functions run in an unsandboxed worker. With ``instructor``
+    the tree is graded as a submission (:func:`grade_submission`)."""
+    if instructor is not None:
+        return grade_submission(tree, problems, instructor=instructor, timeout=timeout).parts
+    tree = Path(tree).resolve()
+    problems = list(problems or [])
+    done, errors, _ = run_checks(tree, tree, problems, timeout=timeout)
+    results = dict(done)
+    _merge(results, errors, tree, tree, problems, hidden=False)
     for part, result in written_parts(tree).items():
         if not problems or part.split(" ")[0] in problems:
             results[part] = result
     return [results[p] for p in sorted(results, key=part_key)]
+
+
+class GradeError(Exception):
+    """`hw2 grade` cannot grade at all (one line)."""
+
+
+@dataclass
+class Graded:
+    """One graded submission: its id, its parts in handout order, and what was ignored."""
+
+    id: str
+    parts: list[Result]
+    notes: list[str] = field(default_factory=list)
+
+    def as_json(self) -> dict:
+        return {"id": self.id, "parts": [asdict(r) for r in self.parts], "notes": list(self.notes)}
+
+
+@dataclass
+class Base:
+    """The handout's student version of an instructor tree, built once per grading run."""
+
+    root: Path
+    regions: list
+    texts: dict[str, str]           # student files and notebooks: their student-version text
+    files: list[str]
+
+    @property
+    def wanted(self) -> set[str]:
+        return set(self.files)
+
+
+_BASES: dict[Path, Base] = {}
+
+
+def student_base(instructor: Path) -> Base:
+    """The student version of ``instructor`` (cached for this process, in a temporary folder)."""
+    from hw2lib.handout import build
+
+    instructor = Path(instructor).resolve()
+    if instructor not in _BASES:
+        folder = Path(tempfile.mkdtemp(prefix="hw2-base-"))
+        atexit.register(shutil.rmtree, folder, True)
+        handout = build.build(instructor, folder / "tree")
+        names = sorted({r.path for r in handout.regions})
+        texts = {n: (folder / "tree" / n).read_text(encoding="utf-8") for n in names}
+        _BASES[instructor] = Base(folder / "tree", handout.regions, texts, handout.files)
+    return _BASES[instructor]
+
+
+def _link_tree(src: Path, dst: Path) -> None:
+    """A copy of ``src`` at ``dst`` made of hard links (read-only to the worker either way)."""
+    for path in src.rglob("*"):
+        target = dst / path.relative_to(src)
+        if path.is_dir():
+            target.mkdir(parents=True, exist_ok=True)
+            continue
+        target.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            os.link(path, target)
+        except OSError:
+            shutil.copyfile(path, target)
+
+
+def splice_submission(base: Base, taken, out: Path) -> tuple[set[str], dict[str, str]]:
+    """Write the spliced tree of ``taken`` into ``out``; return (parts supplied, part -> file) and add
+    the notes about what is ignored to ``taken``."""
+    from hw2lib.handout import submission as S
+
+    _link_tree(base.root, out)
+    supplied: set[str] = set()
+    where: dict[str, str] = {}
+    by_file: dict[str, list] = {}
+    for r in base.regions:
+        by_file.setdefault(r.path, []).append(r)
+        if r.part:
+            where.setdefault(r.part, r.path)
+    for name, regions in by_file.items():
+        student = base.texts[name]
+        sub = taken.files.get(name)
+        if name.endswith(".ipynb"):
+            spliced = S.splice_notebook(student, sub, regions)
+        else:
+            spliced = S.splice_lines(student.splitlines(keepends=True), None if sub is None else
+                                     sub.splitlines(keepends=True), regions, report_outside=True)
+            for line in spliced.outside:
+                taken.note(f"{name} line {line}: an edit outside the solution regions is not graded")
+        supplied |= spliced.supplied
+        target = out / name
+        target.unlink()
+        target.write_text(spliced.text, encoding="utf-8")
+    for name, text in taken.files.items():
+        if name in by_file:
+            continue
+        ours = base.root / name
+        try:
+            same = ours.read_text(encoding="utf-8") == text
+        except (OSError, UnicodeDecodeError):
+            same = False
+        if not same:
+            taken.note(f"{name}: not a student file; the handout's version is graded")
+    return supplied, where
+
+
+def _written(base: Base, taken) -> dict[str, Result]:
+    from hw2lib.handout import submission as S
+
+    found: dict[str, Result] = {}
+    for r in base.regions:
+        if r.kind != "answer":
+            continue
+        boxes = S.answers(taken.files.get(r.path))
+        name = Path(r.path).name
+        if boxes is None or r.part not in boxes:
+            hint = f"{name} is not in the submission" if r.path not in taken.files else \
+                f"no answer box for this part in {name}" if boxes is not None else f"{name} does not read as a notebook"
+            found[r.part] = Result(r.part, "missing", hint)
+        elif boxes[r.part]:
+            found[r.part] = Result(r.part, "solved", verified=f"answered in {name}")
+        else:
+            found[r.part] = Result(r.part, "not yet", f"write your answer in the box in {name}")
+    return found
+
+
+def hidden_folders(instructor: Path) -> list[Path]:
+    """Folders of the instructor's code inside what the sandbox binds (an installed hw2lib)."""
+    roots = [Path(sys.prefix).resolve(), Path(sys.base_prefix).resolve()]
+    lib = (Path(instructor) / "hw2lib").resolve()
+    return [lib] if any(lib.is_relative_to(r) for r in roots) else []
+
+
+def grade_submission(path: Path, problems=None, *, instructor: Path = INSTRUCTOR_ROOT,
+                     timeout: float | None = None) -> Graded:
+    """Grade one submission (a zip or a folder) with ``instructor``'s checks, hidden tests included:
+    its regions spliced into the student version, its functions run in the sandboxed worker."""
+    from hw2lib.handout import sandbox
+    from hw2lib.handout import submission as S
+
+    why = sandbox.unavailable()
+    if why:
+        raise GradeError(f"hw2 grade --hidden refuses to run student code unsandboxed: {why}")
+    instructor = Path(instructor).resolve()
+    problems = list(problems or [])
+    base = student_base(instructor)
+    try:
+        taken = S.read(Path(path), base.wanted)
+    except S.SubmissionError as err:
+        raise GradeError(str(err)) from None
+    with tempfile.TemporaryDirectory(prefix="hw2-sub-") as tmp:
+        tree = Path(tmp) / "tree"
+        supplied, where = splice_submission(base, taken, tree)
+        os.chmod(tmp, 0o755)
+        done, errors, _ = run_checks(instructor, tree, problems, hidden=True, sandboxed=True,
+                                     hide=hidden_folders(instructor), timeout=timeout)
+        results = dict(done)
+        _merge(results, errors, instructor, tree, problems, hidden=True)
+    for part in list(results):
+        if part in where and part not in supplied and where[part] != "":
+            results[part] = Result(part, "missing", f"the submission has no region [{part}] in {where[part]}")
+    for part, result in _written(base, taken).items():
+        results[part] = result
+    results = {p: r for p, r in results.items() if not problems or p.split(" ")[0] in problems}
+    return Graded(taken.id, [results[p] for p in sorted(results, key=part_key)], taken.notes)
 
 
 def table(results: list[Result]) -> str:
@@ -248,9 +438,9 @@ def table(results: list[Result]) -> str:
     for r in results:
         note = r.hint if r.status != "solved" else r.verified
         rows.append(f"{r.part:<{width}}  {r.status:<8}  {note}".rstrip())
-    counts = {s: sum(r.status == s for r in results) for s in ("solved", "not yet", "wrong")}
-    rows.append(f"{counts['solved']} solved, {counts['not yet']} not yet, {counts['wrong']} wrong "
-                f"(of {len(results)} parts)")
+    counts = {s: sum(r.status == s for r in results) for s in STATUSES}
+    rows.append(", ".join(f"{n} {s}" for s, n in counts.items() if n or s in ("solved", "not yet", "wrong"))
+                + f" (of {len(results)} parts)")
     return "\n".join(rows)
 
 

@@ -3,8 +3,9 @@
 Three kinds of region, the same in library files and notebook cells (nbgrader's markers):
 
 * ``solution`` in code: a line ``<indent>### BEGIN SOLUTION [P1 (ii) estimateHomography] what to do``
-  up to ``<indent>### END SOLUTION``. The student stub is one line at the marker's indentation,
-  ``raise NotImplementedError("P1 (ii): what to do")``.
+  up to ``<indent>### END SOLUTION``. The student stub keeps both marker lines around one line at the
+  marker's indentation, ``raise NotImplementedError("P1 (ii): what to do")``: the student writes
+  between the markers, and the grader takes exactly that text.
 * ``answer`` in notebook markdown: ``<!-- ### BEGIN SOLUTION [P0 (i) odom] -->`` up to
   ``<!-- ### END SOLUTION -->``. The stub is an empty answer box (:func:`answer_box`) whose
   markers say ``ANSWER``; the grader counts it solved once something is written inside.
@@ -155,7 +156,7 @@ def stub_lines(region: Region) -> list[str]:
     if region.kind == "solution":
         what = region.what or f"write {region.part.split(' ', 2)[-1]}"
         message = f"{region.label}: {what}".replace("\\", "\\\\").replace('"', '\\"')
-        return [f'{indent}raise NotImplementedError("{message}"){last}']
+        return [region.lines[0], f'{indent}raise NotImplementedError("{message}"){eol}', region.lines[-1]]
     return [f"{indent}<!-- ### BEGIN ANSWER [{region.part}] -->{eol}",
             f"{indent}{ANSWER_PLACEHOLDER}{eol}",
             f"{indent}<!-- ### END ANSWER -->{last}"]

@@ -32,3 +32,13 @@ def run_part_cell(notebook: Path, part: str) -> dict:
     namespace: dict = {"__name__": "__hw2_cell__"}
     exec(compile(code, f"{Path(notebook).name}[{part}]", "exec"), namespace)  # noqa: S102 - the student's cell
     return namespace
+
+
+def part_cell_values(notebook: str, part: str, names: list[str]) -> dict:
+    """The values of ``names`` after running the cell of ``part`` of ``notebook`` (a path relative
+    to the workbook tree: the judge runs this in the worker, over the graded tree)."""
+    import hw2lib
+
+    root = Path(hw2lib.__file__).resolve().parents[1]
+    namespace = run_part_cell(root / notebook, part)
+    return {name: namespace[name] for name in names if name in namespace}

@@ -1,9 +1,12 @@
-"""Run a tree's checks in this process and report each part on stdout as one JSON line.
+"""The judge: runs the checks and reports each part on stdout as one JSON line.
 
-`hw2 grade` starts this file as a script (``python runner.py --tree DIR ...``) so that the tree's own
-``hw2lib`` is imported, whichever ``hw2`` started it; nothing from hw2lib is imported before the
-tree is first on ``sys.path``. With ``--instructor ROOT`` the registry and the check modules are
-the instructor's files (hidden tests included), executed over the tree's ``hw2lib``.
+`hw2 grade` starts this file as a script. The judge imports the ``hw2lib`` of ``--judge ROOT`` --
+the instructor's tree for `hw2 grade --hidden` (its checks, hidden tests included), the student's
+own tree for the self-check -- and never runs a student's code itself: every student function is
+replaced by a proxy (:mod:`hw2lib.handout.remote`) that runs it in a worker process over
+``--worker-tree`` (the spliced submission), sandboxed with ``--sandbox``. The checks build their
+ground truth here and decide from the values the worker returns. One worker serves one problem;
+a worker that fails a call is replaced before the next.
 
 Events: ``{"event": "parts", "parts": [{"part", "timeout"}], "errors": [{"module", "error"}]}``, then
 per part ``{"event": "start", "part"}`` and ``{"event": "result", "part", "status", "hint",
@@ -13,10 +16,10 @@ per part ``{"event": "start", "part"}`` and ``{"event": "result", "part", "statu
 import argparse
 import faulthandler
 import importlib
-import importlib.util
 import json
 import os
 import sys
+import time
 
 
 def first_line(err: BaseException) -> str:
@@ -29,75 +32,63 @@ def describe(err: BaseException) -> str:
     return f"{type(err).__name__}: {line}" if line else type(err).__name__
 
 
-def _load_file(name: str, path: str):
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    parent, _, leaf = name.rpartition(".")
-    if parent in sys.modules:
-        setattr(sys.modules[parent], leaf, module)
-    return module
-
-
-def load(instructor: str | None):
+def load():
     """The registry module and the import errors of the check modules (module, first line)."""
     errors = []
-    if instructor is None:
-        reg = importlib.import_module("hw2lib.handout.checks")
-        for name in reg.CHECK_MODULES:
-            try:
-                importlib.import_module(name)
-            except BaseException as err:  # noqa: BLE001 - a student's broken file is a result, not a crash
-                errors.append({"module": name, "error": describe(err)})
-        return reg, errors
-    importlib.import_module("hw2lib")
-    reg = _load_file("hw2lib.handout.checks", os.path.join(instructor, "hw2lib", "handout", "checks.py"))
-    importlib.import_module("hw2lib.handout")
-    loaded = []
+    reg = importlib.import_module("hw2lib.handout.checks")
     for name in reg.CHECK_MODULES:
         try:
-            importlib.import_module(name.rpartition(".")[0])
-            loaded.append(name)
-        except BaseException as err:  # noqa: BLE001
-            errors.append({"module": name, "error": describe(err)})
-    reg.REGISTRY.clear()   # a student package that imported its own checks registered them: ours only
-    for name in loaded:
-        try:
-            _load_file(name, os.path.join(instructor, *name.split(".")) + ".py")
-        except BaseException as err:  # noqa: BLE001
+            importlib.import_module(name)
+        except BaseException as err:  # noqa: BLE001 - a broken check module is a result, not a crash
             errors.append({"module": name, "error": describe(err)})
     return reg, errors
 
 
-def run_part(reg, checks) -> tuple[str, str, str]:
+def run_part(reg, checks, worker=None, timeout: float | None = None) -> tuple[str, str, str]:
     """(status, hint, verified) of one part: its checks in order, the first failure decides."""
+    from hw2lib.handout.remote import StudentError, WorkerFailed
+
     verified = []
-    for c in checks:
-        try:
-            verified.append(str(c.func()))
-        except NotImplementedError as err:
-            return "not yet", first_line(err) or "not written yet", ""
-        except reg.CheckFailed as err:
-            return "wrong", first_line(err) or "the check failed", ""
-        except KeyboardInterrupt:
-            raise
-        except BaseException as err:  # noqa: BLE001 - any error in the student's code is "wrong"
-            return "wrong", describe(err), ""
+    if worker is not None:
+        worker.deadline = None if timeout is None else time.monotonic() + timeout
+        worker.limit = timeout
+    try:
+        for c in checks:
+            try:
+                verified.append(str(c.func()))
+            except NotImplementedError as err:
+                return "not yet", first_line(err) or "not written yet", ""
+            except reg.CheckFailed as err:
+                return "wrong", first_line(err) or "the check failed", ""
+            except WorkerFailed as err:
+                return "wrong", first_line(err), ""
+            except StudentError as err:
+                return "wrong", first_line(err), ""
+            except KeyboardInterrupt:
+                raise
+            except BaseException as err:  # noqa: BLE001 - a result the check could not use is "wrong"
+                return "wrong", describe(err), ""
+    finally:
+        if worker is not None:
+            worker.deadline = None
     return "solved", "", "; ".join(verified)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--tree", required=True)
+    parser.add_argument("--judge", required=True, help="the tree whose checks judge")
+    parser.add_argument("--worker-tree", required=True, help="the tree the student's functions run from")
+    parser.add_argument("--hidden", action="store_true", help="run the hidden tests as well")
+    parser.add_argument("--sandbox", action="store_true")
+    parser.add_argument("--hide", default="[]", help="folders the sandbox covers (JSON list)")
     parser.add_argument("--problems", default="")
     parser.add_argument("--skip", default="[]")
-    parser.add_argument("--instructor")
+    parser.add_argument("--timeout", type=float, default=None)
     parser.add_argument("--list", action="store_true", help="report the parts and stop")
     args = parser.parse_args()
     here = os.path.dirname(os.path.abspath(__file__))
     sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != here]
-    sys.path.insert(0, os.path.abspath(args.tree))
+    sys.path.insert(0, os.path.abspath(args.judge))
     proto = os.fdopen(os.dup(1), "w", buffering=1, encoding="utf-8")
     os.dup2(2, 1)   # what the checks print must not mix with the events
     faulthandler.enable()
@@ -106,27 +97,40 @@ def main() -> None:
         proto.write(json.dumps(event) + "\n")
         proto.flush()
 
-    reg, errors = load(args.instructor)
+    reg, errors = load()
     import hw2lib
+    from hw2lib.handout import remote
 
     origin = os.path.dirname(os.path.realpath(hw2lib.__file__))
-    if os.path.dirname(origin) != os.path.realpath(args.tree):
-        errors.append({"module": "hw2lib", "error": f"imported hw2lib from {origin}, not from the tree"})
+    if os.path.dirname(origin) != os.path.realpath(args.judge):
+        errors.append({"module": "hw2lib", "error": f"imported hw2lib from {origin}, not from the judge's tree"})
+    worker = remote.Worker(args.worker_tree, sandboxed=args.sandbox, hide=json.loads(args.hide))
+    try:
+        remote.install(remote.Remote(worker), remote.student_targets(args.judge) + list(reg.REMOTE_LIBRARY))
+    except BaseException as err:  # noqa: BLE001
+        errors.append({"module": "(proxies)", "error": describe(err)})
     problems = [p for p in args.problems.split(",") if p]
-    parts = {part: [c for c in checks if args.instructor or not c.hidden] for part, checks in reg.REGISTRY.items()
+    parts = {part: [c for c in checks if args.hidden or not c.hidden] for part, checks in reg.REGISTRY.items()
              if not problems or part.split(" ")[0] in problems}
     parts = {part: checks for part, checks in parts.items() if checks}
-    emit(event="parts", parts=[{"part": p, "timeout": sum(c.timeout for c in cs)} for p, cs in parts.items()],
-         errors=errors)
+    limits = {p: args.timeout or sum(c.timeout for c in cs) for p, cs in parts.items()}
+    emit(event="parts", parts=[{"part": p, "timeout": limits[p]} for p in parts], errors=errors)
     if args.list:
         return
     skip = set(json.loads(args.skip))
-    for part, checks in parts.items():
-        if part in skip:
-            continue
-        emit(event="start", part=part)
-        status, hint, verified = run_part(reg, checks)
-        emit(event="result", part=part, status=status, hint=hint, verified=verified)
+    problem = None
+    try:
+        for part, checks in parts.items():
+            if part in skip:
+                continue
+            if part.split(" ")[0] != problem:   # one warm worker per problem
+                worker.stop()
+                problem = part.split(" ")[0]
+            emit(event="start", part=part)
+            status, hint, verified = run_part(reg, checks, worker, limits[part])
+            emit(event="result", part=part, status=status, hint=hint, verified=verified)
+    finally:
+        worker.stop()
     emit(event="done")
 
 

@@ -244,10 +244,10 @@ def check_parameters(tuned=None) -> str:
     from hw2lib.lines.scans import course_scan_paths, read_scan_csv
 
     if tuned is None:
-        from hw2lib.handout.notebook import run_part_cell
-        from hw2lib.paths import REPO_ROOT
+        from hw2lib.handout import notebook
 
-        cell = run_part_cell(REPO_ROOT / "notebooks" / "P2_line_extraction.ipynb", "P2 (ii) parameters")
+        # the graded tree's cell, run where the student's code runs (the grader's worker)
+        cell = notebook.part_cell_values("notebooks/P2_line_extraction.ipynb", "P2 (ii) parameters", ["tuned"])
         if "tuned" not in cell:
             raise CheckFailed("the parameter cell should set `tuned`, a list of one parameter dict per scan")
         tuned = cell["tuned"]

@@ -74,14 +74,10 @@ def check_square():
 
 @check("P1 (iv) inline")
 def check_inline():
-    from pathlib import Path
+    from hw2lib.handout import notebook
 
-    import hw2lib
-    from hw2lib.handout.notebook import run_part_cell
-
-    # the graded tree's notebook (not __file__'s: --hidden runs this file from the instructor's tree)
-    root = Path(hw2lib.__file__).parents[1]
-    k = run_part_cell(root / "notebooks" / "P1_toy.ipynb", "P1 (iv) inline")["k"]
+    # the graded tree's notebook, run in the grader's worker
+    k = notebook.part_cell_values("notebooks/P1_toy.ipynb", "P1 (iv) inline", ["k"]).get("k")
     if k != 4:
         raise CheckFailed("k should be the number of P1 parts")
     return "k is the number of P1 parts"

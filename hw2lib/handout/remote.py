@@ -1,0 +1,304 @@
+"""The judge's side of the judge/worker split: student functions that run in a worker process.
+
+:func:`install` replaces every student function of the judge's ``hw2lib`` (each function or method
+holding a solution region, found by :func:`student_targets`, plus the library entries a check
+needs run where the student's code is: :data:`hw2lib.handout.checks.REMOTE_LIBRARY`) with a proxy
+that sends its arguments to a :class:`Worker` and returns the worker's result. The original's code
+is replaced as well, so a solution can never run in the judge by an overlooked reference.
+
+A call that the worker cannot answer -- it crashed, exited, hung past the part's time, hit a
+sandbox limit, or sent anything but a well-formed reply -- raises :class:`WorkerFailed` with one
+line; the worker is then discarded and the next call starts a fresh one. A stub's
+``NotImplementedError`` comes back as ``NotImplementedError``; any other error in the student's
+code as :class:`StudentError`. Object arguments (``self`` included) get the attributes the worker
+left on them copied back (plain data only), graphs the subscriptions the call made.
+"""
+
+from __future__ import annotations
+
+import ast
+import itertools
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+import types
+from pathlib import Path
+
+from hw2lib.handout import markers, protocol, sandbox
+
+WORKER = Path(__file__).with_name("worker.py")
+START_TIMEOUT = 120.0
+
+
+class WorkerFailed(Exception):
+    """The worker did not answer a call (one line: what happened)."""
+
+
+class StudentError(Exception):
+    """An exception raised by the student's code in the worker: ``Type: first line``."""
+
+
+def student_targets(tree: Path) -> list[str]:
+    """``module:Qual.name`` of every function or method of ``tree/hw2lib`` holding a solution region."""
+    targets = []
+    for path in sorted((Path(tree) / "hw2lib").rglob("*.py")):
+        text = path.read_text(encoding="utf-8")
+        if "### BEGIN SOLUTION" not in text:
+            continue
+        lines = text.splitlines()
+        begins = [i + 1 for i, line in enumerate(lines) if markers.SOLUTION_BEGIN.match(line)]
+        module = ".".join(path.relative_to(tree).with_suffix("").parts)
+        tree_ast = ast.parse(text)
+        for lineno in begins:
+            qual = _enclosing(tree_ast, lineno)
+            if qual and f"{module}:{qual}" not in targets:
+                targets.append(f"{module}:{qual}")
+    return targets
+
+
+def _enclosing(node, lineno: int, prefix: str = "") -> str | None:
+    best = None
+    for child in ast.iter_child_nodes(node):
+        if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            if child.lineno <= lineno <= child.end_lineno:
+                name = f"{prefix}{child.name}"
+                inner = _enclosing(child, lineno, name + ".")
+                if inner:
+                    return inner
+                if not isinstance(child, ast.ClassDef):
+                    best = name
+    return best
+
+
+class Worker:
+    """One worker process over a student tree, sandboxed or not; started on the first call."""
+
+    def __init__(self, tree: Path, *, sandboxed: bool, hide: list[Path] = ()):
+        self.tree, self.sandboxed, self.hide = Path(tree), sandboxed, list(hide)
+        self.proc: subprocess.Popen | None = None
+        self.ids = itertools.count(1)
+        self.deadline: float | None = None   # set by the judge per part
+        self.limit: float | None = None
+
+    def start(self) -> None:
+        req_r, req_w = os.pipe()
+        rep_r, rep_w = os.pipe()
+        root = sandbox.MOUNT if self.sandboxed else str(self.tree)
+        worker = f"{root}/hw2lib/handout/worker.py"
+        argv = [sys.executable, "-I", worker, root, str(req_r), str(rep_w)]
+        env = {"PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MALLOC_ARENA_MAX": "2",
+               "MPLBACKEND": "Agg", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "LANG": "C.UTF-8",
+               "HW2_DATA": f"{root}/data", "PYTHONDONTWRITEBYTECODE": "1", "TQDM_DISABLE": "1"}
+        cmd = sandbox.command(self.tree, argv, hide=self.hide) if self.sandboxed else argv
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.DEVNULL, pass_fds=(req_r, rep_w), env=env,
+                                     cwd=str(self.tree), start_new_session=True,
+                                     preexec_fn=sandbox.set_limits if self.sandboxed else None)
+        os.close(req_r)
+        os.close(rep_w)
+        self.req, self.rep = req_w, rep_r
+
+    def stop(self) -> None:
+        if self.proc is None:
+            return
+        for fd in (self.req, self.rep):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        self.proc.wait()
+        self.proc = None
+
+    def _exit_line(self) -> str:
+        try:
+            code = self.proc.wait(timeout=5) if self.proc else None
+        except subprocess.TimeoutExpired:
+            code = None
+        if code is not None and code < 0:
+            sig = signal.Signals(-code).name
+            limit = {"SIGXCPU": f"the sandbox's CPU time limit, {sandbox.CPU_SECONDS} s",
+                     "SIGXFSZ": f"the sandbox's file size limit, {sandbox.FILE_SIZE >> 20} MB",
+                     "SIGKILL": "killed", "SIGSEGV": "Segmentation fault", "SIGABRT": "aborted"}
+            return f"crashed: the worker died of {sig} ({limit.get(sig, 'a signal')})"
+        if code is None:
+            return "crashed: the worker closed its reply pipe"
+        return f"crashed: the student's code ended the worker (exit status {code})"
+
+    def _read(self, fd: int, n: int) -> bytes:
+        timeout = None if self.deadline is None else self.deadline - time.monotonic()
+        if timeout is not None and timeout <= 0:
+            raise TimeoutError
+        ready, _, _ = select.select([fd], [], [], timeout)
+        if not ready:
+            raise TimeoutError
+        return os.read(fd, n)
+
+    def call(self, target: str, args: tuple, kwargs: dict, *, track: list[str], outputs: dict):
+        """Run ``target`` on the worker: the decoded reply header, its decoder and its blobs."""
+        try:
+            head, blobs = protocol.encode([list(args), kwargs])
+        except protocol.Unencodable as err:
+            raise WorkerFailed(f"the grader cannot send this call's inputs to the worker ({err})") from None
+        if self.proc is None:
+            self.start()
+        rid = next(self.ids)
+        try:
+            protocol.write_frame(self.req, {"id": rid, "target": target, "args": head[0], "kwargs": head[1],
+                                            "track": track, "outputs": outputs}, blobs)
+            reply, rblobs = protocol.read_frame(self.rep, read=self._read)
+        except TimeoutError:
+            self.stop()
+            after = f" after {self.limit:.0f} s" if self.limit else ""
+            raise WorkerFailed(f"timed out{after} (the time limit of this part)") from None
+        except (EOFError, BrokenPipeError, OSError):
+            line = self._exit_line()
+            self.stop()
+            raise WorkerFailed(line) from None
+        except protocol.ProtocolError as err:
+            self.stop()
+            raise WorkerFailed(f"the worker sent a malformed reply ({err})") from None
+        if reply.get("id") != rid or not isinstance(reply.get("ok"), bool):
+            self.stop()
+            raise WorkerFailed("the worker sent a reply that does not answer the call")
+        return reply, rblobs
+
+
+class Remote:
+    """The proxies' shared state: the current worker and the judge's graph rebuilding."""
+
+    def __init__(self, worker: Worker):
+        self.worker = worker
+        self.calls = 0
+
+    def call(self, target: str, *args, **kwargs):
+        self.calls += 1
+        track = [str(i) for i, a in enumerate(args) if _is_object(a)] + [k for k, a in kwargs.items() if _is_object(a)]
+        outputs = {str(i): f"{i}" for i, a in enumerate(args) if isinstance(a, os.PathLike)}
+        outputs.update({k: k for k, a in kwargs.items() if isinstance(a, os.PathLike)})
+        reply, blobs = self.worker.call(target, args, kwargs, track=track, outputs=outputs)
+        if not reply["ok"]:
+            message = str(reply.get("error", ""))[:400]
+            if reply.get("kind") == "not_implemented":
+                raise NotImplementedError(message)
+            raise StudentError(message or "an error")
+        dec = protocol.Decoder(blobs, trusted_classes=False)
+        try:
+            result = dec.value(reply.get("result"))
+            states = reply.get("states", [])
+            graphs = reply.get("graphs", [])
+            files = reply.get("files", {})
+            if not (isinstance(states, list) and len(states) == len(track) and isinstance(graphs, list)
+                    and isinstance(files, dict)):
+                raise protocol.ProtocolError("a reply without its states")
+            for key, state in zip(track, states, strict=True):
+                obj = args[int(key)] if key.isdigit() else kwargs[key]
+                _copy_back(dec, obj, state)
+            targets = [a for a in list(args) + list(kwargs.values()) if _is_object(a)]
+            _replay_graphs(targets, graphs)
+            for key, token in outputs.items():
+                path = args[int(key)] if key.isdigit() else kwargs[key]
+                text = files.get(token)
+                if isinstance(text, str):
+                    Path(path).write_text(text[: 1 << 20], encoding="utf-8")
+        except (protocol.ProtocolError, TypeError, ValueError, KeyError) as err:
+            self.worker.stop()
+            raise WorkerFailed(f"the worker sent a malformed reply ({err})") from None
+        return result
+
+
+def _is_object(a) -> bool:
+    if a is None or isinstance(a, bool | int | float | str | bytes | list | tuple | dict | os.PathLike):
+        return False
+    if type(a).__module__.split(".")[0] in ("numpy", "torch", "rosbags", "builtins"):
+        torch = sys.modules.get("torch")
+        return torch is not None and isinstance(a, torch.nn.Module)
+    return hasattr(a, "__dict__")
+
+
+def _copy_back(dec: protocol.Decoder, obj, state) -> None:
+    torch = sys.modules.get("torch")
+    if torch is not None and isinstance(obj, torch.nn.Module):
+        dec.update_module(obj, state)
+        return
+    for k, v in dec.attrs(state, 0).items():
+        if k.startswith("_") or _is_graph(getattr(obj, k, None)) or callable(getattr(type(obj), k, None)):
+            continue
+        try:
+            setattr(obj, k, v)
+        except (AttributeError, TypeError):
+            continue
+
+
+def _is_graph(v) -> bool:
+    return type(v).__name__ == "Graph" and type(v).__module__ == "hw2lib.robot.graph"
+
+
+def _replay_graphs(objects, graphs) -> None:
+    """Advertise and subscribe on the judge's graphs what the worker's call did (callbacks are the
+    judge's own bound methods of the same name)."""
+    owners = [(o, v) for o in objects for v in vars(o).values() if _is_graph(v)]
+    if len(graphs) > len(owners):
+        graphs = graphs[:len(owners)]
+    for (owner, graph), calls in zip(owners, graphs, strict=False):
+        if not isinstance(calls, list):
+            raise protocol.ProtocolError("graph calls are not a list")
+        for call in calls[:200]:
+            if not isinstance(call, list) or not call or not all(isinstance(x, str | None) for x in call):
+                raise protocol.ProtocolError("a graph call is not a list of names")
+            if call[0] == "advertise" and len(call) == 4:
+                graph.advertise(call[1], call[2], call[3])
+            elif call[0] == "subscribe" and len(call) == 5:
+                callback = getattr(owner, call[2], None) if call[2] and not call[2].startswith("_") else None
+                if callable(callback):
+                    graph.subscribe(call[1], callback, call[3], call[4])
+
+
+def _proxy(remote: Remote, target: str, original):
+    def proxy(*args, **kwargs):
+        return remote.call(target, *args, **kwargs)
+
+    proxy.__name__, proxy.__qualname__ = original.__name__, original.__qualname__
+    proxy.__doc__, proxy.__wrapped_target__ = original.__doc__, target
+    return proxy
+
+
+def _poisoned(*args, **kwargs):
+    raise RuntimeError("the grader reached a solution in the judge (a student function was not proxied)")
+
+
+def install(remote: Remote, targets: list[str]) -> list[str]:
+    """Replace every target of the loaded ``hw2lib`` with its proxy; return the targets replaced."""
+    import importlib
+
+    done = []
+    for target in targets:
+        module_name, _, qual = target.partition(":")
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as err:
+            if err.name == module_name:   # a tree without that problem (nothing of it can run)
+                continue
+            raise
+        owner, *path = [module, *qual.split(".")]
+        for name in path[:-1]:
+            owner = getattr(owner, name)
+        original = getattr(owner, path[-1])
+        proxy = _proxy(remote, target, original)
+        setattr(owner, path[-1], proxy)
+        for mod in list(sys.modules.values()):   # references taken by `from ... import name`
+            if isinstance(mod, types.ModuleType) and (mod.__name__ or "").startswith("hw2lib"):
+                for key, value in list(vars(mod).items()):
+                    if value is original:
+                        setattr(mod, key, proxy)
+        code = getattr(original, "__code__", None)
+        if code is not None and not code.co_freevars:
+            original.__code__ = _poisoned.__code__
+        done.append(target)
+    return done
