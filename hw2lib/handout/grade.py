@@ -25,7 +25,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from hw2lib.handout import markers
+from hw2lib.handout import markers, sandbox
 from hw2lib.handout.checks import PART_RE
 
 RUNNER = Path(__file__).with_name("runner.py")
@@ -43,6 +43,7 @@ class Result:
     status: str          # one of STATUSES
     hint: str = ""
     verified: str = ""
+    seconds: float = 0.0   # the judge's time on this part
 
 
 def find_tree(start: Path) -> Path | None:
@@ -122,7 +123,8 @@ class _Run:
         env.setdefault("OMP_NUM_THREADS", "1")
         self.stderr = tempfile.TemporaryFile()
         self.proc = subprocess.Popen(cmd, cwd=judge, env=env, stdout=subprocess.PIPE, stderr=self.stderr,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     preexec_fn=sandbox.die_with_parent)
         self.events: queue.Queue = queue.Queue()
         threading.Thread(target=self._read, daemon=True).start()
 
@@ -212,7 +214,8 @@ def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = 
                     current = event["part"]
                     deadline = time.monotonic() + limits[current] + JUDGE_MARGIN
                 elif kind == "result":
-                    done[event["part"]] = Result(event["part"], event["status"], event["hint"], event["verified"])
+                    done[event["part"]] = Result(event["part"], event["status"], event["hint"], event["verified"],
+                                                 float(event.get("seconds", 0.0)))
                     current, deadline = None, time.monotonic() + IMPORT_TIMEOUT
                 elif kind == "done":
                     finished = True
@@ -295,7 +298,8 @@ class Base:
 
     @property
     def wanted(self) -> set[str]:
-        return set(self.files)
+        """The files read of a submission: code and notebooks (data files are never taken)."""
+        return {f for f in self.files if f.endswith((".py", ".ipynb"))}
 
 
 _BASES: dict[Path, Base] = {}
@@ -310,7 +314,7 @@ def student_base(instructor: Path) -> Base:
         folder = Path(tempfile.mkdtemp(prefix="hw2-base-"))
         atexit.register(shutil.rmtree, folder, True)
         handout = build.build(instructor, folder / "tree")
-        names = sorted({r.path for r in handout.regions})
+        names = sorted({r.path for r in handout.regions if r.kind != "hidden"})
         texts = {n: (folder / "tree" / n).read_text(encoding="utf-8") for n in names}
         _BASES[instructor] = Base(folder / "tree", handout.regions, texts, handout.files)
     return _BASES[instructor]
@@ -340,8 +344,8 @@ def splice_submission(base: Base, taken, out: Path) -> tuple[set[str], dict[str,
     where: dict[str, str] = {}
     by_file: dict[str, list] = {}
     for r in base.regions:
-        by_file.setdefault(r.path, []).append(r)
-        if r.part:
+        if r.kind in ("solution", "answer"):
+            by_file.setdefault(r.path, []).append(r)
             where.setdefault(r.part, r.path)
     for name, regions in by_file.items():
         student = base.texts[name]

@@ -89,7 +89,7 @@ class Encoder:
             return {"__np__": self.array(np.asarray(v))["__nd__"]}
         torch = _torch()
         if torch is not None and isinstance(v, torch.Tensor):
-            return {"__tensor__": self.array(v.detach().cpu().numpy())}
+            return {"__tensor__": self.array(v.detach().cpu().numpy())["__nd__"]}
         if isinstance(v, enum.Enum):
             return {"__enum__": _qualname(type(v)), "name": v.name}
         if isinstance(v, tuple) and hasattr(type(v), "_fields"):
@@ -144,8 +144,10 @@ class Encoder:
             except Unencodable:
                 continue
         return {"__torch__": _qualname(type(m)),
-                "params": {k: self.array(p.detach().cpu().numpy()) for k, p in m._parameters.items() if p is not None},
-                "buffers": {k: self.array(b.detach().cpu().numpy()) for k, b in m._buffers.items() if b is not None},
+                "params": {k: self.array(p.detach().cpu().numpy())["__nd__"] for k, p in m._parameters.items()
+                           if p is not None},
+                "buffers": {k: self.array(b.detach().cpu().numpy())["__nd__"] for k, b in m._buffers.items()
+                            if b is not None},
                 "children": {k: self.module(c, depth + 1) for k, c in m._modules.items() if c is not None},
                 "attrs": attrs}
 
@@ -196,6 +198,8 @@ class Decoder:
             return v
         if isinstance(v, list):
             return [self.value(x, depth + 1) for x in v]
+        if isinstance(v, dict) and "__torch__" in v:
+            return self.module(v, depth)
         if not isinstance(v, dict) or len(v) not in (1, 2):
             raise ProtocolError("an unknown value form")
         (tag, body), *rest = v.items()
@@ -253,8 +257,6 @@ class Decoder:
                 raise ProtocolError(f"{body}: an enum cannot be rebuilt as an object")
             self.restore(obj, rest[0][1], depth)
             return obj
-        if tag == "__torch__":
-            return self.module(v, depth)
         raise ProtocolError(f"an unknown tag {tag!r}")
 
     def attrs(self, body, depth) -> dict:

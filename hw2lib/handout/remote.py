@@ -82,13 +82,14 @@ class Worker:
         self.ids = itertools.count(1)
         self.deadline: float | None = None   # set by the judge per part
         self.limit: float | None = None
+        self.preload: list[str] = []
 
     def start(self) -> None:
         req_r, req_w = os.pipe()
         rep_r, rep_w = os.pipe()
         root = sandbox.MOUNT if self.sandboxed else str(self.tree)
         worker = f"{root}/hw2lib/handout/worker.py"
-        argv = [sys.executable, "-I", worker, root, str(req_r), str(rep_w)]
+        argv = [sys.executable, "-I", worker, root, str(req_r), str(rep_w), ",".join(self.preload)]
         env = {"PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MALLOC_ARENA_MAX": "2",
                "MPLBACKEND": "Agg", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "LANG": "C.UTF-8",
                "HW2_DATA": f"{root}/data", "PYTHONDONTWRITEBYTECODE": "1", "TQDM_DISABLE": "1"}
@@ -96,7 +97,7 @@ class Worker:
         self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                      stderr=subprocess.DEVNULL, pass_fds=(req_r, rep_w), env=env,
                                      cwd=str(self.tree), start_new_session=True,
-                                     preexec_fn=sandbox.set_limits if self.sandboxed else None)
+                                     preexec_fn=sandbox.set_limits if self.sandboxed else sandbox.die_with_parent)
         os.close(req_r)
         os.close(rep_w)
         self.req, self.rep = req_w, rep_r

@@ -5,12 +5,12 @@ the instructor's tree for `hw2 grade --hidden` (its checks, hidden tests include
 own tree for the self-check -- and never runs a student's code itself: every student function is
 replaced by a proxy (:mod:`hw2lib.handout.remote`) that runs it in a worker process over
 ``--worker-tree`` (the spliced submission), sandboxed with ``--sandbox``. The checks build their
-ground truth here and decide from the values the worker returns. One worker serves one problem;
-a worker that fails a call is replaced before the next.
+ground truth here and decide from the values the worker returns. One worker serves the whole
+submission; a worker that fails a call is replaced before the next.
 
 Events: ``{"event": "parts", "parts": [{"part", "timeout"}], "errors": [{"module", "error"}]}``, then
 per part ``{"event": "start", "part"}`` and ``{"event": "result", "part", "status", "hint",
-"verified"}``, then ``{"event": "done"}``. Anything the checks print goes to stderr.
+"verified", "seconds"}``, then ``{"event": "done"}``. Anything the checks print goes to stderr.
 """
 
 import argparse
@@ -97,16 +97,21 @@ def main() -> None:
         proto.write(json.dumps(event) + "\n")
         proto.flush()
 
+    from hw2lib.handout import remote
+
+    targets = remote.student_targets(args.judge)
+    worker = remote.Worker(args.worker_tree, sandboxed=args.sandbox, hide=json.loads(args.hide))
+    if not args.list:
+        worker.preload = sorted({t.partition(":")[0] for t in targets})
+        worker.start()   # the worker imports the student's modules while the judge loads its checks
     reg, errors = load()
     import hw2lib
-    from hw2lib.handout import remote
 
     origin = os.path.dirname(os.path.realpath(hw2lib.__file__))
     if os.path.dirname(origin) != os.path.realpath(args.judge):
         errors.append({"module": "hw2lib", "error": f"imported hw2lib from {origin}, not from the judge's tree"})
-    worker = remote.Worker(args.worker_tree, sandboxed=args.sandbox, hide=json.loads(args.hide))
     try:
-        remote.install(remote.Remote(worker), remote.student_targets(args.judge) + list(reg.REMOTE_LIBRARY))
+        remote.install(remote.Remote(worker), targets + list(reg.REMOTE_LIBRARY))
     except BaseException as err:  # noqa: BLE001
         errors.append({"module": "(proxies)", "error": describe(err)})
     problems = [p for p in args.problems.split(",") if p]
@@ -116,19 +121,18 @@ def main() -> None:
     limits = {p: args.timeout or sum(c.timeout for c in cs) for p, cs in parts.items()}
     emit(event="parts", parts=[{"part": p, "timeout": limits[p]} for p in parts], errors=errors)
     if args.list:
+        worker.stop()
         return
     skip = set(json.loads(args.skip))
-    problem = None
     try:
-        for part, checks in parts.items():
+        for part, checks in parts.items():   # one warm worker for the whole submission, replaced after a failure
             if part in skip:
                 continue
-            if part.split(" ")[0] != problem:   # one warm worker per problem
-                worker.stop()
-                problem = part.split(" ")[0]
             emit(event="start", part=part)
+            started = time.monotonic()
             status, hint, verified = run_part(reg, checks, worker, limits[part])
-            emit(event="result", part=part, status=status, hint=hint, verified=verified)
+            emit(event="result", part=part, status=status, hint=hint, verified=verified,
+                 seconds=round(time.monotonic() - started, 3))
     finally:
         worker.stop()
     emit(event="done")

@@ -23,6 +23,7 @@ import functools
 import os
 import resource
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -43,8 +44,19 @@ def describe_limits() -> str:
             f"files of {FILE_SIZE >> 20} MB, /tmp {TMP_SIZE >> 20} MB")
 
 
+def die_with_parent() -> None:
+    """Run in a child before exec: it is killed when the process that started it dies (Linux)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 def set_limits() -> None:
     """Run in the child before bwrap: the limits every process of the sandbox inherits."""
+    die_with_parent()
     for name, value in ((resource.RLIMIT_CPU, CPU_SECONDS), (resource.RLIMIT_AS, ADDRESS_SPACE),
                         (resource.RLIMIT_NPROC, PROCESSES), (resource.RLIMIT_FSIZE, FILE_SIZE),
                         (resource.RLIMIT_CORE, 0)):

@@ -136,24 +136,25 @@ def read_zip(path: Path, wanted: set[str]) -> Taken:
 
 
 def read_folder(path: Path, wanted: set[str]) -> Taken:
-    """The ``wanted`` files of a folder submission (symbolic links are not followed)."""
+    """The ``wanted`` files of a folder submission (symbolic links are not followed). Only the
+    folders a wanted file lives in are looked at (a tree beside its virtual environment is fine)."""
     path = Path(path)
     taken = Taken(submission_id(path))
-    names = []
-    for dirpath, dirnames, filenames in os.walk(path, followlinks=False):
-        dirnames[:] = sorted(d for d in dirnames if d not in (".git", "__pycache__", ".ipynb_checkpoints"))
-        for f in sorted(filenames):
-            names.append(Path(dirpath, f).relative_to(path).as_posix())
-            if len(names) > 50 * MAX_MEMBERS:
-                raise SubmissionError(f"{path}: too many files")
-    top = _strip_top(names)
+    tops = {w.split("/", 1)[0] for w in wanted}
+    entries = {e.name for e in os.scandir(path)} if path.is_dir() else set()
+    root = path
+    if not entries & tops and len(entries) == 1 and (path / next(iter(entries))).is_dir():
+        root = path / next(iter(entries))   # one top-level folder
     total = 0
-    for name in names:
-        rel = name[len(top):] if top and name.startswith(top) else name
-        if rel not in wanted:
+    for rel in sorted(wanted):
+        full = root / rel
+        try:
+            info = os.lstat(full)
+        except OSError:
             continue
-        full = path / name
-        info = os.lstat(full)
+        if any(os.path.islink(root / Path(rel).parents[k]) for k in range(len(Path(rel).parents) - 1)):
+            taken.note(f"{rel}: inside a linked folder; skipped")
+            continue
         if stat.S_ISLNK(info.st_mode) or not stat.S_ISREG(info.st_mode):
             taken.note(f"{rel}: not a regular file (a link?); skipped")
             continue

@@ -1,8 +1,8 @@
 """The grader's worker: runs a student's functions on inputs the judge sends, returns plain data.
 
-Started by :mod:`hw2lib.handout.remote` as ``python -I worker.py TREE REQ_FD REP_FD`` (inside the
+Started by :mod:`hw2lib.handout.remote` as ``python -I worker.py TREE REQ_FD REP_FD [MODULES]`` (inside the
 sandbox for `hw2 grade --hidden`). TREE is the spliced student tree; its ``hw2lib`` is the one
-imported. Each request is a frame of :mod:`hw2lib.handout.protocol`: ``{"id", "target":
+imported (MODULES, comma-separated, are imported before the first request). Each request is a frame of :mod:`hw2lib.handout.protocol`: ``{"id", "target":
 "module:Qual.name", "args", "kwargs"}``. The reply: ``{"id", "ok": true, "result", "states",
 "graphs", "files"}``, where ``states`` are the encodable attributes, after the call, of the arguments
 the judge named in ``track``
@@ -113,6 +113,7 @@ def _is_torch_module(a) -> bool:
 
 def main() -> None:
     tree, req_fd, rep_fd = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+    preload = [m for m in (sys.argv[4] if len(sys.argv) > 4 else "").split(",") if m]
     sys.path[:] = [tree] + [p for p in sys.path if p and os.path.abspath(p) != os.path.dirname(__file__)]
     sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in type(f).__name__.lower()
                         and "editable" not in getattr(f, "__name__", "").lower()]
@@ -120,6 +121,11 @@ def main() -> None:
     devnull = os.open(os.devnull, os.O_RDWR)
     for fd in (0, 1, 2):   # the student's prints go nowhere; replies go only to rep_fd
         os.dup2(devnull, fd)
+    for name in preload:   # while the judge loads its checks; an import error shows again at the call
+        try:
+            importlib.import_module(name)
+        except BaseException:  # noqa: BLE001, S110
+            pass
     serve(tree, req_fd, rep_fd)
 
 

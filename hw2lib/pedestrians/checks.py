@@ -42,20 +42,29 @@ def check_score() -> str:
 
 @check("P3 (iii) loss", timeout=30)
 def check_loss() -> str:
-    from hw2lib.pedestrians import svm
+    """Value and gradient: the loss is judged by its value and by the gradient autograd takes of it
+    (:func:`hw2lib.handout.probes.svm_loss_gradients`), against the hinge loss's own subgradient."""
+    from hw2lib.handout import probes
 
     model, x, y, W, b = _svm_problem()
-    y_est = torch.from_numpy(x @ W - b).requires_grad_()
+    y_est = x @ W - b
     lam = 0.25
-    hinge = float(np.mean(np.maximum(0.0, 1.0 - y * (x @ W - b))))
-    loss, h = svm.svm_loss(y_est, torch.from_numpy(y), model.W, lam)
-    if not math.isclose(float(h.detach()), hinge, rel_tol=1e-4):
-        raise CheckFailed("the hinge part should be the mean over the batch of max(0, 1 - y * y_est)")
-    if not math.isclose(float(loss.detach()), hinge + lam * float(np.sum(W**2)), rel_tol=1e-4):
+    margin = 1.0 - y * y_est
+    hinge = float(np.mean(np.maximum(0.0, margin)))
+    loss, h, d_y, d_W = probes.svm_loss_gradients(y_est, y, W, lam)
+    if not math.isclose(h, hinge, rel_tol=1e-4):
+        raise CheckFailed(f"the hinge part should be the mean over the batch of max(0, 1 - y * y_est): "
+                          f"expected {hinge:.5f}, got {h:.5f}")
+    if not math.isclose(loss, hinge + lam * float(np.sum(W**2)), rel_tol=1e-4):
         raise CheckFailed("the loss should be the hinge part plus lambda * ||W||^2 (the squared norm)")
-    if not loss.requires_grad:
+    if d_y is None:
         raise CheckFailed("the loss must stay a torch expression of W and b (no numpy), or it cannot be trained")
-    return "hinge + lambda ||W||^2 agrees with a hand computation and can be differentiated"
+    want_y = np.where(margin > 0, -y / len(y), 0.0)
+    if not (np.allclose(np.asarray(d_y).reshape(want_y.shape), want_y, atol=1e-5)
+            and np.allclose(np.asarray(d_W).reshape(W.shape), 2 * lam * W, atol=1e-5)):
+        raise CheckFailed("autograd through your loss gives the wrong gradient (dL/dy_est should be -y / N where the "
+                          "margin is violated, dL/dW = 2 lambda W): keep it one torch expression of y_est and W")
+    return "hinge + lambda ||W||^2 agrees with a hand computation, and so do its gradients"
 
 
 @check("P3 (iii) labels", timeout=30)

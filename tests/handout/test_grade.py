@@ -122,8 +122,9 @@ def test_cli_grades_the_tree_of_the_current_folder(toy_handout):
     assert [(p["part"], p["status"]) for p in parts] == [("P2 (i) square", "not yet"), ("P2 (ii) essay", "not yet")]
     assert set(parts[0]) >= {"part", "status", "hint"}
     table = _hw2(["grade", "P2"], cwd=toy_handout.out).stdout.splitlines()
-    assert table[0].split() == ["part", "status", "hint"]
-    assert table[2].split()[:5] == ["P2", "(i)", "square", "not", "yet"]
+    assert table[0] == f"tree {toy_handout.out}"   # which tree is graded
+    assert table[1].split() == ["part", "status", "hint"]
+    assert table[3].split()[:5] == ["P2", "(i)", "square", "not", "yet"]
     assert table[-1] == "0 solved, 2 not yet, 0 wrong (of 2 parts)"
 
 
