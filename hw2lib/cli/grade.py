@@ -71,7 +71,7 @@ def run(args) -> dict:
             raise CommandError(f"{Path.cwd()}: not a workbook tree (no hw2lib/handout/ in it or above it); "
                                "pass --tree DIR")
     results = grade.grade(tree, args.problems, timeout=args.timeout)
-    return {"tree": str(tree), **grade.as_json(results)}
+    return {"tree": str(tree), **grade.as_json(results), "notes": grade.self_check_notes(tree)}
 
 
 def _one(result: dict) -> str:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import hashlib
 import json
 import shutil
 import subprocess
@@ -28,6 +29,7 @@ INSTRUCTOR_ONLY = ("tests/", "benchmarks/", ".ci/")
 NEVER = (".git/", "build/", "data/generated/")
 ZIPS = {"hw2_part1.zip": ("P1", "P2"), "hw2_part2.zip": ("P3", "P4", "P5")}
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+MANIFEST = "handout.json"   # the handout's version and its student files as shipped (no answers)
 
 
 @dataclass
@@ -149,9 +151,24 @@ def build(src: Path, out: Path, *, known_parts: set[str] | None = None) -> Hando
         (out / name).parent.mkdir(parents=True, exist_ok=True)
         (out / name).write_bytes(data)
         shutil.copymode(src / name, out / name)
+    write_manifest(out, texts, regions)
     handout = Handout(out, files, regions)
     handout.zips = write_zips(out, regions)
     return handout
+
+
+def write_manifest(out: Path, texts: dict[str, bytes], regions: list[Region]) -> str:
+    """Write :data:`MANIFEST`: a hash of the student tree (the handout's version) and the student
+    version of each file with a code region (what `hw2 grade` compares a student's file with to
+    report edits outside the regions). Returns the version."""
+    digest = hashlib.sha256()
+    for name in sorted(texts):
+        digest.update(name.encode() + b"\0" + texts[name] + b"\0")
+    student = sorted({r.path for r in regions if r.kind == "solution" and r.path.endswith(".py")})
+    version = digest.hexdigest()[:16]
+    record = {"version": version, "files": {n: texts[n].decode("utf-8") for n in student}}
+    (out / MANIFEST).write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    return version
 
 
 def zip_members(tree: Path, regions: list[Region]) -> dict[str, list[str]]:
@@ -200,7 +217,7 @@ def reinsert_tree(student: Path, regions: list[Region], out: Path) -> list[str]:
     written = []
     for path in sorted(p for p in student.rglob("*") if p.is_file()):
         name = path.relative_to(student).as_posix()
-        if name in ZIPS:
+        if name in ZIPS or name == MANIFEST:
             continue
         target = out / name
         target.parent.mkdir(parents=True, exist_ok=True)

@@ -271,6 +271,33 @@ def grade(tree: Path, problems=None, *, instructor: Path | None = None, timeout:
     return [results[p] for p in sorted(results, key=part_key)]
 
 
+def self_check_notes(tree: Path) -> list[str]:
+    """Edits outside the solution regions of a student tree, one line each, found against the
+    handout's student version that `hw2 handout` wrote beside it (none without that record)."""
+    from hw2lib.handout import build
+    from hw2lib.handout import submission as S
+
+    try:
+        record = json.loads((Path(tree) / build.MANIFEST).read_text(encoding="utf-8"))
+        files = dict(record["files"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return []
+    notes = []
+    for name, student in sorted(files.items()):
+        try:
+            mine = (Path(tree) / name).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            notes.append(f"{name}: missing or unreadable; its parts cannot be graded")
+            continue
+        lines = str(student).splitlines(keepends=True)
+        parts = list(S.marked_regions(lines))
+        spliced = S.splice_lines(lines, mine.splitlines(keepends=True), parts, report_outside=True)
+        notes += [f"{name} line {n}: an edit outside the solution regions is not graded" for n in spliced.outside]
+        notes += [f"{name}: no region [{p}] found (keep its BEGIN / END SOLUTION lines)"
+                  for p in parts if p not in spliced.supplied]
+    return notes
+
+
 class GradeError(Exception):
     """`hw2 grade` cannot grade at all (one line)."""
 
@@ -354,7 +381,8 @@ def splice_submission(base: Base, taken, out: Path) -> tuple[set[str], dict[str,
             spliced = S.splice_notebook(student, sub, regions)
         else:
             spliced = S.splice_lines(student.splitlines(keepends=True), None if sub is None else
-                                     sub.splitlines(keepends=True), regions, report_outside=True)
+                                     sub.splitlines(keepends=True),
+                                     [r.part for r in regions if r.kind == "solution"], report_outside=True)
             for line in spliced.outside:
                 taken.note(f"{name} line {line}: an edit outside the solution regions is not graded")
         supplied |= spliced.supplied

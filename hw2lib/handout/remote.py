@@ -79,10 +79,12 @@ class Worker:
     def __init__(self, tree: Path, *, sandboxed: bool, hide: list[Path] = ()):
         self.tree, self.sandboxed, self.hide = Path(tree), sandboxed, list(hide)
         self.proc: subprocess.Popen | None = None
+        self.ready = False
         self.ids = itertools.count(1)
         self.deadline: float | None = None   # set by the judge per part
         self.limit: float | None = None
         self.preload: list[str] = []
+        self.expected = 2 if sandboxed else 0   # below bwrap: its init and the worker
 
     def start(self) -> None:
         req_r, req_w = os.pipe()
@@ -100,7 +102,27 @@ class Worker:
                                      preexec_fn=sandbox.set_limits if self.sandboxed else sandbox.die_with_parent)
         os.close(req_r)
         os.close(rep_w)
-        self.req, self.rep = req_w, rep_r
+        self.req, self.rep, self.ready = req_w, rep_r, False
+
+    def _handshake(self) -> None:
+        """Wait for the worker's first frame (its imports done): start-up is not the part's time."""
+        part_deadline, started = self.deadline, time.monotonic()
+        self.deadline = started + START_TIMEOUT
+        try:
+            hello, _ = protocol.read_frame(self.rep, read=self._read)
+        except TimeoutError:
+            self.stop()
+            raise WorkerFailed(f"the worker did not start within {START_TIMEOUT:.0f} s") from None
+        except (EOFError, OSError, protocol.ProtocolError):
+            line = self._exit_line()
+            self.stop()
+            raise WorkerFailed(f"the worker did not start ({line})") from None
+        finally:   # the part's own time starts once the worker is up
+            self.deadline = None if part_deadline is None else part_deadline + (time.monotonic() - started)
+        if hello.get("ready") is not True:
+            self.stop()
+            raise WorkerFailed("the worker did not start (an unexpected first frame)")
+        self.ready = True
 
     def stop(self) -> None:
         if self.proc is None:
@@ -116,6 +138,45 @@ class Worker:
             pass
         self.proc.wait()
         self.proc = None
+
+    def limit_hit(self, message: str) -> str:
+        """The sandbox limit an error message points at, as a phrase to append ("" for none)."""
+        if not self.sandboxed:
+            return ""
+        if message.startswith("MemoryError"):
+            return f" (the sandbox's memory limit, {sandbox.ADDRESS_SPACE >> 30} GB of address space)"
+        if message.startswith("BlockingIOError") or "Resource temporarily unavailable" in message:
+            return f" (the sandbox's process limit, {sandbox.PROCESSES})"
+        if message.startswith("OSError: [Errno 27]") or "File too large" in message:
+            return f" (the sandbox's file size limit, {sandbox.FILE_SIZE >> 20} MB)"
+        return ""
+
+    def descendants(self) -> int:
+        """How many processes the worker's process tree has below its first (0 when not running)."""
+        if self.proc is None:
+            return 0
+        children: dict[int, list[int]] = {}
+        for entry in os.listdir("/proc"):
+            if not entry.isdigit():
+                continue
+            try:
+                with open(f"/proc/{entry}/stat", "rb") as f:
+                    ppid = int(f.read().rsplit(b")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+            children.setdefault(ppid, []).append(int(entry))
+        count, todo = 0, list(children.get(self.proc.pid, []))
+        while todo:
+            pid = todo.pop()
+            count += 1
+            todo += children.get(pid, [])
+        return count
+
+    def prune(self) -> None:
+        """Stop the worker if the student's code left processes behind (a fork, a thread-less child):
+        the next part gets a fresh one."""
+        if self.proc is not None and (self.proc.poll() is not None or self.descendants() > self.expected):
+            self.stop()
 
     def _exit_line(self) -> str:
         try:
@@ -149,6 +210,8 @@ class Worker:
             raise WorkerFailed(f"the grader cannot send this call's inputs to the worker ({err})") from None
         if self.proc is None:
             self.start()
+        if not self.ready:
+            self._handshake()
         rid = next(self.ids)
         try:
             protocol.write_frame(self.req, {"id": rid, "target": target, "args": head[0], "kwargs": head[1],
@@ -188,7 +251,7 @@ class Remote:
             message = str(reply.get("error", ""))[:400]
             if reply.get("kind") == "not_implemented":
                 raise NotImplementedError(message)
-            raise StudentError(message or "an error")
+            raise StudentError((message or "an error") + self.worker.limit_hit(message))
         dec = protocol.Decoder(blobs, trusted_classes=False)
         try:
             result = dec.value(reply.get("result"))

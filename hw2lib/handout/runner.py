@@ -131,6 +131,7 @@ def main() -> None:
             emit(event="start", part=part)
             started = time.monotonic()
             status, hint, verified = run_part(reg, checks, worker, limits[part])
+            worker.prune()
             emit(event="result", part=part, status=status, hint=hint, verified=verified,
                  seconds=round(time.monotonic() - started, 3))
     finally:

@@ -29,7 +29,7 @@ import sys
 from pathlib import Path
 
 CPU_SECONDS = 900
-ADDRESS_SPACE = 6 << 30
+ADDRESS_SPACE = 4 << 30
 PROCESSES = 256
 FILE_SIZE = 64 << 20
 TMP_SIZE = 256 << 20

@@ -234,9 +234,9 @@ class Spliced:
     outside: list[int] = field(default_factory=list)    # submission line numbers edited outside regions
 
 
-def splice_lines(student: list[str], sub: list[str] | None, regions: list[markers.Region],
-                 *, report_outside: bool) -> Spliced:
-    """The student version ``student`` with each region's stub body replaced by the submission's."""
+def splice_lines(student: list[str], sub: list[str] | None, parts: list[str], *, report_outside: bool) -> Spliced:
+    """The student version ``student`` with the stub body of each of ``parts`` replaced by the
+    submission's region of that name."""
     if sub is None:
         return Spliced("".join(student))
     own = marked_regions(student)
@@ -244,30 +244,32 @@ def splice_lines(student: list[str], sub: list[str] | None, regions: list[marker
     replace: list[tuple[int, int, list[str]]] = []
     supplied: set[str] = set()
     taken_spans: list[tuple[int, int]] = []
-    for region in regions:
-        if region.kind != "solution" or region.part not in own:
+    student_spans = list(own.values())
+    for part in parts:
+        if part not in own:
             continue
-        s0, s1 = own[region.part]
-        if region.part in theirs:
-            t0, t1 = theirs[region.part]
+        s0, s1 = own[part]
+        if part in theirs:
+            t0, t1 = theirs[part]
         else:
             span = _located(student, sub, s0 - 1, s1 + 1)   # the stub with its markers
             if span is None:
                 continue
             t0, t1 = span
+            student_spans.append((s0 - 1, s1 + 1))
         replace.append((s0, s1, sub[t0:t1]))
         taken_spans.append((t0, t1))
-        supplied.add(region.part)
+        supplied.add(part)
     out = list(student)
     for s0, s1, body in sorted(replace, reverse=True):
         out[s0:s1] = body
-    outside = _outside_edits(student, sub, own, taken_spans) if report_outside else []
+    outside = _outside_edits(student, sub, student_spans, taken_spans + list(theirs.values())) if report_outside else []
     return Spliced("".join(out), supplied, outside)
 
 
-def _outside_edits(student, sub, own, taken_spans) -> list[int]:
+def _outside_edits(student, sub, student_spans, taken_spans) -> list[int]:
     """Line numbers (1-based, in the submission) of edits outside the regions."""
-    keep_s = [i for i in range(len(student)) if not any(a <= i < b for a, b in own.values())]
+    keep_s = [i for i in range(len(student)) if not any(a <= i < b for a, b in student_spans)]
     keep_t = [i for i in range(len(sub)) if not any(a <= i < b for a, b in taken_spans)]
     a = [student[i].rstrip() for i in keep_s]
     b = [sub[i].rstrip() for i in keep_t]
@@ -314,7 +316,7 @@ def splice_notebook(student_text: str, sub_text: str | None, regions: list[marke
         for region in mine:
             for src in sub_sources:
                 if region.part in marked_regions(src):
-                    lines = _lines(splice_lines(lines, src, [region], report_outside=False).text)
+                    lines = _lines(splice_lines(lines, src, [region.part], report_outside=False).text)
                     supplied.add(region.part)
                     break
         cell["source"] = lines

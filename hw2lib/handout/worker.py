@@ -61,6 +61,7 @@ def serve(tree: str, req_fd: int, rep_fd: int) -> None:
     from hw2lib.handout import protocol as P
 
     scratch = tempfile.mkdtemp(prefix="hw2-worker-")
+    P.write_frame(rep_fd, {"ready": True})
     while True:
         try:
             header, blobs = P.read_frame(req_fd)

@@ -15,7 +15,11 @@ def test_code_regions_become_a_raise_at_the_markers_indentation(toy_handout):
     text = (toy_handout.out / "hw2lib/toy/student.py").read_text()
     assert '    raise NotImplementedError("P1 (i): multiply the array by two")\n' in text
     assert '    raise NotImplementedError("P1 (ii): multiply the array by \\"three\\"")\n' in text
-    assert "np.asarray(x) * 2" not in text and "x + x + x" not in text and BS not in text
+    assert "np.asarray(x) * 2" not in text and "x + x + x" not in text
+    # the student writes between the markers, which stay around the stub
+    assert (f"    {BS} [P1 (i) double] multiply the array by two\n"
+            '    raise NotImplementedError("P1 (i): multiply the array by two")\n'
+            f"    {ES}\n") in text
     assert '    """Twice x."""\n' in text and "    x = np.asarray(x)\n" in text   # outside the regions: kept
     compile(text, "student.py", "exec")
 
