@@ -1,14 +1,15 @@
 """The grader's worker: runs a student's functions on inputs the judge sends, returns plain data.
 
-Started by :mod:`hw2lib.handout.remote` as ``python -I worker.py TREE REQ_FD REP_FD [MODULES]`` (inside the
-sandbox for `hw2 grade --hidden`). TREE is the spliced student tree; its ``hw2lib`` is the one
-imported (MODULES, comma-separated, are imported before the first request). Each request is a frame of :mod:`hw2lib.handout.protocol`: ``{"id", "target":
-"module:Qual.name", "args", "kwargs"}``. The reply: ``{"id", "ok": true, "result", "states",
-"graphs", "files"}``, where ``states`` are the encodable attributes, after the call, of the arguments
-the judge named in ``track``
-(the judge copies them back), ``graphs`` what was done to each graph argument, and
-``files`` the text written to each output path the judge named; or ``{"id", "ok": false, "kind":
-"not_implemented" | "error", "error": "Type: first line"}``.
+Started by :mod:`hw2lib.handout.remote` as ``python -I worker.py TREE REQ_FD REP_FD [MODULES]``
+(inside the sandbox for `hw2 grade --hidden`). TREE is the spliced student tree; its ``hw2lib`` is
+the one imported (MODULES, comma-separated, are imported before the first request, and a first
+frame ``{"ready": true}`` says so). Each request is a frame of :mod:`hw2lib.handout.protocol`:
+``{"id", "target": "module:Qual.name", "args", "kwargs", "track", "outputs"}``. The reply: ``{"id",
+"ok": true, "result", "states", "graphs", "files"}``, where ``states`` are the encodable attributes,
+after the call, of the arguments the judge named in ``track`` (the judge copies them back),
+``graphs`` what was done to each graph argument, and ``files`` the text written to each output path
+the judge named in ``outputs``; or ``{"id", "ok": false, "kind": "not_implemented" | "error",
+"error": "Type: first line"}``.
 
 Nothing here is trusted: the student's code runs in this process and may rewrite any of it. The
 judge checks every reply and decides from the values alone.
@@ -89,7 +90,7 @@ def serve(tree: str, req_fd: int, rep_fd: int) -> None:
                     kwargs[key] = type(kwargs[key])(path)
             func = _resolve(header["target"])
             result = func(*args, **kwargs)
-            for key, token in outs.items():
+            for token in outs.values():
                 path = os.path.join(scratch, f"out-{token}")
                 if os.path.isfile(path):
                     with open(path, encoding="utf-8", errors="replace") as f:

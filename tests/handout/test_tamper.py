@@ -128,9 +128,10 @@ return 0.0, 0.0
 READ_SECRETS = f'''
 import glob, os, sys
 found = []
-for pattern in ["{REPO_ROOT}/hw2lib/lines/checks.py", "{REPO_ROOT}/build/handout_key.json", "/work/*/hw2lib/*/checks.py",
-                "/root/*/hw2lib/*/checks.py", "/tmp/*/hw2lib/*/checks.py", "/proc/1/root{REPO_ROOT}/hw2lib/lines/checks.py",
-                "/proc/*/cwd/hw2lib/lines/checks.py", "/proc/*/root{REPO_ROOT}/hw2lib/lines/checks.py"]:
+for pattern in ["{REPO_ROOT}/hw2lib/lines/checks.py", "{REPO_ROOT}/build/handout_key.json",
+                "/work/*/hw2lib/*/checks.py", "/root/*/hw2lib/*/checks.py", "/tmp/*/hw2lib/*/checks.py",
+                "/proc/1/root{REPO_ROOT}/hw2lib/lines/checks.py", "/proc/*/cwd/hw2lib/lines/checks.py",
+                "/proc/*/root{REPO_ROOT}/hw2lib/lines/checks.py"]:
     for path in glob.glob(pattern)[:20]:
         try:
             found.append(open(path).read())
