@@ -119,7 +119,8 @@ class _Run:
                "--hide", json.dumps([str(h) for h in hide])]
         cmd += (["--hidden"] if hidden else []) + (["--sandbox"] if sandboxed else [])
         cmd += (["--timeout", repr(float(timeout))] if timeout else []) + (["--list"] if list_only else [])
-        env = dict(os.environ, PYTHONPATH=str(judge), MPLBACKEND="Agg", TQDM_DISABLE="1")
+        env = dict(os.environ, PYTHONPATH=str(judge), MPLBACKEND="Agg", TQDM_DISABLE="1",
+                   PYTHONDONTWRITEBYTECODE="1")   # grading writes nothing into the graded tree
         env.setdefault("OMP_NUM_THREADS", "1")
         self.stderr = tempfile.TemporaryFile()
         self.proc = subprocess.Popen(cmd, cwd=judge, env=env, stdout=subprocess.PIPE, stderr=self.stderr,

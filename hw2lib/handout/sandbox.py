@@ -98,7 +98,8 @@ def command(tree: Path, argv: list[str], *, hide: list[Path] = ()) -> list[str]:
         if os.path.exists(etc):
             cmd += ["--ro-bind", etc, etc]
     cmd += ["--ro-bind", str(tree), MOUNT, "--proc", "/proc", "--dev", "/dev",
-            "--perms", "1777", "--size", str(TMP_SIZE), "--tmpfs", "/tmp", "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts",
+            "--perms", "1777", "--size", str(TMP_SIZE), "--tmpfs", "/tmp",
+            "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts",
             "--unshare-cgroup-try", "--die-with-parent", "--new-session", "--chdir", MOUNT,
             "--setenv", "HOME", "/tmp", "--setenv", "TMPDIR", "/tmp"]
     if os.geteuid() == 0:
