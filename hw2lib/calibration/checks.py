@@ -4,6 +4,11 @@ The ground truth is the chessboard generator's (`hw2lib.calibration.boards`: the
 K_TRUE, DIST_K_TRUE, board poses and world corners; its true homographies are K [r1 r2 t]), OpenCV
 (`cv2.projectPoints`, `cv2.undistort`) and the ROS camera_calibration format; never a copy of the
 solution, so any correct implementation passes.
+
+Under `hw2 grade` each student function runs in the grader's worker, one call per use: the judge
+sends the generated corners, homographies and images and judges the arrays that come back.
+writeCalibrationYaml writes into the worker's own folder; the judge gets the text and reads it back
+itself.
 """
 
 from __future__ import annotations

@@ -4,6 +4,11 @@ The ground truth is geometry, never a copy of the solution: points placed about 
 (FitLine), a corner of known position (FindSplit), walls of known position sampled with noise well
 below the threshold (SplitLinesRecursive, MergeColinearNeighbors), and the committed scans of the
 course room judged against its exact boundary by `hw2lib.lines.quality` (the parameter choice).
+
+Under `hw2 grade` each of the four functions runs in the grader's worker one call at a time
+(SplitLinesRecursive's recursion stays there); part (ii)'s notebook cell runs in the worker, which
+returns `tuned`, and the pipeline then runs here with those parameters, calling the four functions
+in the worker.
 """
 
 import numpy as np

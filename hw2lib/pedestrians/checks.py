@@ -3,6 +3,12 @@
 Each builds its own ground truth: hand-computed hinge losses, the geometry of intensity ramps
 (whose gradient is known exactly), skimage's HOG, libsvm-free separable data and the toy
 generator's noise-free boundary. None compares with a copy of the solution.
+
+Under `hw2 grade` the score, labels, features and HOG run in the grader's worker one call at a
+time; the loss's value and its autograd gradient are computed there by
+`hw2lib.handout.probes.svm_loss_gradients` and judged here against the hinge's own subgradient; the
+toy SVM is trained in the worker (`svm.train`, through the student's loss) and the weights that come
+back are judged here on points the judge draws.
 """
 
 from __future__ import annotations

@@ -8,6 +8,13 @@ RHO_STOP of the goal from every start, within the saturation limits, with the si
 Problem 5's ground truth comes from the workbook's camera model (`hw2lib.camera`: K of the simulator's
 camera, points projected by `camera.project`), and its FSM is checked by its behaviour on a scripted
 graph, so any correct solution passes.
+
+Under `hw2 grade` the loops run in the judge and call the student's code in the grader's worker at
+each step: the unicycle asks get_ctrl_output for every command; the supervisor, driven here on a
+scripted graph, asks for transition_table and stop_sign_close. The controller's subscription is
+made by its setup in the worker on a recording graph and replayed here on the judge's own graph
+(callbacks by name), then driven here. The detector's methods run on a copy whose attributes come
+back.
 """
 
 import numpy as np

@@ -3,6 +3,11 @@
 Ground truth is built here, independently of the solution: numpy softmax cross-entropy gradients,
 images whose cells are coloured by construction, and a linear stand-in network whose input gradient
 is known in closed form.
+
+Under `hw2 grade` the student's functions run in the grader's worker: the stand-ins cross as plain
+data (their attributes, a module's parameters) and the worker calls them there; the layer's
+parameters after a train step, and how often the stand-in classifier was called, come back with
+the result and are judged here.
 """
 
 import numpy as np
