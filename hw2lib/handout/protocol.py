@@ -33,7 +33,7 @@ from pathlib import Path, PurePath
 
 import numpy as np
 
-MAX_FRAME = 512 << 20        # bytes: a reply larger than this is malformed
+MAX_FRAME = 256 << 20        # bytes: a reply larger than this is malformed
 MAX_DEPTH = 24
 _HEADER = struct.Struct(">Q")
 
@@ -314,14 +314,14 @@ def encode(value, *, lenient: bool = False) -> tuple[object, list[bytes]]:
     return enc.value(value, lenient=lenient), enc.blobs
 
 
-def write_frame(fd: int, header: dict, blobs: list[bytes] = ()) -> None:
-    """Write one frame to file descriptor ``fd``."""
+def write_frame(fd: int, header: dict, blobs: list[bytes] = (), write=os.write) -> None:
+    """Write one frame to file descriptor ``fd`` (``write`` as ``os.write``, e.g. with a deadline)."""
     head = json.dumps({**header, "blobs": [len(b) for b in blobs]}).encode()
     body = _HEADER.pack(len(head)) + head
     for chunk in (body, *blobs):
         view = memoryview(chunk)
         while view:
-            n = os.write(fd, view)
+            n = write(fd, view)
             view = view[n:]
 
 

@@ -102,6 +102,7 @@ class Worker:
                                      preexec_fn=sandbox.set_limits if self.sandboxed else sandbox.die_with_parent)
         os.close(req_r)
         os.close(rep_w)
+        os.set_blocking(req_w, False)   # writes wait in select, with the part's deadline
         self.req, self.rep, self.ready = req_w, rep_r, False
 
     def _handshake(self) -> None:
@@ -202,6 +203,19 @@ class Worker:
             raise TimeoutError
         return os.read(fd, n)
 
+    def _write(self, fd: int, data) -> int:
+        """``os.write`` that gives up at the part's deadline (a worker that stops reading)."""
+        timeout = None if self.deadline is None else self.deadline - time.monotonic()
+        if timeout is not None and timeout <= 0:
+            raise TimeoutError
+        _, ready, _ = select.select([], [fd], [], timeout)
+        if not ready:
+            raise TimeoutError
+        try:
+            return os.write(fd, data[:65536])
+        except BlockingIOError:
+            return 0
+
     def call(self, target: str, args: tuple, kwargs: dict, *, track: list[str], outputs: dict):
         """Run ``target`` on the worker: the decoded reply header, its decoder and its blobs."""
         try:
@@ -215,7 +229,7 @@ class Worker:
         rid = next(self.ids)
         try:
             protocol.write_frame(self.req, {"id": rid, "target": target, "args": head[0], "kwargs": head[1],
-                                            "track": track, "outputs": outputs}, blobs)
+                                            "track": track, "outputs": outputs}, blobs, write=self._write)
             reply, rblobs = protocol.read_frame(self.rep, read=self._read)
         except TimeoutError:
             self.stop()
@@ -248,7 +262,7 @@ class Remote:
         outputs.update({k: k for k, a in kwargs.items() if isinstance(a, os.PathLike)})
         reply, blobs = self.worker.call(target, args, kwargs, track=track, outputs=outputs)
         if not reply["ok"]:
-            message = str(reply.get("error", ""))[:400]
+            message = "".join(c if c.isprintable() else " " for c in str(reply.get("error", ""))[:400])
             if reply.get("kind") == "not_implemented":
                 raise NotImplementedError(message)
             raise StudentError((message or "an error") + self.worker.limit_hit(message))
