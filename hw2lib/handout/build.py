@@ -208,7 +208,7 @@ def reinsert_file(text: str, path: str, regions: list[Region]) -> str:
 
 def reinsert_tree(student: Path, regions: list[Region], out: Path) -> list[str]:
     """Copy the student tree ``student`` into ``out`` with every region put back; return the files
-    (the zips, build artefacts, are left out). Committed notebooks have no outputs, so the result is
+    (the zips, the manifest and bytecode, build artefacts, are left out). Committed notebooks have no outputs, so the result is
     the solution's shipped files byte for byte."""
     student, out = Path(student), Path(out)
     by_path: dict[str, list[Region]] = {}
@@ -217,7 +217,7 @@ def reinsert_tree(student: Path, regions: list[Region], out: Path) -> list[str]:
     written = []
     for path in sorted(p for p in student.rglob("*") if p.is_file()):
         name = path.relative_to(student).as_posix()
-        if name in ZIPS or name == MANIFEST:
+        if name in ZIPS or name == MANIFEST or "__pycache__" in path.parts:
             continue
         target = out / name
         target.parent.mkdir(parents=True, exist_ok=True)

@@ -91,7 +91,7 @@ class Worker:
         rep_r, rep_w = os.pipe()
         root = sandbox.MOUNT if self.sandboxed else str(self.tree)
         worker = f"{root}/hw2lib/handout/worker.py"
-        argv = [sys.executable, "-I", worker, root, str(req_r), str(rep_w), ",".join(self.preload)]
+        argv = [sys.executable, "-I", "-B", worker, root, str(req_r), str(rep_w), ",".join(self.preload)]
         env = {"PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MALLOC_ARENA_MAX": "2",
                "MPLBACKEND": "Agg", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "LANG": "C.UTF-8",
                "HW2_DATA": f"{root}/data", "PYTHONDONTWRITEBYTECODE": "1", "TQDM_DISABLE": "1"}
