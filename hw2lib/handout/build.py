@@ -208,8 +208,8 @@ def reinsert_file(text: str, path: str, regions: list[Region]) -> str:
 
 def reinsert_tree(student: Path, regions: list[Region], out: Path) -> list[str]:
     """Copy the student tree ``student`` into ``out`` with every region put back; return the files
-    (the zips, the manifest and bytecode, build artefacts, are left out). Committed notebooks have no outputs, so the result is
-    the solution's shipped files byte for byte."""
+    (the zips, the manifest and bytecode, build artefacts, are left out). Committed notebooks have no
+    outputs, so the result is the solution's shipped files byte for byte."""
     student, out = Path(student), Path(out)
     by_path: dict[str, list[Region]] = {}
     for r in regions:
