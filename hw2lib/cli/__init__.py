@@ -29,6 +29,7 @@ COMMANDS = {
     "teleop": "hw2lib.cli.teleop",
     "handout": "hw2lib.cli.handout",
     "grade": "hw2lib.cli.grade",
+    "submit": "hw2lib.cli.submit",
 }
 
 

@@ -158,15 +158,19 @@ def build(src: Path, out: Path, *, known_parts: set[str] | None = None) -> Hando
 
 
 def write_manifest(out: Path, texts: dict[str, bytes], regions: list[Region]) -> str:
-    """Write :data:`MANIFEST`: a hash of the student tree (the handout's version) and the student
+    """Write :data:`MANIFEST`: a hash of the student tree (the handout's version), the student
     version of each file with a code region (what `hw2 grade` compares a student's file with to
-    report edits outside the regions). Returns the version."""
+    report edits outside the regions) and the library's modules (what `hw2 submit` checks imports
+    against). Returns the version."""
     digest = hashlib.sha256()
     for name in sorted(texts):
         digest.update(name.encode() + b"\0" + texts[name] + b"\0")
     student = sorted({r.path for r in regions if r.kind == "solution" and r.path.endswith(".py")})
     version = digest.hexdigest()[:16]
-    record = {"version": version, "files": {n: texts[n].decode("utf-8") for n in student}}
+    modules = sorted(".".join(Path(n).with_suffix("").parts) for n in texts if n.startswith("hw2lib/") and
+                     n.endswith(".py"))
+    record = {"version": version, "files": {n: texts[n].decode("utf-8") for n in student},
+              "modules": [m.removesuffix(".__init__") for m in modules]}
     (out / MANIFEST).write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
     return version
 

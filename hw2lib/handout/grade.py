@@ -25,7 +25,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from hw2lib.handout import markers, sandbox
+from hw2lib.handout import markers, points, sandbox
 from hw2lib.handout.checks import PART_RE
 
 RUNNER = Path(__file__).with_name("runner.py")
@@ -33,7 +33,8 @@ INSTRUCTOR_ROOT = Path(__file__).resolve().parents[2]
 IMPORT_TIMEOUT = 180.0
 JUDGE_MARGIN = 60.0   # s: the judge stops a part's worker at its limit; this is for the judge itself
 PROBLEMS = ("P0", "P1", "P2", "P3", "P4", "P5")
-STATUSES = ("solved", "not yet", "wrong", "missing")
+STATUSES = ("solved", "wrong", "not yet", "blocked", "missing", "to mark", "marked")
+BLOCKED_BY = re.compile(r"^blocked by (P[0-5] \((?:[ivx]+|[a-z])\))")
 ROMAN = ["i", "ii", "iii", "iv", "v", "vi", "vii", "viii", "ix", "x", "xi", "xii"]
 
 
@@ -44,6 +45,14 @@ class Result:
     hint: str = ""
     verified: str = ""
     seconds: float = 0.0   # the judge's time on this part
+    blocked_by: str = ""   # status "blocked": the unwritten part its check needs
+    points: float | None = None
+    max_points: float | None = None
+
+    def __post_init__(self):
+        m = BLOCKED_BY.match(self.hint) if self.status == "blocked" else None
+        if m and not self.blocked_by:
+            self.blocked_by = m.group(1)
 
 
 def find_tree(start: Path) -> Path | None:
@@ -65,7 +74,8 @@ def part_key(part: str):
 
 
 def written_parts(tree: Path) -> dict[str, Result]:
-    """Written parts of the tree's notebooks: solved when the box has an answer, else not yet."""
+    """Written parts of the tree's notebooks: "to mark" (by a TA) when the box has an answer, else
+    "not yet"."""
     found: dict[str, Result] = {}
     for path in sorted((tree / "notebooks").glob("*.ipynb")):
         try:
@@ -79,7 +89,7 @@ def written_parts(tree: Path) -> dict[str, Result]:
             source = cell.get("source", "")
             lines = ("".join(source) if isinstance(source, list) else source).splitlines(keepends=True)
             for part, answer in markers.answer_boxes(lines).items():
-                found[part] = (Result(part, "solved", verified=f"answered in {path.name}") if answer
+                found[part] = (Result(part, "to mark", verified=f"answered in {path.name}") if answer
                                else Result(part, "not yet", f"write your answer in the box in {path.name}"))
     return found
 
@@ -94,6 +104,52 @@ def _code_lines(path: Path) -> list[str]:
         return []
     return [line for c in cells if c.get("cell_type") == "code"
             for line in "".join(c.get("source", "")).splitlines()]
+
+
+def stub_parts(texts: dict[str, str]) -> dict[str, str]:
+    """{part: its stub's message} of the code regions of ``texts`` (path -> file text) that still
+    hold only their stub."""
+    from hw2lib.handout import submission as S
+
+    found: dict[str, str] = {}
+    for path, text in texts.items():
+        sources = [text]
+        if path.endswith(".ipynb"):
+            try:
+                cells = json.loads(text).get("cells", [])
+            except (ValueError, AttributeError):
+                continue
+            sources = ["".join(c.get("source", "")) for c in cells if isinstance(c, dict)
+                       and c.get("cell_type") == "code"]
+        for source in sources:
+            lines = source.splitlines()
+            for part, (a, b) in S.marked_regions(lines).items():
+                body = [ln.strip() for ln in lines[a:b] if ln.strip()]
+                if len(body) == 1 and markers.STUB_RE.match(body[0]):
+                    found[part] = body[0][len('raise NotImplementedError("'):].rstrip(')').rstrip('"')
+    return found
+
+
+def _own_stubs_not_yet(results: dict, stubs: dict[str, str]) -> None:
+    """A part whose own region is still its stub is "not yet", whatever its check met first."""
+    for part, message in stubs.items():
+        if part in results and results[part].status in ("blocked", "wrong", "solved"):
+            results[part] = Result(part, "not yet", message.replace('\\"', '"'))
+
+
+def tree_texts(tree: Path) -> dict[str, str]:
+    """The code files and notebooks of a tree (path -> text) that hold a solution region marker."""
+    texts = {}
+    for path in sorted((Path(tree) / "hw2lib").rglob("*.py")) + sorted((Path(tree) / "notebooks").glob("*.ipynb")):
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            continue
+        if "### BEGIN SOLUTION" in text and any(
+                (m := markers.SOLUTION_BEGIN.match(line.strip().strip('",').replace('\\n', ''))) and
+                PART_RE.match(m.group("part").strip()) for line in text.splitlines()):
+            texts[path.relative_to(tree).as_posix()] = text
+    return texts
 
 
 def code_parts(tree: Path) -> list[str]:
@@ -266,6 +322,7 @@ def grade(tree: Path, problems=None, *, instructor: Path | None = None, timeout:
     done, errors, _ = run_checks(tree, tree, problems, timeout=timeout)
     results = dict(done)
     _merge(results, errors, tree, tree, problems, hidden=False)
+    _own_stubs_not_yet(results, stub_parts(tree_texts(tree)))
     for part, result in written_parts(tree).items():
         if not problems or part.split(" ")[0] in problems:
             results[part] = result
@@ -310,9 +367,21 @@ class Graded:
     id: str
     parts: list[Result]
     notes: list[str] = field(default_factory=list)
+    max_points: dict[str, float] = field(default_factory=dict)
+    written: set[str] = field(default_factory=set)
+    grader: str = ""
+    handout: str = ""
+    error: str = ""
+    answers: dict[str, str] = field(default_factory=dict)   # written parts' answers, for feedback
 
-    def as_json(self) -> dict:
-        return {"id": self.id, "parts": [asdict(r) for r in self.parts], "notes": list(self.notes)}
+    def as_json(self, marks=None) -> dict:
+        from hw2lib.handout import points
+
+        out = {"id": self.id, "grader": self.grader, "handout": self.handout,
+               "parts": [asdict(r) for r in self.parts], "notes": list(self.notes)}
+        if self.error:
+            out["error"] = self.error
+        return points.score(out, self.max_points, self.written, marks)
 
 
 @dataclass
@@ -323,6 +392,7 @@ class Base:
     regions: list
     texts: dict[str, str]           # student files and notebooks: their student-version text
     files: list[str]
+    version: str = ""               # the handout's version (its manifest's hash)
 
     @property
     def wanted(self) -> set[str]:
@@ -344,7 +414,8 @@ def student_base(instructor: Path) -> Base:
         handout = build.build(instructor, folder / "tree")
         names = sorted({r.path for r in handout.regions if r.kind != "hidden"})
         texts = {n: (folder / "tree" / n).read_text(encoding="utf-8") for n in names}
-        _BASES[instructor] = Base(folder / "tree", handout.regions, texts, handout.files)
+        version = json.loads((folder / "tree" / build.MANIFEST).read_text(encoding="utf-8"))["version"]
+        _BASES[instructor] = Base(folder / "tree", handout.regions, texts, handout.files, version)
     return _BASES[instructor]
 
 
@@ -417,7 +488,7 @@ def _written(base: Base, taken) -> dict[str, Result]:
                 f"no answer box for this part in {name}" if boxes is not None else f"{name} does not read as a notebook"
             found[r.part] = Result(r.part, "missing", hint)
         elif boxes[r.part]:
-            found[r.part] = Result(r.part, "solved", verified=f"answered in {name}")
+            found[r.part] = Result(r.part, "to mark", verified=f"answered in {name}")
         else:
             found[r.part] = Result(r.part, "not yet", f"write your answer in the box in {name}")
     return found
@@ -450,27 +521,137 @@ def grade_submission(path: Path, problems=None, *, instructor: Path = INSTRUCTOR
     with tempfile.TemporaryDirectory(prefix="hw2-sub-") as tmp:
         tree = Path(tmp) / "tree"
         supplied, where = splice_submission(base, taken, tree)
+        spliced_texts = {name: (tree / name).read_text(encoding="utf-8") for name in base.texts}
         os.chmod(tmp, 0o755)
         done, errors, _ = run_checks(instructor, tree, problems, hidden=True, sandboxed=True,
                                      hide=hidden_folders(instructor), timeout=timeout)
         results = dict(done)
         _merge(results, errors, instructor, tree, problems, hidden=True)
+    _own_stubs_not_yet(results, stub_parts(spliced_texts))
     for part in list(results):
         if part in where and part not in supplied and where[part] != "":
             results[part] = Result(part, "missing", f"the submission has no region [{part}] in {where[part]}")
     for part, result in _written(base, taken).items():
         results[part] = result
     results = {p: r for p, r in results.items() if not problems or p.split(" ")[0] in problems}
-    return Graded(taken.id, [results[p] for p in sorted(results, key=part_key)], taken.notes)
+    every = [r.part for r in base.regions if r.kind in ("solution", "answer")]
+    answers = {}
+    for name in sorted({r.path for r in base.regions if r.kind == "answer"}):
+        for part, text in (S.answers(taken.files.get(name)) or {}).items():
+            if text and (not problems or part.split(" ")[0] in problems):
+                answers[part] = text
+    return Graded(taken.id, [results[p] for p in sorted(results, key=part_key)], taken.notes,
+                  points.max_points(list(dict.fromkeys(every))), {r.part for r in base.regions if r.kind == "answer"},
+                  grader_version(instructor), base.version, answers=answers)
+
+
+def class_submissions(folder: Path) -> list[Path]:
+    """The submissions of a class folder: every ``*.zip`` and every folder in it, by name."""
+    entries = sorted(Path(folder).iterdir(), key=lambda p: p.name)
+    return [p for p in entries if (p.is_file() and p.suffix.lower() == ".zip") or (p.is_dir() and not p.is_symlink()
+                                                                                  and not p.name.startswith("."))]
+
+
+def grade_many(paths: list[Path], problems=None, *, jobs: int = 1, timeout: float | None = None,
+               progress: bool = False, instructor: Path = INSTRUCTOR_ROOT) -> list[Graded]:
+    """Grade submissions ``jobs`` at a time (each its own judge and sandboxed worker); one that cannot
+    be read is a :class:`Graded` with ``error`` and no parts, and never stops the others."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from hw2lib.handout import submission as S
+
+    student_base(instructor)   # built once, before the threads
+
+    def one(path: Path) -> Graded:
+        try:
+            return grade_submission(path, problems, timeout=timeout, instructor=instructor)
+        except GradeError as err:
+            return Graded(S.submission_id(path), [], error=str(err))
+
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futures = [pool.submit(one, p) for p in paths]
+        if progress:
+            from tqdm import tqdm
+
+            for _ in tqdm(futures, desc="grading", unit="submission", file=sys.stderr):
+                _.result()
+        return [f.result() for f in futures]
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    """The gradebook: one row per submission (id, each part's points, score, max_score, written and
+    total), written atomically."""
+    import csv
+    import io
+
+    parts = list(dict.fromkeys(p["part"] for r in rows for p in r.get("parts", [])))
+    buf = io.StringIO()
+    writer = csv.writer(buf)
+    writer.writerow(["id", *parts, "score", "max_score", "written_max", "total", "error"])
+    for r in rows:
+        got = {p["part"]: p["points"] for p in r.get("parts", [])}
+        writer.writerow([r["id"], *[got.get(p, "") for p in parts], r.get("score", ""), r.get("max_score", ""),
+                         r.get("written_max", ""), r.get("total", ""), r.get("error", "")])
+    _atomic_write(Path(path), buf.getvalue())
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def feedback_markdown(result: dict, answers: dict[str, str] | None = None) -> str:
+    """One submission's feedback: the table with points and hints, the notes, and its written
+    answers quoted for a TA to mark."""
+    lines = [f"# Submission {result['id']}", ""]
+    if result.get("error"):
+        return "\n".join(lines + [f"Could not be graded: {result['error']}", ""])
+    lines += [f"Score {result['score']} / {result['max_score']} (code parts); written parts "
+              f"{result['written_max']} points, marked by hand. Grader {result['grader']}, handout "
+              f"{result['handout']}.", "", "| part | status | points | hint |", "|---|---|---|---|"]
+    for p in result["parts"]:
+        hint = (p["hint"] or p["verified"]).replace("|", "\\|")
+        lines.append(f"| {p['part']} | {p['status']} | {p['points']} / {p['max_points']} | {hint} |")
+    if result.get("notes"):
+        lines += ["", "Not graded:", ""] + [f"- {n}" for n in result["notes"]]
+    if answers:
+        lines += ["", "## Written answers", ""]
+        for part, text in answers.items():
+            lines += [f"### {part}", ""] + [f"> {ln}" if ln.strip() else ">" for ln in text.splitlines()] + [""]
+    return "\n".join(lines) + "\n"
+
+
+def grader_version(root: Path) -> str:
+    """The grader's version: the git commit of its tree (with "+changes" when the tree differs),
+    else the installed package's version."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=root, capture_output=True, text=True,
+                              timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=10)
+        if head.returncode == 0:
+            return head.stdout.strip() + ("+changes" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    try:
+        from importlib.metadata import version
+
+        return f"hw2lib {version('hw2lib')}"
+    except Exception:  # noqa: BLE001 - no metadata: say so
+        return "unknown"
 
 
 def table(results: list[Result]) -> str:
     """The grade as a table: part, status, and the hint (what was verified, for solved parts)."""
     width = max([len(r.part) for r in results] + [4])
-    rows = [f"{'part':<{width}}  {'status':<8}  hint", f"{'-' * width}  {'-' * 8}  {'-' * 4}"]
+    scored = any(r.max_points is not None for r in results)
+    pts = (lambda r: f"{r.points:>6.2f} / {r.max_points:<6.2f}  ") if scored else (lambda r: "")  # noqa: E731
+    head = f"{'points':^17}  " if scored else ""
+    rows = [f"{'part':<{width}}  {'status':<8}  {head}hint", f"{'-' * width}  {'-' * 8}  {'-' * len(head)}{'-' * 4}"]
     for r in results:
-        note = r.hint if r.status != "solved" else r.verified
-        rows.append(f"{r.part:<{width}}  {r.status:<8}  {note}".rstrip())
+        note = r.hint if r.status not in ("solved", "to mark") else r.verified
+        rows.append(f"{r.part:<{width}}  {r.status:<8}  {pts(r)}{note}".rstrip())
     counts = {s: sum(r.status == s for r in results) for s in STATUSES}
     rows.append(", ".join(f"{n} {s}" for s, n in counts.items() if n or s in ("solved", "not yet", "wrong"))
                 + f" (of {len(results)} parts)")

@@ -18,6 +18,7 @@ import faulthandler
 import importlib
 import json
 import os
+import re
 import sys
 import time
 
@@ -44,8 +45,17 @@ def load():
     return reg, errors
 
 
-def run_part(reg, checks, worker=None, timeout: float | None = None) -> tuple[str, str, str]:
-    """(status, hint, verified) of one part: its checks in order, the first failure decides."""
+STUB_LABEL = re.compile(r"^(P[0-5] \((?:[ivx]+|[a-z])\)): ")
+
+
+def label_of(part: str) -> str:
+    """``"P1 (ii)"`` of ``"P1 (ii) estimateHomography"``."""
+    return " ".join(part.split(" ")[:2])
+
+
+def run_part(reg, checks, worker=None, timeout: float | None = None, part: str = "") -> tuple[str, str, str]:
+    """(status, hint, verified) of one part: its checks in order, the first failure decides; a stub
+    of another part met on the way makes it "blocked" (hint "blocked by P3 (v) ...")."""
     from hw2lib.handout.remote import StudentError, WorkerFailed
 
     verified = []
@@ -57,7 +67,11 @@ def run_part(reg, checks, worker=None, timeout: float | None = None) -> tuple[st
             try:
                 verified.append(str(c.func()))
             except NotImplementedError as err:
-                return "not yet", first_line(err) or "not written yet", ""
+                line = first_line(err) or "not written yet"
+                other = STUB_LABEL.match(line)
+                if other and other.group(1) != label_of(part):   # the check needs another, unwritten part
+                    return "blocked", f"blocked by {other.group(1)} (not written yet)", ""
+                return "not yet", line, ""
             except reg.CheckFailed as err:
                 return "wrong", first_line(err) or "the check failed", ""
             except WorkerFailed as err:
@@ -130,7 +144,7 @@ def main() -> None:
                 continue
             emit(event="start", part=part)
             started = time.monotonic()
-            status, hint, verified = run_part(reg, checks, worker, limits[part])
+            status, hint, verified = run_part(reg, checks, worker, limits[part], part)
             worker.prune()
             emit(event="result", part=part, status=status, hint=hint, verified=verified,
                  seconds=round(time.monotonic() - started, 3))
