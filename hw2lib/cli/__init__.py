@@ -30,6 +30,7 @@ COMMANDS = {
     "handout": "hw2lib.cli.handout",
     "grade": "hw2lib.cli.grade",
     "submit": "hw2lib.cli.submit",
+    "autograder": "hw2lib.cli.autograder",
 }
 
 

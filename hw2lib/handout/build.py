@@ -53,14 +53,26 @@ def untracked_files(src: Path) -> list[str]:
     return sorted(n for n in listed.stdout.split("\0") if n)
 
 
-def shipped_files(src: Path) -> list[str]:
-    """The solution tree's committed files (working-tree content) that a student receives."""
+def tracked_files(src: Path) -> list[str]:
+    """The tree's committed files: ``git ls-files``, or in an autograder bundle (no git) the list
+    the bundle recorded (:data:`hw2lib.handout.autograder.BUNDLE_RECORD`)."""
+    record = Path(src) / "hw2-bundle.json"
+    if not (Path(src) / ".git").exists() and record.is_file():
+        try:
+            names = json.loads(record.read_text(encoding="utf-8"))["files"]
+            return sorted(n for n in names if (Path(src) / n).is_file())
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            raise MarkerError(f"{record}: does not read ({err})") from None
     try:
         listed = subprocess.run(["git", "ls-files", "-z"], cwd=src, capture_output=True, text=True, check=True)
     except (OSError, subprocess.CalledProcessError) as err:
         raise MarkerError(f"{src}: not a git working tree (the handout ships its committed files): {err}") from err
-    names = [n for n in listed.stdout.split("\0") if n]
-    return sorted(n for n in names if not n.startswith(INSTRUCTOR_ONLY + NEVER) and (src / n).is_file())
+    return sorted(n for n in listed.stdout.split("\0") if n and (Path(src) / n).is_file())
+
+
+def shipped_files(src: Path) -> list[str]:
+    """The solution tree's committed files (working-tree content) that a student receives."""
+    return [n for n in tracked_files(src) if not n.startswith(INSTRUCTOR_ONLY + NEVER)]
 
 
 def _lines(text: str) -> list[str]:

@@ -623,8 +623,8 @@ def feedback_markdown(result: dict, answers: dict[str, str] | None = None) -> st
 
 
 def grader_version(root: Path) -> str:
-    """The grader's version: the git commit of its tree (with "+changes" when the tree differs),
-    else the installed package's version."""
+    """The grader's version: the git commit of its tree (with "+changes" when the tree differs), in
+    an autograder bundle the commit it was made from, else the installed package's version."""
     try:
         head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=root, capture_output=True, text=True,
                               timeout=10)
@@ -633,6 +633,10 @@ def grader_version(root: Path) -> str:
         if head.returncode == 0:
             return head.stdout.strip() + ("+changes" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
+        pass
+    try:
+        return str(json.loads((Path(root) / "hw2-bundle.json").read_text(encoding="utf-8"))["commit"])
+    except (OSError, ValueError, KeyError, TypeError):
         pass
     try:
         from importlib.metadata import version

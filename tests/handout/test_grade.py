@@ -36,7 +36,9 @@ def edit(path, old, new):
 def test_solution_tree_every_part_solved(toy_tree):
     results = grade.grade(toy_tree)
     assert [r.part for r in results] == ALL
-    assert set(statuses(results).values()) == {"solved"}
+    assert {p: s for p, s in statuses(results).items() if p not in WRITTEN} == dict.fromkeys(set(ALL) - set(WRITTEN),
+                                                                                              "solved")
+    assert {p: s for p, s in statuses(results).items() if p in WRITTEN} == dict.fromkeys(WRITTEN, "to mark")
     assert all(r.verified for r in results)   # one line saying what each check verified
 
 
@@ -54,7 +56,7 @@ def test_planted_wrong_answer_is_wrong_with_a_hint_others_solved(toy_tree, tmp_p
     assert results["P1 (i) double"].status == "wrong"
     assert results["P1 (i) double"].hint == "double(arange(4)) should be 0, 2, 4, 6 (element-wise)"
     others = {p: r.status for p, r in results.items() if p != "P1 (i) double"}
-    assert others == dict.fromkeys(set(ALL) - {"P1 (i) double"}, "solved")
+    assert others == {p: "to mark" if p in WRITTEN else "solved" for p in set(ALL) - {"P1 (i) double"}}
 
 
 def test_a_hang_and_a_crash_are_wrong_and_the_rest_is_graded(toy_handout, tmp_path):
@@ -104,7 +106,7 @@ def test_filled_answer_box_counts_solved(toy_handout, tmp_path):
     src = "".join(nb["cells"][0]["source"]).replace("<!-- ### END ANSWER -->", "Because.\n<!-- ### END ANSWER -->")
     nb["cells"][0]["source"] = src
     nb_path.write_text(json.dumps(nb))
-    assert statuses(grade.grade(tree, ["P1"]))["P1 (iii) why"] == "solved"
+    assert statuses(grade.grade(tree, ["P1"]))["P1 (iii) why"] == "to mark"   # for a TA
     assert MD_ES not in src
 
 

@@ -280,8 +280,10 @@ def test_a_solved_submission_grades_fully_solved(handout, tmp_path):
         for name in sorted({r.path for r in handout.regions if r.kind != "hidden"}):
             zf.write(solved / name, f"hw2/{name}")   # one top-level folder is accepted
     result = grade.grade_submission(path)
-    assert {r.status for r in result.parts} == {"solved"}, [(r.part, r.hint) for r in result.parts
-                                                             if r.status != "solved"]
+    written = {r.part for r in handout.regions if r.kind == "answer"}
+    assert {r.part: r.status for r in result.parts} == {r.part: "to mark" if r.part in written else "solved"
+                                                        for r in result.parts}, [(r.part, r.hint) for r in result.parts
+                                                                                 if r.status != "solved"]
     assert len(result.parts) == len({r.part for r in handout.regions if r.kind != "hidden"})
 
 

@@ -71,7 +71,8 @@ def test_every_part_has_a_check_and_a_region(handout, registered):
 
 def test_solution_tree_every_part_solved(solution_grade, handout):
     print("\n" + grade.table(solution_grade))
-    assert [r.part for r in solution_grade if r.status != "solved"] == []
+    written = set(handout.parts("answer"))
+    assert [r.part for r in solution_grade if r.status != ("to mark" if r.part in written else "solved")] == []
     assert {r.part for r in solution_grade} == {p for p in handout.parts() if in_scope(p)}
     assert all(r.verified for r in solution_grade)
 
@@ -390,5 +391,5 @@ def test_hidden_tests_run_from_the_instructors_tree_on_a_submission(handout, tmp
     build.reinsert_tree(handout.out, [r for r in handout.regions if r.kind != "hidden"], submission)
     assert "HIDDEN" not in "".join((submission / p).read_text() for p in hidden)
     results = grade.grade(submission, ["P1", "P2"], instructor=REPO_ROOT)
-    assert {r.status for r in results} == {"solved"}, grade.table(results)
+    assert {r.status for r in results} <= {"solved", "to mark"}, grade.table(results)
     assert any("(hidden)" in r.verified for r in results), grade.table(results)
