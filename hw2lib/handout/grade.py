@@ -30,7 +30,7 @@ from hw2lib.handout.checks import PART_RE
 
 RUNNER = Path(__file__).with_name("runner.py")
 INSTRUCTOR_ROOT = Path(__file__).resolve().parents[2]
-IMPORT_TIMEOUT = 180.0
+IMPORT_TIMEOUT = 420.0   # s: the judge stops each check module's import after 60 s itself
 JUDGE_MARGIN = 60.0   # s: the judge stops a part's worker at its limit; this is for the judge itself
 PROBLEMS = ("P0", "P1", "P2", "P3", "P4", "P5")
 STATUSES = ("solved", "wrong", "not yet", "blocked", "missing", "to mark", "marked")

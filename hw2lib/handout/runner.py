@@ -19,6 +19,7 @@ import importlib
 import json
 import os
 import re
+import signal
 import sys
 import time
 
@@ -33,15 +34,36 @@ def describe(err: BaseException) -> str:
     return f"{type(err).__name__}: {line}" if line else type(err).__name__
 
 
+# A check module (and what it imports) that takes longer to import is an error (HW2_MODULE_IMPORT_SECONDS).
+MODULE_IMPORT_SECONDS = float(os.environ.get("HW2_MODULE_IMPORT_SECONDS", "60"))
+
+
+class ImportTimedOut(Exception):
+    pass
+
+
+def _alarm(signum, frame):
+    raise ImportTimedOut(f"its import took more than {MODULE_IMPORT_SECONDS:.0f} s")
+
+
 def load():
-    """The registry module and the import errors of the check modules (module, first line)."""
+    """The registry module and the import errors of the check modules (module, first line); a
+    module whose import hangs (a loop at a self-checked tree's module level) is stopped after
+    :data:`MODULE_IMPORT_SECONDS` and the other problems go on."""
     errors = []
     reg = importlib.import_module("hw2lib.handout.checks")
-    for name in reg.CHECK_MODULES:
-        try:
-            importlib.import_module(name)
-        except BaseException as err:  # noqa: BLE001 - a broken check module is a result, not a crash
-            errors.append({"module": name, "error": describe(err)})
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    try:
+        for name in reg.CHECK_MODULES:
+            signal.setitimer(signal.ITIMER_REAL, MODULE_IMPORT_SECONDS)
+            try:
+                importlib.import_module(name)
+            except BaseException as err:  # noqa: BLE001 - a broken check module is a result, not a crash
+                errors.append({"module": name, "error": describe(err)})
+            finally:
+                signal.setitimer(signal.ITIMER_REAL, 0)
+    finally:
+        signal.signal(signal.SIGALRM, previous)
     return reg, errors
 
 
