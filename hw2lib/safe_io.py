@@ -56,27 +56,48 @@ def _tmp_prefix(path: Path) -> str:
     return f".{path.stem}.partial-"
 
 
-def check_output_path(path, option: str = "output", suffixes=None) -> Path:
-    """`path` as a Path if a file can be written there; else a SafeIOError naming `option`.
+def check_output_path(path, option: str = "output", suffixes=None, *, folder: bool = False,
+                      make_parents: bool = False, not_inside=None) -> Path:
+    """`path` as a Path if it can be written there; else a SafeIOError naming `option`.
 
-    Call it before the work: the folder must exist and be writable (it is never created, so a typo
-    leaves no folders behind), the path must not be a folder, and its suffix one of `suffixes`
-    (case-insensitive) when given.
+    The one check of every output path (--plot, --out, --yaml, --video, --bag, --logdir, --model,
+    OUTDIR, --key), called before the work starts:
+
+    - not empty; with `folder` False a file name (not an existing folder) whose suffix is one of
+      `suffixes` (case-insensitive) when given; with `folder` True not an existing file;
+    - no file in the way: every existing ancestor is a folder;
+    - the folder it goes in exists (it is never created, so a typo leaves no folders behind) unless
+      `make_parents`, and then the nearest existing ancestor is writable;
+    - `not_inside` ({what: path}): the output is not one of those paths nor inside them (an input
+      folder or file, the student tree for the instructor's key).
     """
     text = str(path)
     if not text.strip():
-        raise SafeIOError(f"{option} {text!r}: expected a file name, got an empty string")
+        raise SafeIOError(f"{option} {text!r}: expected a {'folder' if folder else 'file'} name, got an empty string")
     path = Path(path).expanduser()
-    if path.is_dir():
+    if folder and path.exists() and not path.is_dir():
+        raise SafeIOError(f"{option} {path}: is a file, not a folder; give a folder name")
+    if not folder and path.is_dir():
         raise SafeIOError(f"{option} {path}: is a folder; give a file name")
-    if suffixes is not None and path.suffix.lower() not in suffixes:
+    if not folder and suffixes is not None and path.suffix.lower() not in suffixes:
         kind = f"file type {path.suffix!r}" if path.suffix else "a name without a file type"
         raise SafeIOError(f"{option} {path}: unsupported {kind}; expected a name ending in {', '.join(suffixes)}")
-    parent = path.resolve().parent
-    if not parent.is_dir():
-        raise SafeIOError(f"{option} {path}: folder {parent} does not exist; create it first")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise SafeIOError(f"{option} {path}: folder {parent} is not writable")
+    target = path.resolve()
+    for what, other in (not_inside or {}).items():
+        if other is None:
+            continue
+        other = Path(other).expanduser().resolve()
+        if target == other or other in target.parents:
+            raise SafeIOError(f"{option} {path}: inside {what} {other}; write it somewhere else")
+    existing = target.parent
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise SafeIOError(f"{option} {path}: {existing} is a file, not a folder")
+    if existing != target.parent and not make_parents:
+        raise SafeIOError(f"{option} {path}: folder {target.parent} does not exist; create it first")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise SafeIOError(f"{option} {path}: folder {existing} is not writable")
     if path.exists() and not os.access(path, os.W_OK):
         raise SafeIOError(f"{option} {path}: exists and is not writable")
     return path

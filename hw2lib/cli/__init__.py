@@ -50,14 +50,35 @@ def parse_pose(text: str, option: str = "--goal") -> tuple[float, float, float]:
     return values
 # What the top level turns into one line + exit status 2. Anything else is a bug and keeps its
 # traceback (HW2_TRACEBACK=1 shows the traceback of these too).
-EXPECTED_ERRORS = (InputError, FileExistsError, PermissionError)
+# OSError: whatever the operating system refuses at the boundary (a file in the way, a full disk)
+# is one line naming the file (`_error_line`), never a traceback.
+EXPECTED_ERRORS = (InputError, OSError)
+MAX_SEED = 2**32 - 1  # numpy's legacy generators and torch.manual_seed both take it
 
 
 def check_seed(seed: int, option: str = "--seed") -> int:
-    """A seed from the command line: an integer >= 0, else a CommandError naming the option."""
-    if seed < 0:
-        raise CommandError(f"{option} {seed}: expected an integer >= 0")
+    """A seed from the command line: an integer >= 0 and <= MAX_SEED, else a CommandError naming the option.
+    Every command's --seed goes through here."""
+    if not 0 <= seed <= MAX_SEED:
+        raise CommandError(f"{option} {seed}: expected an integer >= 0 and <= {MAX_SEED}")
     return seed
+
+
+def check_number(value: float, option: str, low: float = 0.0, high: float = math.inf, low_inclusive=False) -> float:
+    """A number from the command line: finite, > low (>= low with `low_inclusive`) and <= high, else a
+    CommandError naming the option and the bounds."""
+    above = value >= low if low_inclusive else value > low
+    if not (math.isfinite(value) and above and value <= high):
+        bound = f"{'>=' if low_inclusive else '>'} {low:g}" + (f" and <= {high:g}" if math.isfinite(high) else "")
+        raise CommandError(f"{option} {value}: expected a finite number {bound}")
+    return value
+
+
+def check_count(value: int, option: str, high: int, low: int = 1) -> int:
+    """An integer count from the command line in [low, high] (bounded, so memory stays bounded)."""
+    if not low <= value <= high:
+        raise CommandError(f"{option} {value}: expected an integer from {low} to {high}")
+    return value
 
 
 def finite_json(value):
@@ -131,6 +152,10 @@ def main(argv=None) -> int:
         with interrupts_raise():
             result = module.run(args)
             _print_result(args, module, result)
+    except BrokenPipeError:  # the reader went away (`hw2 lines | head -1`): not an error of ours
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except (*EXPECTED_ERRORS, NotImplementedError) as err:
         if os.environ.get("HW2_TRACEBACK"):
             raise
@@ -146,10 +171,6 @@ def main(argv=None) -> int:
         print(f"hw2 {args.command}: interrupted by {signal.Signals(signum).name}; stopped cleanly "
               "(open recordings were closed)", file=sys.stderr)
         return 128 + signum
-    except BrokenPipeError:  # the reader went away (`hw2 lines | head -1`): not an error of ours
-        with contextlib.suppress(OSError):
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
     return int(result.get("exit_status", 0)) if isinstance(result, dict) else 0
 
 

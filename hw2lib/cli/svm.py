@@ -42,17 +42,52 @@ def load_windows(path: Path, role: str) -> dict:
         raise CommandError(f"{role} {err}") from None
 
 
-def run(args) -> dict:
-    from hw2lib.cli import CommandError
+MAX_STEPS = 200_000  # the batch indices are built up front: 200 000 x 32 of them is 51 MB
+MAX_LR = MAX_LAM = 100.0
 
-    if args.steps < 1:
-        raise CommandError(f"--steps must be at least 1, got {args.steps}")
-    for name in ("lr", "lam"):
-        value = getattr(args, name)
-        if value is not None and not value >= 0:
-            raise CommandError(f"--{name} must be a non-negative number, got {value}")
+
+def check_args(args) -> None:
+    """Every argument checked before anything is read or written (one line naming the flag)."""
+    from hw2lib import safe_io
+    from hw2lib.cli import CommandError, check_count, check_number, check_seed
+
+    check_count(args.steps, "--steps", MAX_STEPS)
+    check_seed(args.seed)
+    if args.lr is not None:
+        check_number(args.lr, "--lr", 0.0, MAX_LR)
+    if args.lam is not None:
+        check_number(args.lam, "--lam", 0.0, MAX_LAM, low_inclusive=True)
+    from hw2lib.pedestrians.svm import DEFAULTS
+
+    lr = DEFAULTS[args.type].lr if args.lr is None else args.lr
+    lam = DEFAULTS[args.type].lam if args.lam is None else args.lam
+    if lr * lam >= 1:  # W <- (1 - 2 lr lam) W - lr (hinge gradient): |1 - 2 lr lam| >= 1 diverges
+        raise CommandError(f"--lr {lr:g} --lam {lam:g}: lr * lam must be < 1, else the weight decay of each "
+                           "step overshoots and W diverges")
+    if args.logdir is not None:
+        safe_io.check_output_path(args.logdir, "--logdir", folder=True, make_parents=True)
+    if args.plot is not None:
+        if args.type != "toy":
+            raise CommandError("--plot is for --type toy (the decision-boundary plot)")
+        safe_io.check_output_path(args.plot, "--plot", safe_io.FIGURE_SUFFIXES)
+
+
+def run(args) -> dict:
+    from hw2lib import safe_io
+    from hw2lib.cli import CommandError
+    from hw2lib.pedestrians import svm
+
+    check_args(args)
     try:
-        return _run(args)
+        if args.logdir is not None:
+            return _run(args)
+        # the default log folder starts afresh, as the original did, but is only replaced when training
+        # succeeded: it is trained into a temporary folder swapped in at the end
+        final = svm.CHECKPOINTS_DIR / args.type
+        with safe_io.atomic_dir(final) as tmp:
+            args.logdir = tmp
+            result = _run(args)
+        return {k: v.replace(str(tmp), str(final)) if isinstance(v, str) else v for k, v in result.items()}
     except NotImplementedError as err:
         raise CommandError(f"student part not written yet: {err}") from None
 

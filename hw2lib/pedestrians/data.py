@@ -19,6 +19,7 @@ import os
 import re
 import time
 import zipfile
+import zlib
 from pathlib import Path
 
 import cv2
@@ -113,10 +114,16 @@ def load_npz(path) -> dict:
     if not path.is_file():
         raise DatasetError(f"{path}: no such file")
     try:
+        if path.stat().st_size == 0:
+            raise DatasetError(f"{path}: empty file (0 bytes), not an npz")
+        if not zipfile.is_zipfile(path):
+            raise DatasetError(f"{path}: not an npz (a zip of .npy arrays, as numpy.savez writes)")
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in KEYS if k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile) as err:
-        raise DatasetError(f"{path}: not a readable npz ({err})") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:  # truncated, corrupt, unreadable
+        if isinstance(err, DatasetError):
+            raise
+        raise DatasetError(f"{path}: not a readable npz ({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None
     check_arrays(arrays, str(path))
     return arrays
 

@@ -12,7 +12,9 @@ POS_COLOR, NEG_COLOR = "powderblue", "indianred"  # the original's colours
 
 def _save(fig, out):
     if out is not None:
-        fig.savefig(out, dpi=110, bbox_inches="tight")
+        from hw2lib import safe_io
+
+        safe_io.save_figure(fig, out, dpi=110, bbox_inches="tight")
         plt.close(fig)
     return fig
 
