@@ -88,7 +88,8 @@ def check_output_path(path, option: str = "output", suffixes=None, *, folder: bo
             continue
         other = Path(other).expanduser().resolve()
         if target == other or other in target.parents:
-            raise SafeIOError(f"{option} {path}: inside {what} {other}; write it somewhere else")
+            raise SafeIOError(f"{option} {path}: {'is' if target == other else 'inside'} {what} {other}; write it "
+                              "somewhere else")
     existing = target.parent
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent

@@ -12,7 +12,10 @@ def add_arguments(parser):
     parser.add_argument("--image", required=True, type=Path, help="image file")
     parser.add_argument("--model", type=Path, default=None, help="model folder (default: the last one retrained)")
     parser.add_argument("--grid", default="8x8", help="nHxnW of the brute-force windows")
-    parser.add_argument("--out", type=Path, default=None, help="PNG of the heatmaps overlaid, one panel per class")
+    parser.add_argument("--out", type=Path, default=None, help="figure (.png, .pdf or .svg) of the heatmaps overlaid, one panel per class")
+
+
+MAX_WINDOWS = 1024  # nH x nW of the brute-force grid (32 x 32): the windows (224 x 224 x 3 each, 154 MB) are stacked
 
 
 def _grid(text):
@@ -24,15 +27,19 @@ def _grid(text):
         nH = nW = 0
     if nH < 1 or nW < 1:
         raise CommandError(f"--grid {text!r}: expected nHxnW with positive integers, e.g. 8x8")
+    if nH * nW > MAX_WINDOWS:
+        raise CommandError(f"--grid {text!r}: {nH * nW} windows, at most {MAX_WINDOWS} (e.g. 32x32); each is a "
+                           "forward pass of the network")
     return nH, nW
 
 
 def run(args) -> dict:
+    from hw2lib import safe_io
     from hw2lib.cli import CommandError
 
     nH, nW = _grid(args.grid)
-    if args.out is not None and not args.out.parent.resolve().is_dir():
-        raise CommandError(f"--out {args.out}: folder {args.out.parent} does not exist")
+    if args.out is not None:
+        safe_io.check_output_path(args.out, "--out", (".png", ".pdf", ".svg"), not_inside={"--image": args.image})
     import torch
 
     from hw2lib.transfer.classifier import ModelError, load_classifier
@@ -59,7 +66,7 @@ def run(args) -> dict:
         else:
             fig = plots.heatmaps_figure(image, np.array(result["probabilities"]), result["labels"],
                                         f"{args.scheme} {result['grid'][0]}x{result['grid'][1]}")
-        fig.savefig(args.out, dpi=100, bbox_inches="tight")
+        safe_io.save_figure(fig, args.out, dpi=100, bbox_inches="tight")
         result["out"] = str(args.out)
     result["image"] = str(args.image)
     return result

@@ -18,17 +18,33 @@ def add_arguments(parser):
     parser.add_argument("--seed", type=int, default=0, help="random seed of the initial weights and batches")
 
 
+MAX_STEPS = 1_000_000
+MAX_BATCH = 10_000  # a batch of 10 000 bottlenecks is 51 MB
+MAX_LEARNING_RATE = 1000.0
+
+
+def check_args(args) -> None:
+    """Every argument checked before anything is read or written (one line naming the flag)."""
+    from hw2lib import safe_io
+    from hw2lib.cli import check_count, check_number, check_seed
+
+    check_count(args.steps, "--steps", MAX_STEPS)
+    check_count(args.train_batch_size, "--train_batch_size", MAX_BATCH)
+    check_number(args.learning_rate, "--learning_rate", 0.0, MAX_LEARNING_RATE)
+    check_seed(args.seed)
+    inputs = {"--image_dir": args.image_dir}
+    safe_io.check_output_path(args.model, "--model", folder=True, make_parents=True, not_inside=inputs)
+    safe_io.check_output_path(args.logdir if args.logdir is not None else args.model / "logs",
+                              "--logdir" if args.logdir is not None else "--model (its logs/)", folder=True,
+                              make_parents=True, not_inside=inputs)
+
+
 def run(args) -> dict:
     from hw2lib.cli import CommandError
+    from hw2lib.transfer.classifier import ModelError
     from hw2lib.transfer.images import DatasetError
 
-    for name, value in (("--steps", args.steps), ("--train_batch_size", args.train_batch_size)):
-        if value < 1:
-            raise CommandError(f"{name} {value}: expected a positive integer")
-    if not args.learning_rate > 0:
-        raise CommandError(f"--learning_rate {args.learning_rate}: expected a positive number")
-    if args.model.exists() and not args.model.is_dir():
-        raise CommandError(f"--model {args.model}: exists and is not a folder")
+    check_args(args)
     import torch
 
     from hw2lib.transfer.retrain import retrain
@@ -37,7 +53,7 @@ def run(args) -> dict:
     try:
         info = retrain(args.image_dir, args.steps, args.learning_rate, args.train_batch_size, args.logdir,
                        args.model, args.seed, progress=not args.json)
-    except DatasetError as err:
+    except (DatasetError, ModelError) as err:
         raise CommandError(str(err)) from None
     info.pop("curves")
     return info

@@ -99,11 +99,39 @@ def load_classifier(path=None) -> Classifier:
         state = torch.load(head, map_location="cpu", weights_only=True)
         W, b, labels = state["W"], state["b"], state["labels"]
     except Exception as err:  # a corrupt or foreign file
-        raise ModelError(f"{head}: not a retrained model ({err})") from None
+        raise ModelError(f"{head}: not a retrained model ({str(err).splitlines()[0][:200] if str(err) else err!r})") \
+            from None
+    check_head(W, b, labels, head)
     if state.get("model_key") not in (None, bn.model_key()):
         raise ModelError(f"{head}: trained on another backbone ({state['model_key']}, this one is "
                          f"{bn.model_key()}); retrain it")
     return Classifier(W, b, labels, head.parent)
+
+
+def check_head(W, b, labels, where) -> None:
+    """ModelError naming `where` unless W is (1280, n), b (n,), labels n unique non-empty strings and W, b
+    finite: what a head must be to be saved or loaded."""
+    dim = backbone.BOTTLENECK_DIM
+    if not (isinstance(W, torch.Tensor) and isinstance(b, torch.Tensor)):
+        raise ModelError(f"{where}: W and b must be tensors, got {type(W).__name__} and {type(b).__name__}")
+    if not isinstance(labels, (list, tuple)) or not all(isinstance(x, str) and x for x in labels):
+        raise ModelError(f"{where}: labels must be a list of non-empty strings, got {labels!r}"[:300])
+    n = len(labels)
+    if n < 2 or len(set(labels)) != n:
+        dup = sorted({x for x in labels if list(labels).count(x) > 1})
+        raise ModelError(f"{where}: labels must be at least 2 distinct names, got {list(labels)}"
+                         + (f" ({', '.join(dup)} more than once)" if dup else "")[:300])
+    if W.ndim != 2 or W.shape[0] != dim or W.shape[1] != n:
+        raise ModelError(f"{where}: W has shape {tuple(W.shape)}, expected ({dim}, {n}) for the {dim}-d bottleneck "
+                         f"and the {n} labels {', '.join(labels)}")
+    if tuple(b.shape) != (n,):
+        raise ModelError(f"{where}: b has shape {tuple(b.shape)}, expected ({n},) for the {n} labels")
+    if not (W.is_floating_point() and b.is_floating_point()):
+        raise ModelError(f"{where}: W and b must be floating point, got {W.dtype} and {b.dtype}")
+    if not (torch.isfinite(W).all() and torch.isfinite(b).all()):
+        bad = int((~torch.isfinite(W)).sum() + (~torch.isfinite(b)).sum())
+        raise ModelError(f"{where}: {bad} weights are NaN or infinite (a diverged training); retrain with a "
+                         "smaller --learning_rate")
 
 
 def classify(test_image_dir, model=None, progress: bool = True) -> dict:

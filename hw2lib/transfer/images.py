@@ -5,13 +5,20 @@ palette, RGBA, CMYK, 16-bit, tiny or huge images all come back as H x W x 3 uint
 `DatasetError` naming the folder or file: no images, an unreadable file, a single label.
 """
 
+import contextlib
 import hashlib
+import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
 
 IMAGE_EXTENSIONS = {".jpg", ".jpeg", ".png", ".bmp", ".gif", ".tif", ".tiff", ".webp", ".ppm", ".pgm"}
 MAX_SIDE = 2048  # huge images are decoded/shrunk to at most this (the network sees 224 x 224)
+# Decoded pixels we accept. A JPEG is decoded at a reduced scale (1/2 .. 1/8, PIL's draft mode), so any
+# JPEG reads; any other format larger than this (a PNG, TIFF, BMP must be decoded whole) is refused
+# with its size, instead of PIL's decompression-bomb error or gigabytes of memory.
+MAX_PIXELS = 50_000_000
 
 
 class DatasetError(ValueError):
@@ -38,15 +45,52 @@ def _to_uint8_rgb(arr: np.ndarray, path) -> np.ndarray:
     return np.ascontiguousarray(arr[..., :3])
 
 
+@contextlib.contextmanager
+def _size_checked_here():
+    """PIL's own decompression-bomb check off (load_image checks the size itself, after a JPEG's draft)."""
+    from PIL import Image
+
+    old = Image.MAX_IMAGE_PIXELS
+    Image.MAX_IMAGE_PIXELS = None
+    try:
+        yield
+    finally:
+        Image.MAX_IMAGE_PIXELS = old
+
+
+def check_image_size(path, size, reduced: bool = False) -> None:
+    """DatasetError naming the file and its size when `size` (W, H) is more than MAX_PIXELS."""
+    w, h = size
+    if w * h > MAX_PIXELS:
+        how = " even decoded at 1/8 scale" if reduced else ""
+        raise DatasetError(f"{path}: {w}x{h} px ({w * h / 1e6:.0f} MP) is larger than the {MAX_PIXELS / 1e6:.0f} MP "
+                           f"an image may have{how}; shrink it (or save it as JPEG, which is read reduced)")
+
+
+def image_size(path) -> tuple[int, int]:
+    """(W, H) of an image file from its header (nothing decoded); DatasetError when unreadable."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with _size_checked_here(), Image.open(path) as image:
+            return image.size
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError, EOFError, struct.error) as err:
+        raise DatasetError(f"{path}: unreadable image ({err})") from None
+
+
 def load_image(path) -> np.ndarray:
-    """An image file as H x W x 3 uint8 RGB (alpha dropped, CMYK/palette/grey converted, 16-bit scaled)."""
+    """An image file as H x W x 3 uint8 RGB (alpha dropped, CMYK/palette/grey converted, 16-bit scaled).
+
+    Huge images: a JPEG is decoded reduced and shrunk to MAX_SIDE; another format over MAX_PIXELS is
+    refused with its size (DatasetError)."""
     from PIL import Image, ImageOps, UnidentifiedImageError
 
     path = Path(path)
     try:
-        with Image.open(path) as image:
+        with _size_checked_here(), Image.open(path) as image:
             if image.format == "JPEG":
                 image.draft("RGB", (MAX_SIDE, MAX_SIDE))  # decode huge JPEGs at a reduced scale
+            check_image_size(path, image.size, reduced=image.format == "JPEG")
             image = ImageOps.exif_transpose(image)
             if max(image.size) > MAX_SIDE:
                 image.thumbnail((MAX_SIDE, MAX_SIDE))
@@ -58,7 +102,10 @@ def load_image(path) -> np.ndarray:
                 arr = np.asarray(Image.alpha_composite(white, rgba).convert("RGB"))
             else:
                 arr = np.asarray(image.convert("RGB"))
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as err:
+    except DatasetError:
+        raise
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError, EOFError, struct.error, zlib.error,
+            Image.DecompressionBombError) as err:  # truncated, corrupt, not an image, unreadable
         raise DatasetError(f"{path}: unreadable image ({err})") from None
     return _to_uint8_rgb(np.array(arr), path)
 
@@ -93,4 +140,7 @@ def label_folders(image_dir, min_labels: int = 2) -> dict[str, list[Path]]:
 
 def file_digest(path) -> str:
     """SHA-1 of a file's bytes (the bottleneck cache key, with the model's)."""
-    return hashlib.sha1(Path(path).read_bytes()).hexdigest()
+    try:
+        return hashlib.sha1(Path(path).read_bytes()).hexdigest()
+    except OSError as err:
+        raise DatasetError(f"{path}: unreadable ({err.strerror or err})") from None

@@ -142,15 +142,27 @@ def train_final_layer(x: dict, y: dict, n_labels: int, steps=STEPS, learning_rat
 
 
 def save_model(model_dir, layer: FinalLayer, labels: list[str], info: dict) -> Path:
-    """head.pt (W, b, labels, model key) and labels.txt in model_dir; records it as the last model."""
+    """head.pt (W, b, labels, model key) and labels.txt in model_dir; records it as the last model.
+
+    A head that is not (1280, n) / (n,) over n unique labels, or not finite (a diverged training), is
+    refused (ModelError) and nothing is written; every file is written atomically, head.pt (what a
+    loader looks for) after the others."""
+    import io
+
+    from hw2lib import safe_io
+    from hw2lib.transfer.classifier import check_head
+
     model_dir = Path(model_dir)
+    W, b = layer.W.detach().clone(), layer.b.detach().clone()
+    check_head(W, b, list(labels), f"{model_dir}: the trained head")
+    buffer = io.BytesIO()
+    torch.save({"W": W, "b": b, "labels": list(labels), "model_key": bn.model_key(), "info": info}, buffer)
     model_dir.mkdir(parents=True, exist_ok=True)
-    torch.save({"W": layer.W.detach().clone(), "b": layer.b.detach().clone(), "labels": list(labels),
-                "model_key": bn.model_key(), "info": info}, model_dir / "head.pt")
-    (model_dir / "labels.txt").write_text("\n".join(labels) + "\n")
-    (model_dir / "retrain.json").write_text(json.dumps(info, indent=1))
+    safe_io.write_text(model_dir / "labels.txt", "\n".join(labels) + "\n")
+    safe_io.write_text(model_dir / "retrain.json", json.dumps(info, indent=1))
+    safe_io.write_bytes(model_dir / "head.pt", buffer.getvalue())
     LAST_MODEL.parent.mkdir(parents=True, exist_ok=True)
-    LAST_MODEL.write_text(str(model_dir.resolve()))
+    safe_io.write_text(LAST_MODEL, str(model_dir.resolve()))
     return model_dir
 
 
