@@ -7,16 +7,35 @@ import os
 import sys
 
 from hw2lib import safe_io
-from hw2lib.cli import CommandError, check_seed, parse_pose
+from hw2lib.cli import CommandError, check_number, check_seed, parse_pose
 
 HELP = "run the TurtleBot in the MuJoCo signs world to --goal: detector, supervisor FSM, pose controller"
 
 
+MAX_SECONDS = 3600.0  # an hour of sim time: the trajectory is kept for the summary (a few MB per hour)
+MAX_RATE = 1000.0  # Hz; the physics steps at 500 Hz
+
+
 def check_rate(value: float, option: str) -> float | None:
-    """A sensor rate from the command line: a finite number >= 0 Hz (0: sensor off -> None)."""
-    if not math.isfinite(value) or value < 0:
-        raise CommandError(f"{option} {value}: expected a rate >= 0 Hz (0 turns the sensor off)")
+    """A sensor rate from the command line: a finite number from 0 to MAX_RATE Hz (0: sensor off -> None)."""
+    if not math.isfinite(value) or not 0 <= value <= MAX_RATE:
+        raise CommandError(f"{option} {value}: expected a rate >= 0 and <= {MAX_RATE:g} Hz (0 turns the sensor off)")
     return value or None
+
+
+def cnn_classifier(model):
+    """Problem 4's classifier for --detector cnn, loaded and checked before the run (it must know stop_sign)."""
+    from hw2lib.robot.cnn import load_problem4_classifier
+    from hw2lib.robot.detector import STOP_SIGN
+
+    try:
+        clf = load_problem4_classifier(model)
+    except ValueError as err:
+        raise CommandError(str(err)) from None
+    if STOP_SIGN not in clf.labels:
+        raise CommandError(f"--detector cnn: the model {clf.path} knows {', '.join(clf.labels)}, not {STOP_SIGN!r}; "
+                           "retrain it on the signs set (hw2 data signs)")
+    return clf
 
 
 def check_output_file(path: str, option: str, suffixes=None) -> None:
@@ -57,8 +76,7 @@ def run(args) -> dict:
 
     check_seed(args.seed)
     goal, start = parse_pose(args.goal, "--goal"), parse_pose(args.start, "--start")
-    if not (math.isfinite(args.seconds) and args.seconds > 0):
-        raise CommandError(f"--seconds {args.seconds}: expected a positive, finite number of seconds")
+    check_number(args.seconds, "--seconds", 0.0, MAX_SECONDS)
     camera_hz, lidar_hz = check_rate(args.camera_hz, "--camera-hz"), check_rate(args.lidar_hz, "--lidar-hz")
     if args.bag is not None and not args.bag.strip():
         raise CommandError("--bag '': expected a name for the new bag folder")
@@ -72,8 +90,13 @@ def run(args) -> dict:
         raise CommandError("--video needs the camera: give --camera-hz > 0")
     select_renderer(args.renderer)
     detector_hz = check_rate(args.detector_hz, "--detector-hz")
-    if args.detector == "cnn" and not camera_hz:
-        raise CommandError("--detector cnn needs the camera: give --camera-hz > 0")
+    if args.detector != "none" and not (camera_hz and lidar_hz):
+        off = "--camera-hz" if not camera_hz else "--lidar-hz"
+        raise CommandError(f"--detector {args.detector} needs the camera and the lidar (it could never see the "
+                           f"sign with {off} 0): give {off} > 0, or --detector none")
+    if args.model and args.detector != "cnn":
+        raise CommandError(f"--model is the classifier of --detector cnn, not of --detector {args.detector}")
+    options = {"classifier": cnn_classifier(args.model)} if args.detector == "cnn" else {}
     try:
         if args.detector == "none":
             from hw2lib.robot.run import run_to_goal
@@ -84,7 +107,6 @@ def run(args) -> dict:
         else:
             from hw2lib.robot.mission import run_mission
 
-            options = {"model": args.model} if args.detector == "cnn" and args.model else {}
             summary, _ = run_mission(goal, args.seconds, video=args.video, start=start, bag=args.bag, seed=args.seed,
                                      camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=args.renderer,
                                      sim_param=not args.odom, bag_storage=args.bag_storage, detector=args.detector,

@@ -63,6 +63,14 @@ class BagRecorder:
             self.writer = None
 
 
+    def discard(self):
+        """Close and delete the bag (the folder this recorder created): what a failed run leaves."""
+        import shutil
+
+        self.close()
+        shutil.rmtree(self.path, ignore_errors=True)
+
+
 def read_bag(path) -> dict[str, list]:
     """{topic: [(t_seconds, message), ...]} of a ROS 2 bag, deserialised with the workbook's typestore."""
     out: dict[str, list] = {}

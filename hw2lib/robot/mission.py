@@ -71,12 +71,16 @@ def build_mission(goal, world=None, start=None, detector="color", detector_rate=
     robot = Robot(world, seed=seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=renderer,
                   params={"sim": sim_param}, keep_frames=keep_frames, bag=bag, start=start,
                   bag_storage=bag_storage, camera_size=camera_size, camera_noise=camera_noise, video=video)
-    det = robot.add(Detector(detector, rate=detector_rate, drop_rate=drop_rate, seed=seed + 3,
-                             **(detector_options or {})))
-    controller = robot.add(SupervisedPoseController())
-    supervisor = robot.add(Supervisor())
-    modes = robot.add(ModeRecorder(robot.sim))
-    robot.publish("/nav_pose", M.pose2d(*goal))
+    try:
+        det = robot.add(Detector(detector, rate=detector_rate, drop_rate=drop_rate, seed=seed + 3,
+                                 **(detector_options or {})))
+        controller = robot.add(SupervisedPoseController())
+        supervisor = robot.add(Supervisor())
+        modes = robot.add(ModeRecorder(robot.sim))
+        robot.publish("/nav_pose", M.pose2d(*goal))
+    except BaseException as err:  # a detector that cannot be made: nothing of the run is kept
+        robot.close(failed=not isinstance(err, KeyboardInterrupt))
+        raise
     return Mission(robot, det, controller, supervisor, modes, tuple(float(v) for v in goal))
 
 
@@ -139,12 +143,14 @@ def run_mission(goal=None, seconds: float = 40.0, video=None, close: bool = True
         mission.summary = summarise(mission, sim_seconds)
         if video is not None:
             mission.summary["video"] = str(video)
-    finally:
-        if close:
-            mission.robot.close()  # finishes the MP4 and the bag
-        elif mission.robot.video is not None:  # the simulator stays open; the MP4 is finished
-            mission.robot.video.close()
-            mission.robot.video = None
+    except BaseException as err:  # failed: the recordings are deleted (an older video stays); interrupted: kept
+        mission.robot.close(failed=not isinstance(err, KeyboardInterrupt))
+        raise
+    if close:
+        mission.robot.close()  # finishes the MP4 and the bag
+    elif mission.robot.video is not None:  # the simulator stays open; the MP4 is finished
+        mission.robot.video.close()
+        mission.robot.video = None
     if options.get("bag") is not None:
         mission.summary["bag"] = str(options["bag"])
     return mission.summary, mission

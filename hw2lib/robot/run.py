@@ -92,7 +92,9 @@ class VideoRecorder(Node):
     def setup(self):
         self.subscribe("/camera/image_raw", lambda msg: self.writer.write(M.image_array(msg)))
 
-    def close(self):
+    def close(self, failed: bool = False):
+        if failed:
+            return self.writer.abort()
         return self.writer.close()
 
 
@@ -132,8 +134,8 @@ class Robot:
                 from hw2lib.robot.bag import BagRecorder
 
                 self.bag = BagRecorder(bag, self.graph, storage=bag_storage)
-        except BaseException:
-            self.close()
+        except BaseException as err:
+            self.close(failed=not isinstance(err, KeyboardInterrupt))
             raise
         self.wall_seconds = 0.0
 
@@ -163,17 +165,36 @@ class Robot:
     def pose(self) -> np.ndarray:
         return self.sim.pose()
 
-    def close(self) -> None:
-        """Close the recordings (bag metadata, MP4 trailer) and the simulator; safe to call twice."""
+    def close(self, failed: bool = False) -> None:
+        """Close the recordings (bag metadata, MP4 trailer) and the simulator; safe to call twice.
+
+        `failed`: the run failed (an error, not an interrupt): the recordings are deleted instead, so an
+        existing video at the path stays as it was and no partial bag or file is left."""
         try:
             if self.video is not None:
-                self.video_path = self.video.close()
+                self.video_path = self.video.close(failed=failed)
                 self.video = None
             if self.bag is not None:
-                self.bag.close()
+                self.bag.discard() if failed else self.bag.close()
                 self.bag = None
         finally:
             self.sim.close()
+
+    def closing(self):
+        """A context manager that closes the robot when the block ends: the recordings kept when it ends
+        normally or by an interrupt (Ctrl-C, SIGTERM), deleted when it raises an error."""
+        import contextlib
+
+        @contextlib.contextmanager
+        def manager():
+            try:
+                yield self
+            except BaseException as err:
+                self.close(failed=not isinstance(err, KeyboardInterrupt))
+                raise
+            self.close()
+
+        return manager()
 
 
 def outside_world(world, xy) -> bool:
@@ -231,13 +252,11 @@ def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, video=None,
     warn_outside(world, goal, start)
     robot = Robot(world, seed=seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=renderer,
                   params={"sim": sim_param}, bag=bag, start=start, bag_storage=bag_storage, video=video)
-    try:
+    with robot.closing():
         controller = robot.add(PoseController(align_heading=align_heading))
         robot.publish("/cmd_pose", M.pose2d(*goal))
         sim_seconds = robot.run(seconds, until=(lambda: parked(robot, controller)) if stop_when_parked else None)
         renderer_name = robot.sim.camera.backend if camera_hz or video else "none"
-    finally:
-        robot.close()
     final = robot.pose()
     position_error, heading_error = goal_errors(final, goal)
     summary = {

@@ -66,11 +66,27 @@ class VideoWriter:
             self._tmp.unlink(missing_ok=True)
         return self.path if self.n_frames else None
 
+    def abort(self) -> None:
+        """Stop without keeping anything: the temporary file is deleted and `path` (an older video there
+        included) is left as it was. For a run that failed; an interrupted run `close()`s instead."""
+        with safe_io.critical():
+            if self._writer is not None:
+                try:
+                    self._writer.close()
+                except Exception:  # noqa: BLE001 - the encoder of a failed run: nothing of it is kept
+                    pass
+                self._writer = None
+            self._tmp.unlink(missing_ok=True)
+            self.n_frames = 0
+
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
-        self.close()
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None or issubclass(exc_type, KeyboardInterrupt):
+            self.close()  # done, or interrupted: the frames so far are a whole video
+        else:
+            self.abort()
 
 
 def write_mp4(path, frames, fps: float = 10.0) -> Path:
