@@ -14,11 +14,24 @@ def add_arguments(parser):
                         help="also write the regions as JSON here (the instructor's key; keep it private)")
 
 
+def check_args(args) -> None:
+    """OUTDIR and --key checked before anything is built (one line naming which and what is wrong)."""
+    from hw2lib import safe_io
+    from hw2lib.cli import CommandError
+
+    out = safe_io.check_output_path(args.outdir, "OUTDIR", folder=True, make_parents=True)
+    if out.is_dir() and any(out.iterdir()):
+        raise CommandError(f"OUTDIR {out}: exists and is not empty (remove it first, or give a new folder)")
+    if args.key is not None:
+        safe_io.check_output_path(args.key, "--key", (".json",), not_inside={"OUTDIR (the student tree)": out})
+
+
 def run(args) -> dict:
     from hw2lib.cli import CommandError
     from hw2lib.handout import build, grade
     from hw2lib.handout.markers import MarkerError
 
+    check_args(args)
     src = grade.find_tree(args.src or Path.cwd()) or (None if args.src else grade.INSTRUCTOR_ROOT)
     if src is None:
         raise CommandError(f"{args.src}: not a workbook tree (no hw2lib/handout/ in it or above it)")
@@ -26,14 +39,12 @@ def run(args) -> dict:
     if errors:
         raise CommandError("the checks do not load: " + "; ".join(f"{e['module']}: {e['error']}" for e in errors))
     try:
-        handout = build.build(src, args.outdir, known_parts=set(known))
+        handout = build.build(src, args.outdir, known_parts=set(known), key=args.key)
     except MarkerError as err:
         raise CommandError(str(err)) from None
     untracked = build.untracked_files(src)
     if untracked:
         print(f"hw2 handout: warning: not shipped, git does not know them: {', '.join(untracked)}", file=sys.stderr)
-    if args.key:
-        build.write_key(handout, args.key)
     return {"out": str(handout.out), "src": str(src), "files": len(handout.files),
             "code_parts": handout.parts("solution"), "written_parts": handout.parts("answer"),
             "hidden_regions": sum(r.kind == "hidden" for r in handout.regions),

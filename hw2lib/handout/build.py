@@ -99,8 +99,25 @@ def student_python(text: str, path: str) -> tuple[str, list[Region]]:
     return out, regions
 
 
+def _notebook(text: str, path: str) -> dict:
+    """A notebook's JSON, checked to be one (a dict with a list of cells, each with a text source)."""
+    try:
+        nb = json.loads(text)
+    except ValueError as err:
+        raise MarkerError(f"{path} line {getattr(err, 'lineno', '?')}: not a notebook (not JSON: "
+                          f"{getattr(err, 'msg', err)})") from None
+    cells = nb.get("cells") if isinstance(nb, dict) else None
+    if not isinstance(cells, list):
+        raise MarkerError(f"{path}: not a notebook (expected a JSON object with a list of \"cells\")")
+    for index, cell in enumerate(cells):
+        source = cell.get("source", "") if isinstance(cell, dict) else None
+        if not (isinstance(source, str) or (isinstance(source, list) and all(isinstance(s, str) for s in source))):
+            raise MarkerError(f"{path} cell {index}: not a notebook cell (expected an object whose source is text)")
+    return nb
+
+
 def student_notebook(text: str, path: str) -> tuple[str, list[Region]]:
-    nb = json.loads(text)
+    nb = _notebook(text, path)
     found: list[Region] = []
     for index, cell in enumerate(nb.get("cells", [])):
         lines = _cell_lines(cell)
@@ -127,12 +144,33 @@ def _check_parts(regions: list[Region], known: set[str] | None) -> None:
         if known is not None and r.kind == "solution" and r.part not in known:
             raise MarkerError(f"{r.where()}: unknown part {r.part!r} (no check is registered under that name in "
                               "hw2lib/handout/checks.py's CHECK_MODULES)")
+    marked = {r.part for r in regions if r.kind == "solution"}
+    unmarked = sorted(set(known or ()) - marked)
+    if unmarked:
+        raise MarkerError(f"part {unmarked[0]!r} has a registered check but no '### BEGIN SOLUTION [{unmarked[0]}]' "
+                          "region in any shipped file: its solution would ship"
+                          + (f" (also {', '.join(map(repr, unmarked[1:]))})" if unmarked[1:] else ""))
 
 
-def build(src: Path, out: Path, *, known_parts: set[str] | None = None) -> Handout:
+def _text(data: bytes, name: str) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = data[:err.start].count(b"\n") + 1
+        raise MarkerError(f"{name} line {line}: not UTF-8 text (byte {data[err.start]:#04x}); save the file as "
+                          "UTF-8") from None
+
+
+def build(src: Path, out: Path, *, known_parts: set[str] | None = None, key: Path | None = None) -> Handout:
     """Write the student tree of the solution tree ``src`` into ``out`` (which must not exist or be
-    empty) and its zips; raise :class:`MarkerError` on a malformed marker, before writing anything."""
+    empty) and its zips, and the key to ``key`` when given; raise :class:`MarkerError` on a malformed
+    marker, before writing anything. The tree is built in a temporary folder beside ``out`` and renamed
+    to ``out`` when complete, so an interrupted build leaves nothing (and a rerun starts afresh)."""
+    from hw2lib import safe_io
+
     src, out = Path(src).resolve(), Path(out).resolve()
+    if out.exists() and not out.is_dir():
+        raise MarkerError(f"{out}: exists and is not a folder")
     if out.exists() and any(out.iterdir()):
         raise MarkerError(f"{out}: exists and is not empty (remove it first)")
     files = shipped_files(src)
@@ -141,16 +179,19 @@ def build(src: Path, out: Path, *, known_parts: set[str] | None = None) -> Hando
     for name in files:
         data = (src / name).read_bytes()
         if name.endswith((".py", ".ipynb")):
-            text, found = (student_notebook if name.endswith(".ipynb") else student_python)(data.decode("utf-8"), name)
+            text, found = (student_notebook if name.endswith(".ipynb") else student_python)(_text(data, name), name)
             data, regions = text.encode("utf-8"), regions + found
         texts[name] = data
     _check_parts(regions, known_parts)
-    for name, data in texts.items():
-        (out / name).parent.mkdir(parents=True, exist_ok=True)
-        (out / name).write_bytes(data)
-        shutil.copymode(src / name, out / name)
     handout = Handout(out, files, regions)
-    handout.zips = write_zips(out, regions)
+    with safe_io.atomic_dir(out) as tmp:
+        for name, data in texts.items():
+            (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+            (tmp / name).write_bytes(data)
+            shutil.copymode(src / name, tmp / name)
+        handout.zips = write_zips(tmp, regions)
+        if key is not None:
+            write_key(handout, key)
     return handout
 
 
@@ -215,7 +256,9 @@ def reinsert_tree(student: Path, regions: list[Region], out: Path) -> list[str]:
 
 def write_key(handout: Handout, path: Path) -> None:
     """The regions as JSON (the instructor's key: keep it out of the student tree)."""
-    Path(path).write_text(json.dumps([dataclasses.asdict(r) for r in handout.regions], indent=1), encoding="utf-8")
+    from hw2lib import safe_io
+
+    safe_io.write_text(path, json.dumps([dataclasses.asdict(r) for r in handout.regions], indent=1))
 
 
 def read_key(path: Path) -> list[Region]:

@@ -11,7 +11,8 @@ Three kinds of region, the same in library files and notebook cells (nbgrader's 
 * ``hidden``: ``### BEGIN HIDDEN TESTS`` up to ``### END HIDDEN TESTS``, removed from the student tree.
 
 A line whose text (after indentation) starts with ``### BEGIN``/``### END`` or ``<!-- ### BEGIN``/
-``<!-- ### END`` and is not one of these exact forms, an END without its BEGIN, a BEGIN inside an
+``<!-- ### END`` and is not one of these exact forms, a line that looks like a marker mistyped (any
+case, another number of ``#``, other whitespace such as a no-break space: :data:`NEAR_MARKER`), an END without its BEGIN, a BEGIN inside an
 open region and a region left open are errors (:class:`MarkerError`, naming the file and line).
 """
 
@@ -33,6 +34,9 @@ ANSWER_BEGIN = re.compile(r"^(?P<indent>[ \t]*)<!-- " + _B
 ANSWER_END = re.compile(r"^[ \t]*<!-- " + _E + r" (?P<kind>SOLUTION|ANSWER) -->[ \t]*$")
 # Anything that looks like a marker (checked against the exact forms above).
 MARKER_LIKE = re.compile(r"^[ \t]*(<!--[ \t]*)?###[ \t]*(BEGIN|END)\b")
+# ... and what a marker mistyped looks like: any case, any number of #, any (Unicode) whitespace,
+# a no-break space included. Such a line is an error: otherwise its region's solution would ship.
+NEAR_MARKER = re.compile(r"^\s*(?:<!--\s*)?#+\s*(?:BEGIN|END)[\s_-]*(?:SOLUTION|HIDDEN|ANSWER)", re.IGNORECASE)
 STUB_RE = re.compile(r"""^[ \t]*raise NotImplementedError\("(?P<label>P[0-5] \((?:[ivx]+|[a-z])\)): """)
 
 ANSWER_PLACEHOLDER = "*Write your answer here, in place of this line (`hw2 grade` counts the part once it is filled).*"
@@ -86,6 +90,10 @@ def parse(lines: list[str], path: str, *, markdown: bool = False, cell: int | No
         text = line.rstrip("\r\n")
         where = f"{path}{f' cell {cell}' if cell is not None else ''} line {i + 1}"
         if not MARKER_LIKE.match(text):
+            if NEAR_MARKER.match(text):
+                raise MarkerError(f"{where}: looks like a marker but is not one exactly ({text.strip()!r}); write "
+                                  "'### BEGIN SOLUTION [P1 (ii) name] ...', '### END SOLUTION' (capitals, three #, "
+                                  "plain single spaces)")
             if open_ is not None:
                 open_.lines.append(line)
             continue
