@@ -36,6 +36,7 @@ from hw2lib import calibration as cal
 from hw2lib import lines
 from hw2lib.cli import main
 from hw2lib.paths import CHESSBOARDS_DIR, DATA_DIR, GENERATED_DIR, REPO_ROOT, SCANS_DIR
+from hw2lib.transfer.classifier import ModelError
 from hw2lib.validate import InputError
 
 ROOT_CAN_WRITE = "running as root, who can write into a read-only folder"
@@ -229,6 +230,191 @@ FIXTURES = {
 }
 
 
+# --- Problems 3-5 and the handout builder (issue 22): tiny generated inputs under {tmp}/in/
+
+def _in(tmp: Path) -> Path:
+    folder = tmp / "in"
+    folder.mkdir(exist_ok=True)
+    return folder
+
+
+def _file(tmp: Path, name: str, data: bytes) -> Path:
+    path = _in(tmp) / name
+    path.write_bytes(data)
+    return path
+
+
+def _png_header(width: int, height: int) -> bytes:
+    """A PNG whose header claims width x height (the pixel data is a few bytes): a decompression bomb."""
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"\0" * 10)) + chunk(b"IEND", b""))
+
+
+def _png(tmp: Path, name: str = "small.png", size=(32, 32), value=50, folder: Path | None = None) -> Path:
+    from PIL import Image
+
+    path = (folder or _in(tmp)) / name
+    Image.fromarray(np.full((*size, 3), value, np.uint8)).save(path)
+    return path
+
+
+def _image_folder(tmp: Path, extra=None) -> Path:
+    """<label>/ folders neg/ and stop_sign/ of three 32 x 32 images each (and `extra`(neg folder))."""
+    root = _in(tmp) / "imgs"
+    for label, base in (("neg", 100), ("stop_sign", 0)):
+        (root / label).mkdir(parents=True)
+        for k in range(3):
+            _png(tmp, f"{label}{k}.png", value=base + 40 * k, folder=root / label)
+    if extra:
+        extra(root / "neg")
+    return root
+
+
+def _head(tmp: Path, name: str, W=None, b=None, labels=("neg", "stop_sign")) -> Path:
+    """A model folder with a head.pt as `hw2 retrain` saves it (zero weights unless given)."""
+    import torch
+
+    from hw2lib.transfer import bottlenecks
+
+    n = len(labels)
+    folder = _in(tmp) / name
+    folder.mkdir()
+    torch.save({"W": torch.zeros(1280, 2) if W is None else W, "b": torch.zeros(2) if b is None else b,
+                "labels": list(labels), "model_key": bottlenecks.model_key(), "info": {}}, folder / "head.pt")
+    assert n
+    return folder
+
+
+def _truncated_npz(tmp: Path) -> Path:
+    import io
+
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **{k: np.zeros((2, 128, 64, 3), np.uint8) for k in
+                                   ("train_pos", "train_neg", "eval_pos", "eval_neg", "test_pos", "test_neg")})
+    return _file(tmp, "truncated.npz", buffer.getvalue()[:-200])
+
+
+def _toy(tmp: Path, name: str = "toy", edit=None) -> Path:
+    """The handout tests' toy workbook tree (tests/handout/toy_tree.py), `edit`ed and committed."""
+    sys.path.insert(0, str(Path(__file__).parent / "handout"))
+    from toy_tree import write_tree
+
+    root = _in(tmp) / name
+    root.mkdir()
+    write_tree(root)
+    if edit is not None:
+        edit(root)
+        subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qam", "edit"], cwd=root,
+                       check=True)
+    return root
+
+
+def _toy_student_edit(old: str, new: str, count: int = 1):
+    """An edit of the toy's student file: the marker lines of part P2 (i) square rewritten."""
+    def edit(root: Path):
+        path = root / "hw2lib/toy/student.py"
+        text = path.read_text()
+        assert old in text
+        path.write_text(text.replace(old, new, count))
+    return edit
+
+
+def _toy_markers(begin: str, end: str):
+    """The toy's last region (P2 (i) square) with both markers rewritten (`begin` keeps the part)."""
+    begin_ok, end_ok = "### BEGIN " + "SOLUTION [P2 (i) square]", "### END " + "SOLUTION\n"
+
+    def edit(root: Path):
+        path = root / "hw2lib/toy/student.py"
+        text = path.read_text()
+        i = text.index(begin_ok)
+        j = text.index(end_ok, i)
+        path.write_text(text[:i] + begin + text[i + len(begin_ok):j] + end + text[j + len(end_ok):])
+    return edit
+
+
+def _toy_no_region(root: Path):
+    path = root / "hw2lib/toy/student.py"
+    text = path.read_text()
+    text = text.replace("    ### BEGIN " + "SOLUTION [P2 (i) square] square every element\n", "")
+    path.write_text(text.replace("    return np.asarray(x) ** 2\n    ### END " + "SOLUTION\n",
+                                 "    return np.asarray(x) ** 2\n"))
+
+
+def _toy_markdown_lowercase(root: Path):
+    path = root / "notebooks/P1_toy.ipynb"
+    path.write_text(path.read_text().replace("<!-- ### BEGIN " + "SOLUTION [P2 (ii) essay]",
+                                             "<!-- ### begin solution [P2 (ii) essay]"))
+
+
+NBSP = "\u00a0"
+
+FIXTURES.update({
+    "afile": lambda tmp: _file(tmp, "afile", b"x"),
+    "zero_npz": lambda tmp: _file(tmp, "zero.npz", b""),
+    "text_npz": lambda tmp: _file(tmp, "text.npz", b"not an npz at all"),
+    "truncated_npz": _truncated_npz,
+    "huge_png": lambda tmp: _file(tmp, "huge.png", _png_header(30000, 30000)),
+    "small_png": _png,
+    "imgs": _image_folder,
+    "imgs_huge": lambda tmp: _image_folder(tmp, lambda neg: (neg / "huge.png").write_bytes(_png_header(30000, 30000))),
+    "inria_huge": lambda tmp: _inria_with(tmp, _png_header(30000, 30000)),
+    "head_good": lambda tmp: _head(tmp, "good"),
+    "head_nostop": lambda tmp: _head(tmp, "nostop", labels=("cat", "dog")),
+    "head_nan": lambda tmp: _head(tmp, "nan", W=_nan_W()),
+    "head_extra": lambda tmp: _head(tmp, "extra", labels=("neg", "stop_sign", "pedestrian")),
+    "head_dup": lambda tmp: _head(tmp, "dup", labels=("neg", "neg")),
+    "head_dim": lambda tmp: _head(tmp, "dim", W=_zeros(100, 2)),
+    "head_b": lambda tmp: _head(tmp, "b3", b=_zeros(3)),
+    "head_intlabels": lambda tmp: _head(tmp, "ints", labels=(0, 1)),
+    "old_mp4": lambda tmp: _file(tmp, "cam.mp4", b"an older video"),
+    "toy": _toy,
+    "toy_badjson": lambda tmp: _toy(tmp, "badjson", lambda r: (r / "notebooks/P1_toy.ipynb").write_text("{not json")),
+    "toy_notnb": lambda tmp: _toy(tmp, "notnb", lambda r: (r / "notebooks/P1_toy.ipynb").write_text("[1, 2]")),
+    "toy_latin1": lambda tmp: _toy(tmp, "latin1", lambda r: (r / "hw2lib/toy/student.py").write_bytes(
+        (r / "hw2lib/toy/student.py").read_bytes() + "# café\n".encode("latin-1"))),
+    "toy_lower": lambda tmp: _toy(tmp, "lower", _toy_markers("### begin solution [P2 (i) square]",
+                                                             "### end solution\n")),
+    "toy_nbsp": lambda tmp: _toy(tmp, "nbsp", _toy_markers(f"###{NBSP}BEGIN SOLUTION [P2 (i) square]",
+                                                           f"###{NBSP}END SOLUTION\n")),
+    "toy_nbsp_mid": lambda tmp: _toy(tmp, "nbsp_mid", _toy_student_edit("### BEGIN " + "SOLUTION [P2 (i) square]",
+                                                                        f"### BEGIN{NBSP}SOLUTION [P2 (i) square]")),
+    "toy_four": lambda tmp: _toy(tmp, "four", _toy_markers("#### BEGIN SOLUTION [P2 (i) square]",
+                                                           "#### END SOLUTION\n")),
+    "toy_two": lambda tmp: _toy(tmp, "two", _toy_markers("## BEGIN SOLUTION [P2 (i) square]", "## END SOLUTION\n")),
+    "toy_md_lower": lambda tmp: _toy(tmp, "md_lower", _toy_markdown_lowercase),
+    "toy_no_region": lambda tmp: _toy(tmp, "no_region", _toy_no_region),
+})
+
+
+def _zeros(*shape):
+    import torch
+
+    return torch.zeros(*shape)
+
+
+def _nan_W():
+    import torch
+
+    return torch.full((1280, 2), float("nan"))
+
+
+def _inria_with(tmp: Path, negative: bytes) -> Path:
+    """An INRIA-style folder (pos/ of three 64 x 128 crops) whose one negative photo is `negative`."""
+    root = _in(tmp) / "inria"
+    (root / "pos").mkdir(parents=True)
+    (root / "neg").mkdir()
+    for k in range(3):
+        _png(tmp, f"crop00{k}a.png", size=(128, 64), folder=root / "pos")
+    (root / "neg" / "photo.png").write_bytes(negative)
+    return root
+
+
 def _root_can_write(tmp: Path):
     return ROOT_CAN_WRITE if os.geteuid() == 0 else None
 
@@ -332,6 +518,121 @@ def _scattered_invalid_keep_the_wall(tmp: Path) -> bool:
     drop = np.zeros(720, bool)
     drop[::3] = True
     return _wall_lines(drop).n_lines == 1
+
+
+# --- Problems 3-5 and the handout builder (issue 22)
+
+def _svm_default_folder_survives_an_interrupt(tmp) -> bool:
+    """SIGTERM in the middle of `hw2 svm --type toy` with the default log folder: the previous model is
+    still there and no partial folder is left; a run that finishes replaces the folder."""
+    import torch
+
+    from hw2lib.pedestrians import svm
+    from hw2lib.safe_io import Interrupted
+
+    def interrupted(*args, **kwargs):
+        raise Interrupted(signal.SIGTERM)
+
+    saved = svm.CHECKPOINTS_DIR, svm._descend
+    svm.CHECKPOINTS_DIR = Path(tmp) / "checkpoints"
+    previous = svm.CHECKPOINTS_DIR / "toy" / "model.pt"
+    previous.parent.mkdir(parents=True)
+    previous.write_bytes(b"the previous model")
+    try:
+        svm._descend = interrupted
+        status = main(["svm", "--type", "toy", "--steps", "50", "--plot", f"{tmp}/toy.png"])
+        kept = status == 128 + signal.SIGTERM and previous.read_bytes() == b"the previous model"
+        kept = kept and not _partials(Path(tmp)) and not (Path(tmp) / "toy.png").exists()
+        svm._descend = saved[1]
+        status = main(["svm", "--type", "toy", "--steps", "50", "--plot", f"{tmp}/toy.png"])
+        replaced = status == 0 and set(torch.load(previous, weights_only=False)) >= {"W", "b"}
+    finally:
+        svm.CHECKPOINTS_DIR, svm._descend = saved
+    return kept and replaced and not _partials(Path(tmp))
+
+
+TOY_PARTS = {"P1 (i) double", "P1 (ii) triple", "P2 (i) square", "P1 (iv) inline"}
+
+
+def _handout_interrupted_leaves_nothing(tmp) -> bool:
+    """`hw2 handout` killed after writing a few files (SIGTERM is an Interrupted there): no half tree,
+    no key, no partial folder; the rerun builds the tree instead of refusing a non-empty OUTDIR."""
+    import shutil as shutil_module
+
+    from hw2lib.handout import build
+    from hw2lib.safe_io import Interrupted
+
+    tmp = Path(tmp)
+    src, out, key = _toy(tmp), tmp / "student", tmp / "key.json"
+    real, copied = shutil_module.copymode, []
+
+    def copymode(a, b):
+        copied.append(b)
+        if len(copied) == 3:
+            raise Interrupted(signal.SIGTERM)
+        real(a, b)
+
+    shutil_module.copymode = copymode
+    try:
+        with pytest.raises(Interrupted):
+            build.build(src, out, known_parts=TOY_PARTS, key=key)
+    finally:
+        shutil_module.copymode = real
+    nothing = not out.exists() and not key.exists() and not _partials(tmp)
+    build.build(src, out, known_parts=TOY_PARTS, key=key)
+    return nothing and (out / "hw2_part2.zip").is_file() and key.is_file() and not _partials(tmp)
+
+
+def _crashed_sim_keeps_the_old_video(tmp) -> bool:
+    """A run whose detector crashes after two frames: the older cam.mp4 at --video is left as it was,
+    the bag of the failed run is deleted and no partial file is left (an interrupt keeps both)."""
+    from hw2lib.robot.mission import run_mission
+
+    tmp = Path(tmp)
+    video = FIXTURES["old_mp4"](tmp)
+    frames = []
+
+    def crashing(rgb):
+        frames.append(1)
+        if len(frames) == 3:
+            raise RuntimeError("the detector crashed")
+
+    with pytest.raises(RuntimeError, match="crashed"):
+        run_mission(seconds=3, video=video, bag=tmp / "run", camera_hz=2, lidar_hz=2, detector=crashing)
+    return video.read_bytes() == b"an older video" and not (tmp / "run").exists() and not _partials(tmp)
+
+
+def _save_nan_head(tmp):
+    """save_model of a head with a NaN weight (a diverged training): refused, nothing written."""
+    import torch
+
+    from hw2lib.transfer.retrain import FinalLayer, save_model
+
+    layer = FinalLayer(1280, 2)
+    with torch.no_grad():
+        layer.W[5, 1] = float("nan")
+    save_model(Path(tmp) / "model", layer, ["neg", "stop_sign"], {})
+
+
+def _huge_jpeg_read_reduced_huge_png_refused(tmp) -> bool:
+    """The size policy of load_image, at a small scale (MAX_PIXELS 100 000, MAX_SIDE 256): a 2048 x 2048
+    JPEG is decoded at 1/8 (256 x 256) and read; the same image as PNG is refused with its size."""
+    from PIL import Image
+
+    from hw2lib.transfer import images
+
+    folder = _in(Path(tmp))
+    Image.new("RGB", (2048, 2048), (200, 20, 20)).save(folder / "big.jpg", quality=50)
+    Image.new("RGB", (2048, 2048), (200, 20, 20)).save(folder / "big.png")
+    saved = images.MAX_PIXELS, images.MAX_SIDE
+    images.MAX_PIXELS, images.MAX_SIDE = 100_000, 256
+    try:
+        reduced = images.load_image(folder / "big.jpg")
+        with pytest.raises(images.DatasetError, match=r"2048x2048 px .* larger than"):
+            images.load_image(folder / "big.png")
+    finally:
+        images.MAX_PIXELS, images.MAX_SIDE = saved
+    return reduced.shape == (256, 256, 3) and reduced[..., 0].mean() > 150
 
 
 # ----------------------------------------------------------------------------------------------
@@ -459,6 +760,102 @@ ROWS = [
     # P5: the detector method and its model
     cli("sim --detector bogus", 2, ["--detector", "invalid choice"]),
     cli("sim --detector cnn --model {tmp}/nomodel --seconds 1", 2, ["--detector cnn", "no retrained model"]),
+
+    # --- Issue 22: P3-P5 and the handout builder, one line and exit 2 before any work; nothing lost
+    # hw2 svm: numbers, seed, output paths checked first; the default log folder swapped in on success
+    cli("svm --type hog --data {zero_npz}", 2, ["--data", "empty file"]),
+    cli("svm --type hog --data {text_npz}", 2, ["--data", "not an npz"]),
+    cli("svm --type hog --data {truncated_npz}", 2, ["--data", "npz"]),
+    cli("svm --type hog --test-data {zero_npz} --data {truncated_npz}", 2, ["--data"]),
+    cli("svm --type toy --lr inf", 2, ["--lr", "finite"]),
+    cli("svm --type toy --lr nan", 2, ["--lr", "finite"]),
+    cli("svm --type toy --lr 0", 2, ["--lr", "> 0"]),
+    cli("svm --type toy --lr -0.1", 2, ["--lr", "> 0"]),
+    cli("svm --type toy --lam inf", 2, ["--lam", "finite"]),
+    cli("svm --type toy --lam 1e30", 2, ["--lam", "<= 100"]),
+    cli("svm --type toy --lam -1", 2, ["--lam", ">= 0"]),
+    cli("svm --type toy --lr 50 --lam 0.1", 2, ["lr * lam", "diverges"]),
+    cli("svm --type toy --seed -1", 2, ["--seed", ">= 0"]),
+    cli("svm --type toy --seed 4294967296", 2, ["--seed", "4294967295"]),
+    cli("svm --type toy --steps 100000000", 2, ["--steps", "200000"]),
+    cli("svm --type toy --steps 0", 2, ["--steps", "from 1"]),
+    cli("svm --type toy --logdir {afile}", 2, ["--logdir", "is a file"]),
+    cli("svm --type toy --logdir {afile}/sub", 2, ["--logdir", "is a file, not a folder"]),
+    cli("svm --type toy --plot {tmp}/x.txt", 2, ["--plot", "'.txt'", ".png"]),
+    cli("svm --type toy --plot {tmp}/boundary", 2, ["--plot", "without a file type"]),
+    cli("svm --type toy --plot {tmp}/no/x.png", 2, ["--plot", "does not exist"]),
+    cli("svm --type toy --plot {tmp}", 2, ["--plot", "is a folder"]),
+    cli("svm --type hog --plot {tmp}/x.png", 2, ["--plot", "--type toy"]),
+    cli("svm --type toy --steps 200 --logdir {tmp}/logs/svm --plot {tmp}/toy.png --json", 0,
+        creates=["toy.png", "logs/svm/model.pt"], json=True),
+    call(_svm_default_folder_survives_an_interrupt, ("{tmp}",), ok=bool),
+    # hw2 retrain: numbers, seed, --model and --logdir checked first (not inside --image_dir)
+    cli("retrain --image_dir {imgs} --seed -1", 2, ["--seed", ">= 0"]),
+    cli("retrain --image_dir {imgs} --learning_rate inf", 2, ["--learning_rate", "finite"]),
+    cli("retrain --image_dir {imgs} --learning_rate nan", 2, ["--learning_rate", "finite"]),
+    cli("retrain --image_dir {imgs} --learning_rate 0", 2, ["--learning_rate", "> 0"]),
+    cli("retrain --image_dir {imgs} --steps 0", 2, ["--steps", "from 1"]),
+    cli("retrain --image_dir {imgs} --steps 100000000", 2, ["--steps", "1000000"]),
+    cli("retrain --image_dir {imgs} --train_batch_size 1000000000", 2, ["--train_batch_size", "10000"]),
+    cli("retrain --image_dir {imgs} --model {afile}", 2, ["--model", "is a file"]),
+    cli("retrain --image_dir {imgs} --model {afile}/sub", 2, ["--model", "is a file, not a folder"]),
+    cli("retrain --image_dir {imgs} --model {tmp}/m --logdir {afile}/sub", 2, ["--logdir", "is a file"]),
+    cli("retrain --image_dir {imgs} --model {imgs}/model", 2, ["--model", "inside --image_dir"]),
+    cli("retrain --image_dir {imgs} --model {tmp}/m --logdir {imgs}/neg/logs", 2, ["--logdir", "inside --image_dir"]),
+    cli("retrain --image_dir {imgs} --model {tmp}/m --steps 20 --json", 0, creates=["m/head.pt", "m/labels.txt"],
+        json=True),
+    call(_save_nan_head, ("{tmp}",), ModelError, ["NaN", "smaller --learning_rate"]),
+    # hw2 classify / detect: heads validated on load (W (1280, n), b (n,), n unique labels, finite)
+    cli("classify --test_image_dir {imgs} --model {head_nan}", 2, ["head.pt", "NaN"]),
+    cli("classify --test_image_dir {imgs} --model {head_extra}", 2, ["W has shape (1280, 2)", "3 labels"]),
+    cli("classify --test_image_dir {imgs} --model {head_dup}", 2, ["distinct", "neg more than once"]),
+    cli("classify --test_image_dir {imgs} --model {head_dim}", 2, ["W has shape (100, 2)", "(1280, 2)"]),
+    cli("classify --test_image_dir {imgs} --model {head_b}", 2, ["b has shape (3,)", "(2,)"]),
+    cli("classify --test_image_dir {imgs} --model {head_intlabels}", 2, ["labels must be", "strings"]),
+    cli("classify --test_image_dir {imgs_huge} --model {head_good}", 2, ["huge.png", "30000x30000", "MP"]),
+    cli("detect --scheme conv --image {huge_png} --model {head_good}", 2, ["huge.png", "30000x30000", "MP"]),
+    cli("detect --scheme conv --image {small_png} --model {head_nan}", 2, ["NaN"]),
+    cli("detect --scheme conv --image {small_png} --model {head_good} --out {tmp}/x.txt", 2, ["--out", "'.txt'"]),
+    cli("detect --scheme conv --image {small_png} --model {head_good} --out {tmp}/x", 2, ["--out", "without a file"]),
+    cli("detect --scheme conv --image {small_png} --model {head_good} --out {small_png}", 2, ["--out", "is --image"]),
+    cli("detect --scheme conv --image {small_png} --model {head_good} --out {tmp}/no/x.png", 2,
+        ["--out", "does not exist"]),
+    cli("detect --scheme brute --grid 1000x1000 --image {small_png} --model {head_good}", 2, ["--grid", "1024"]),
+    cli("detect --scheme conv --image {small_png} --model {head_good} --out {tmp}/conv.png --json", 0,
+        creates="conv.png", json=True),
+    call(_huge_jpeg_read_reduced_huge_png_refused, ("{tmp}",), ok=bool),
+    cli("data pedestrians --from-inria {inria_huge} --out {tmp}/p.npz", 2, ["photo.png", "30000x30000"]),
+    # hw2 sim: a detector needs its sensors; --model checked before the run; a failed run keeps old files
+    cli("sim --camera-hz 0", 2, ["--detector color", "--camera-hz 0"]),
+    cli("sim --lidar-hz 0", 2, ["--detector color", "--lidar-hz 0"]),
+    cli("sim --detector cnn --lidar-hz 0 --model {head_good}", 2, ["--detector cnn", "--lidar-hz 0"]),
+    cli("sim --model {head_good}", 2, ["--model", "--detector cnn"]),
+    cli("sim --detector cnn --model {head_nan}", 2, ["--detector cnn", "NaN"]),
+    cli("sim --detector cnn --model {head_nostop} --video {old_mp4}", 2, ["cat, dog", "stop_sign"]),
+    cli("sim --seconds 1e9", 2, ["--seconds", "3600"]),
+    cli("sim --camera-hz 1e9", 2, ["--camera-hz", "1000"]),
+    cli("sim --seed 4294967296", 2, ["--seed", "4294967295"]),
+    cli("sim --detector none --lidar-hz 0 --camera-hz 2 --seconds 1", 0),
+    call(_crashed_sim_keeps_the_old_video, ("{tmp}",), ok=bool),
+    # hw2 handout: OUTDIR and --key checked first; mistyped markers and unmarked parts stop the build
+    cli("handout {afile} --src {toy}", 2, ["OUTDIR", "is a file"]),
+    cli("handout {tmp}/out --src {toy} --key {tmp}", 2, ["--key", "is a folder"]),
+    cli("handout {tmp}/out --src {toy} --key {tmp}/out/key.json", 2, ["--key", "inside OUTDIR"]),
+    cli("handout {tmp}/out --src {toy} --key {tmp}/no/key.json", 2, ["--key", "does not exist"]),
+    cli("handout {tmp}/out --src {toy} --key {tmp}/key.txt", 2, ["--key", ".json"]),
+    cli("handout {tmp}/out --src {toy_badjson}", 2, ["notebooks/P1_toy.ipynb line 1", "not JSON"]),
+    cli("handout {tmp}/out --src {toy_notnb}", 2, ["notebooks/P1_toy.ipynb", "not a notebook"]),
+    cli("handout {tmp}/out --src {toy_latin1}", 2, ["hw2lib/toy/student.py line", "not UTF-8"]),
+    cli("handout {tmp}/out --src {toy_lower}", 2, ["student.py line", "looks like a marker", "begin solution"]),
+    cli("handout {tmp}/out --src {toy_nbsp}", 2, ["student.py line", "looks like a marker", "\\xa0"]),
+    cli("handout {tmp}/out --src {toy_nbsp_mid}", 2, ["student.py line", "malformed marker"]),
+    cli("handout {tmp}/out --src {toy_four}", 2, ["student.py line", "looks like a marker", "####"]),
+    cli("handout {tmp}/out --src {toy_two}", 2, ["student.py line", "looks like a marker", "## BEGIN"]),
+    cli("handout {tmp}/out --src {toy_md_lower}", 2, ["P1_toy.ipynb cell 2 line 1", "looks like a marker"]),
+    cli("handout {tmp}/out --src {toy_no_region}", 2, ["'P2 (i) square'", "no '### BEGIN SOLUTION"]),
+    cli("handout {tmp}/out --src {toy} --key {tmp}/key.json --json", 0, creates=["key.json", "out/hw2_part1.zip"],
+        json=True),
+    call(_handout_interrupted_leaves_nothing, ("{tmp}",), ok=bool),
 ]
 
 
@@ -580,7 +977,7 @@ def test_row(row, tmp_path, capsys, data_before):
 def _is_fixture_file(p: Path, tmp: Path) -> bool:
     """Files the row's fixtures made (inputs), as opposed to outputs of the command."""
     top = p.relative_to(tmp).parts[0]
-    return top in {"boards", "generated", "big", "readonly", "cam.mp4", "nan3.csv", "nan8.csv", "dense.csv"}
+    return top in {"boards", "generated", "big", "readonly", "cam.mp4", "nan3.csv", "nan8.csv", "dense.csv", "in"}
 
 
 # ----------------------------------------------------------------------------------------------
