@@ -602,6 +602,28 @@ def _crashed_sim_keeps_the_old_video(tmp) -> bool:
     return video.read_bytes() == b"an older video" and not (tmp / "run").exists() and not _partials(tmp)
 
 
+def _damaged_cache_entry_is_recomputed(tmp) -> bool:
+    """A zero-byte bottleneck cache entry (a full disk, a crash): recomputed and replaced, not an EOFError."""
+    from hw2lib.transfer import bottlenecks
+    from hw2lib.transfer.images import file_digest
+
+    image = FIXTURES["small_png"](Path(tmp))
+    saved = os.environ.get("HW2_BOTTLENECK_CACHE")
+    os.environ["HW2_BOTTLENECK_CACHE"] = str(Path(tmp) / "cache")
+    try:
+        entry = bottlenecks.cache_dir() / f"{file_digest(image)}.npy"
+        entry.parent.mkdir(parents=True)
+        entry.write_bytes(b"")
+        value = bottlenecks.bottlenecks([image], progress=False)
+        again = np.load(entry)
+    finally:
+        if saved is None:
+            os.environ.pop("HW2_BOTTLENECK_CACHE")
+        else:
+            os.environ["HW2_BOTTLENECK_CACHE"] = saved
+    return value.shape == (1, 1280) and np.all(np.isfinite(value)) and np.array_equal(again, value[0])
+
+
 def _save_nan_head(tmp):
     """save_model of a head with a NaN weight (a diverged training): refused, nothing written."""
     import torch
@@ -824,6 +846,7 @@ ROWS = [
     cli("detect --scheme conv --image {small_png} --model {head_good} --out {tmp}/conv.png --json", 0,
         creates="conv.png", json=True),
     call(_huge_jpeg_read_reduced_huge_png_refused, ("{tmp}",), ok=bool),
+    call(_damaged_cache_entry_is_recomputed, ("{tmp}",), ok=bool),
     cli("data pedestrians --from-inria {inria_huge} --out {tmp}/p.npz", 2, ["photo.png", "30000x30000"]),
     # hw2 sim: a detector needs its sensors; --model checked before the run; a failed run keeps old files
     cli("sim --camera-hz 0", 2, ["--detector color", "--camera-hz 0"]),

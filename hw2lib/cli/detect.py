@@ -12,7 +12,8 @@ def add_arguments(parser):
     parser.add_argument("--image", required=True, type=Path, help="image file")
     parser.add_argument("--model", type=Path, default=None, help="model folder (default: the last one retrained)")
     parser.add_argument("--grid", default="8x8", help="nHxnW of the brute-force windows")
-    parser.add_argument("--out", type=Path, default=None, help="figure (.png, .pdf or .svg) of the heatmaps overlaid, one panel per class")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="figure (.png, .pdf or .svg) of the heatmaps overlaid, one panel per class")
 
 
 MAX_WINDOWS = 1024  # nH x nW of the brute-force grid (32 x 32): the windows (224 x 224 x 3 each, 154 MB) are stacked

@@ -12,8 +12,9 @@ Three kinds of region, the same in library files and notebook cells (nbgrader's 
 
 A line whose text (after indentation) starts with ``### BEGIN``/``### END`` or ``<!-- ### BEGIN``/
 ``<!-- ### END`` and is not one of these exact forms, a line that looks like a marker mistyped (any
-case, another number of ``#``, other whitespace such as a no-break space: :data:`NEAR_MARKER`), an END without its BEGIN, a BEGIN inside an
-open region and a region left open are errors (:class:`MarkerError`, naming the file and line).
+case, another number of ``#``, other whitespace such as a no-break space: :data:`NEAR_MARKER`), an END
+without its BEGIN, a BEGIN inside an open region and a region left open are errors
+(:class:`MarkerError`, naming the file and line).
 """
 
 from __future__ import annotations

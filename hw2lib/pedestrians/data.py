@@ -123,7 +123,8 @@ def load_npz(path) -> dict:
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:  # truncated, corrupt, unreadable
         if isinstance(err, DatasetError):
             raise
-        raise DatasetError(f"{path}: not a readable npz ({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None
+        first = str(err).splitlines()[0][:120] if str(err) else ""
+        raise DatasetError(f"{path}: not a readable npz ({type(err).__name__}: {first})") from None
     check_arrays(arrays, str(path))
     return arrays
 
@@ -176,7 +177,29 @@ def _images(folder: Path) -> list[Path]:
     return files
 
 
+MAX_PIXELS = 50_000_000  # larger photos are refused with their size (OpenCV would decode them whole)
+
+
+def _header_size(path: Path):
+    """(W, H) from the file's header (nothing decoded), or None when PIL cannot tell."""
+    from PIL import Image
+
+    old = Image.MAX_IMAGE_PIXELS
+    Image.MAX_IMAGE_PIXELS = None  # the size is checked here, with the file named
+    try:
+        with Image.open(path) as image:
+            return image.size
+    except Exception:  # noqa: BLE001 - not an image PIL reads: cv2.imread below says so
+        return None
+    finally:
+        Image.MAX_IMAGE_PIXELS = old
+
+
 def _read_rgb(path: Path) -> np.ndarray:
+    size = _header_size(path)
+    if size is not None and size[0] * size[1] > MAX_PIXELS:
+        raise DatasetError(f"{path}: {size[0]}x{size[1]} px ({size[0] * size[1] / 1e6:.0f} MP) is larger than the "
+                           f"{MAX_PIXELS / 1e6:.0f} MP a photo may have; shrink it")
     image = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if image is None:
         raise DatasetError(f"{path}: not a readable image")

@@ -44,6 +44,17 @@ def compute(images, batch_size: int = BATCH) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, backbone.BOTTLENECK_DIM), np.float32)
 
 
+def _cached(entry: Path):
+    """A cache entry's (1280,) bottleneck, or None when it is missing or unreadable (then it is recomputed)."""
+    if not entry.exists():
+        return None
+    try:
+        value = np.load(entry, allow_pickle=False)
+    except (OSError, ValueError, EOFError):  # a damaged entry: computed again and replaced
+        return None
+    return value if value.shape == (backbone.BOTTLENECK_DIM,) and np.all(np.isfinite(value)) else None
+
+
 def bottlenecks(paths, progress: bool = True, batch_size: int = BATCH, desc: str = "bottlenecks") -> np.ndarray:
     """(N, 1280) float32 bottlenecks of image files, read from / written to the on-disk cache."""
     from tqdm.auto import tqdm
@@ -56,8 +67,9 @@ def bottlenecks(paths, progress: bool = True, batch_size: int = BATCH, desc: str
     missing = []
     for i, key in enumerate(keys):
         entry = folder / f"{key}.npy"
-        if entry.exists():
-            out[i] = np.load(entry)
+        value = _cached(entry)
+        if value is not None:
+            out[i] = value
         else:
             missing.append(i)
     with tqdm(total=len(missing), desc=desc, unit="img", disable=not progress or not missing) as bar:
