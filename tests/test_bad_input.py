@@ -785,8 +785,8 @@ ROWS = [
 
     # --- Issue 22: P3-P5 and the handout builder, one line and exit 2 before any work; nothing lost
     # hw2 svm: numbers, seed, output paths checked first; the default log folder swapped in on success
-    cli("svm --type hog --data {zero_npz}", 2, ["--data", "empty file"]),
-    cli("svm --type hog --data {text_npz}", 2, ["--data", "not an npz"]),
+    cli("svm --type hog --data {zero_npz}", 2, ["--data", "not a readable npz", "empty file"]),
+    cli("svm --type hog --data {text_npz}", 2, ["--data", "not a readable npz", "not a zip"]),
     cli("svm --type hog --data {truncated_npz}", 2, ["--data", "npz"]),
     cli("svm --type hog --test-data {zero_npz} --data {truncated_npz}", 2, ["--data"]),
     cli("svm --type toy --lr inf", 2, ["--lr", "finite"]),

@@ -115,9 +115,9 @@ def load_npz(path) -> dict:
         raise DatasetError(f"{path}: no such file")
     try:
         if path.stat().st_size == 0:
-            raise DatasetError(f"{path}: empty file (0 bytes), not an npz")
+            raise DatasetError(f"{path}: not a readable npz (an empty file, 0 bytes)")
         if not zipfile.is_zipfile(path):
-            raise DatasetError(f"{path}: not an npz (a zip of .npy arrays, as numpy.savez writes)")
+            raise DatasetError(f"{path}: not a readable npz (not a zip of .npy arrays, as numpy.savez writes)")
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in KEYS if k in z.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:  # truncated, corrupt, unreadable
