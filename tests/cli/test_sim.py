@@ -89,7 +89,7 @@ def test_sim_json_with_video_and_bag(tmp_path):
 
 
 def test_sim_gives_up_honestly_when_time_runs_out():
-    summary = json.loads(run_cli("sim", "--seconds", "3", "--camera-hz", "0", "--json").stdout)
+    summary = json.loads(run_cli("sim", "--detector", "none", "--seconds", "3", "--camera-hz", "0", "--json").stdout)
     assert summary["reached_goal"] is False and summary["sim_seconds"] == 3.0
 
 
