@@ -133,7 +133,7 @@ def stub_parts(texts: dict[str, str]) -> dict[str, str]:
 def _own_stubs_not_yet(results: dict, stubs: dict[str, str]) -> None:
     """A part whose own region is still its stub is "not yet", whatever its check met first."""
     for part, message in stubs.items():
-        if part in results and results[part].status in ("blocked", "wrong", "solved"):
+        if part in results and results[part].status in ("blocked", "solved"):
             results[part] = Result(part, "not yet", message.replace('\\"', '"'))
 
 
