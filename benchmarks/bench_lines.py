@@ -2,11 +2,12 @@
 
     python benchmarks/bench_lines.py [--repeat 5]
 
-The reference refits every candidate line with FitLine (O(n) sums per fit, numpy), as a plain port
-of the handout would; ours fits from prefix sums in O(1). Both run the same split, merge and filter
-rules (the default's gap test; not its noise-adaptive threshold or gap cut, switched off in both
-here). Figures are medians of `--repeat` runs, printed side by side with their ratio, and the growth
-of our cost with n as a log-log slope (n log n gives about 1.1 per decade at these sizes).
+The reference is a plain port of the handout's loop (its own recursion over array slices, every run
+split whole); ours is ExtractLines, which calls the student file's four functions and first cuts runs
+longer than LONG_RUN points at their corners. Both run the same split, merge and filter rules (the
+default's gap test; not its noise-adaptive threshold or gap cut, switched off in both here). Figures
+are medians of `--repeat` runs, printed side by side with their ratio, and the growth of our cost
+with n as a log-log slope (n log n gives about 1.1 per decade at these sizes).
 """
 
 import argparse
@@ -14,8 +15,10 @@ import time
 
 import numpy as np
 
+from hw2lib.lines.extract import ExtractLines, find_breakpoints, segment_endpoints
+from hw2lib.lines.params import line_params
 from hw2lib.lines.scans import simulate_scan
-from hw2lib.lines.split_merge import ExtractLines, FindSplit, FitLine, find_breakpoints, line_params, segment_endpoints
+from hw2lib.lines.split_merge import FindSplit, FitLine
 
 
 def reference_extract(theta, rho, params):

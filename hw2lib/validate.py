@@ -11,6 +11,8 @@ the argument and what is wrong:
     validate.seed("write_dataset", seed)
 """
 
+import math
+
 import numpy as np
 
 
@@ -34,13 +36,16 @@ def _first_bad(a: np.ndarray) -> str:
 def array(func: str, name: str, value, shape=None, finite: bool = True) -> np.ndarray:
     """`value` as a float array; InputError unless it has `shape` (None: any; -1: any length on that
     axis) and, with `finite`, no NaN or inf."""
-    a = _as_float(func, name, value)
+    # (a float array as it is: these checks run on every call of the handout's functions, inner ones too)
+    a = value if type(value) is np.ndarray and value.dtype == np.float64 else _as_float(func, name, value)
     if shape is not None:
-        ok = a.ndim == len(shape) and all(s in (-1, n) for s, n in zip(shape, a.shape, strict=False))
+        ok = a.ndim == 1 if shape == (-1,) else \
+            a.ndim == len(shape) and all(s in (-1, n) for s, n in zip(shape, a.shape, strict=False))
         if not ok:
             want = " x ".join("N" if s == -1 else str(s) for s in shape)
             raise InputError(f"{func}: {name} must have shape ({want}), got {a.shape}")
-    if finite and a.size and not np.all(np.isfinite(a)):
+    # (one sum first: it is finite exactly when every element is, but for an overflow, checked below)
+    if finite and a.size and not math.isfinite(a.sum()) and not np.isfinite(a).all():
         raise InputError(f"{func}: {name} must be finite numbers, got {_first_bad(a)}")
     return a
 
@@ -48,13 +53,26 @@ def array(func: str, name: str, value, shape=None, finite: bool = True) -> np.nd
 def arrays(func: str, min_count: int = 0, finite: bool = True, **named) -> list[np.ndarray]:
     """1-D float arrays of one length >= `min_count` (each finite with `finite`), in the order given."""
     out = [array(func, name, value, shape=(-1,), finite=finite) for name, value in named.items()]
-    lengths = {name: len(a) for name, a in zip(named, out, strict=True)}
-    if len(set(lengths.values())) > 1:
-        raise InputError(f"{func}: {', '.join(named)} must have one length, got "
-                         + ", ".join(f"{k} {v}" for k, v in lengths.items()))
     n = len(out[0]) if out else 0
+    if any(len(a) != n for a in out):
+        raise InputError(f"{func}: {', '.join(named)} must have one length, got "
+                         + ", ".join(f"{k} {len(a)}" for k, a in zip(named, out, strict=True)))
     if n < min_count:
-        raise InputError(f"{func}: needs at least {min_count} points, got {n}")
+        raise InputError(f"{func}: needs at least {min_count} point{'s' if min_count != 1 else ''}, got {n}")
+    return out
+
+
+def numbers(func: str, **named) -> list[float]:
+    """Finite numbers (scalars), in the order given."""
+    out = []
+    for name, value in named.items():
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise InputError(f"{func}: {name} must be a number, got {value!r}") from None
+        if not math.isfinite(v):
+            raise InputError(f"{func}: {name} must be a finite number, got {v}")
+        out.append(v)
     return out
 
 

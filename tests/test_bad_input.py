@@ -9,7 +9,7 @@ Adding a row is one line in ROWS:
     cli("lines --plot {tmp}/x.png", 0, creates="x.png"),      # {tmp}: a fresh folder for the row
     cli("calibrate --images {boards5} --corners 3x3", 1, "suspect"),   # {name}: FIXTURES[name](tmp)
     cli("lines | head -1", 0, sub=True),                      # subprocess (shell) where exit or signals matter
-    call(lines.FitLine, ([], []), InputError, "at least 2"),  # a library call and the error it raises
+    call(lines.FitLine, ([], []), InputError, "at least 1 point"),  # a library call and the error it raises
     call(lines.FitLine, ([0, 1], [1, 1]), ok=lambda line: ...),  # a good call and a check of its result
 
 Words are matched case-insensitively against stderr (CLI) or the exception's message. Rows run
@@ -433,7 +433,7 @@ ROWS = [
     call(cal.writeCalibrationYaml, (np.eye(3), [0.1, 0.0], (640, 0), "{tmp}/cam.yaml"), InputError, "image_size"),
     call(cal.writeCalibrationYaml, (np.diag([500.0, 480, 1]), [0.1, 0.0], (640, 480), "{tmp}/cam.yaml"),
          creates="cam.yaml", ok=lambda text: "plumb_bob" in text),
-    call(lines.FitLine, ([], []), InputError, "at least 2"),
+    call(lines.FitLine, ([], []), InputError, "at least 1 point"),
     call(lines.FitLine, ([0.1, 0.2], [1.0]), InputError, "one length"),
     call(lines.FitLine, ([0.1, np.nan], [1.0, 1.0]), InputError, ["theta", "finite"]),
     call(lines.FitLine, (np.arctan2([1.0, 1.0, 1.0], [-1.0, 0.0, 1.0]), np.hypot([-1.0, 0, 1], [1.0, 1, 1])),

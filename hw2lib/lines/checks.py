@@ -11,6 +11,7 @@ import numpy as np
 from hw2lib.angles import wrap_angle
 from hw2lib.handout import CheckFailed, check
 from hw2lib.lines import split_merge as sm
+from hw2lib.lines.params import HANDOUT_PARAMS, LineParams, LineParamsError, line_params
 
 TOL_FIT = 1e-6          # FitLine on points placed exactly symmetric about a line: rad and m
 NOISE = 0.003           # m: noise of the synthetic walls, well below LINE_POINT_DIST_THRESHOLD 0.02
@@ -98,7 +99,7 @@ def _split(theta, rho, alpha, r, params) -> int:
 
 @check("P2 (i) FindSplit", timeout=30)
 def check_findsplit() -> str:
-    params = sm.line_params()
+    params = line_params()
     p, corner = _corner()
     theta, rho = _polar(p)
     alpha, r = _chord(p[0], p[-1])
@@ -106,7 +107,7 @@ def check_findsplit() -> str:
     if k != corner:
         raise CheckFailed(f"on an L of {len(p)} points against the chord through its ends, the split should be at "
                           f"the corner, the farthest point (index {corner}); got {k}")
-    if _split(theta, rho, alpha, r, sm.line_params({"LINE_POINT_DIST_THRESHOLD": 5.0})) != -1:
+    if _split(theta, rho, alpha, r, line_params({"LINE_POINT_DIST_THRESHOLD": 5.0})) != -1:
         raise CheckFailed("with LINE_POINT_DIST_THRESHOLD = 5 m no point of the L is too far: expected -1 "
                           "(use params['LINE_POINT_DIST_THRESHOLD'])")
     rng = np.random.default_rng(1)
@@ -157,7 +158,7 @@ def _tiles(idx, start, end) -> bool:
 
 @check("P2 (i) SplitLinesRecursive", timeout=60)
 def check_split_lines() -> str:
-    params = sm.line_params()
+    params = line_params()
     noisy, truth, wall_of = _walls(np.random.default_rng(2))
     theta, rho = _polar(noisy)
     start, end = 3, len(theta) - 2
@@ -185,7 +186,7 @@ def check_split_lines() -> str:
 
 @check("P2 (i) MergeColinearNeighbors", timeout=30)
 def check_merge() -> str:
-    params = sm.line_params()
+    params = line_params()
     noisy, _, _ = _walls(np.random.default_rng(4))
     theta, rho = _polar(noisy)
     front = [(40, 52), (52, 70), (70, 85), (85, 100)]
@@ -216,21 +217,21 @@ CRITERIA = ("every segment within 5 cm of a true boundary, no segment bridging t
 HANDOUT_KNOBS = ("LINE_POINT_DIST_THRESHOLD", "MIN_POINTS_PER_SEGMENT", "MIN_SEG_LENGTH", "MAX_P2P_DIST")
 
 
-def _handout_tuned(name: str, params) -> sm.LineParams:
+def _handout_tuned(name: str, params) -> LineParams:
     """A student's parameter dict on the handout's algorithm: keys other than HANDOUT_KNOBS must keep
     their HANDOUT_PARAMS values (no gap test, no adaptive threshold), missing keys come from it."""
     try:
         params = dict(params)
     except (TypeError, ValueError):
         raise CheckFailed(f"{name}: each entry of `tuned` should be a parameter dict") from None
-    changed = sorted(k for k, v in params.items() if k not in HANDOUT_KNOBS and k in sm.HANDOUT_PARAMS
-                     and v != sm.HANDOUT_PARAMS[k])
+    changed = sorted(k for k, v in params.items() if k not in HANDOUT_KNOBS and k in HANDOUT_PARAMS
+                     and v != HANDOUT_PARAMS[k])
     if changed:
         raise CheckFailed(f"{name}: part (ii) tunes the handout's algorithm: start from HANDOUT_PARAMS and change "
                           f"only {', '.join(HANDOUT_KNOBS)}; these differ from HANDOUT_PARAMS: {', '.join(changed)}")
     try:
-        return sm.line_params({**sm.HANDOUT_PARAMS, **params})
-    except sm.LineParamsError as err:
+        return line_params({**HANDOUT_PARAMS, **params})
+    except LineParamsError as err:
         raise CheckFailed(f"{name}: {err}") from None
 
 

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hw2lib.angles import wrap_angle
-from hw2lib.lines.split_merge import ExtractLines, LineParams, beam_steps, line_params
+from hw2lib.lines.extract import ExtractLines, beam_steps
+from hw2lib.lines.params import LineParams, line_params
 
 
 def start_at_breakpoint(theta, rho):

@@ -16,9 +16,10 @@ from hw2lib.lines import (
     extract_scan_lines,
     line_params,
 )
+from hw2lib.lines.extract import find_breakpoints
+from hw2lib.lines.params import HANDOUT_PARAMS
 from hw2lib.lines.quality import assess_lines
 from hw2lib.lines.scans import COURSE_SCANS, Scan, beam_angles, course_scan_name, course_scan_paths, read_scan_csv
-from hw2lib.lines.split_merge import HANDOUT_PARAMS, find_breakpoints
 
 # With the handout's parameters one corner return of the sparse 90-beam scan bridges a box and the
 # wall behind it; part (ii) of the handout tunes the knobs per scan (see the P2 notebook).
@@ -80,22 +81,22 @@ def _corner_points():
 def test_findsplit_finds_the_corner_and_accepts_a_straight_line():
     theta, rho = _corner_points()
     alpha, r = FitLine(theta, rho)
-    assert FindSplit(theta, rho, alpha, r) in (9, 10, 11)
+    assert FindSplit(theta, rho, alpha, r, line_params()) in (9, 10, 11)
     a1, r1 = FitLine(theta[:10], rho[:10])
-    assert FindSplit(theta[:10], rho[:10], a1, r1) == -1
+    assert FindSplit(theta[:10], rho[:10], a1, r1, line_params()) == -1
     assert (a1, r1) == pytest.approx((0.0, 2.0), abs=1e-9)
 
 
 def test_split_then_merge_gives_the_two_legs():
     theta, rho = _corner_points()
-    alpha, r, idx = SplitLinesRecursive(theta, rho, 0, len(rho))
-    alpha, r, idx = MergeColinearNeighbors(theta, rho, alpha, r, idx)
+    alpha, r, idx = SplitLinesRecursive(theta, rho, 0, len(rho), line_params())
+    alpha, r, idx = MergeColinearNeighbors(theta, rho, alpha, r, idx, line_params())
     assert len(alpha) == 2
     assert idx.tolist() == [[0, 10], [10, 20]]
     assert r == pytest.approx([2.0, 1.0], abs=1e-9)
     # Two halves of one straight line merge back into one.
     a, rr = FitLine(theta[:10], rho[:10])
-    merged = MergeColinearNeighbors(theta[:10], rho[:10], [a, a], [rr, rr], np.array([[0, 5], [5, 10]]))
+    merged = MergeColinearNeighbors(theta[:10], rho[:10], [a, a], [rr, rr], np.array([[0, 5], [5, 10]]), line_params())
     assert merged[2].tolist() == [[0, 10]]
 
 
@@ -219,38 +220,42 @@ def test_segments_and_lines_agree_in_the_room_frame():
 
 
 def _counting_splitter(monkeypatch):
-    """Wrap SplitLinesRecursive so every (recursive) call is counted with its nesting depth."""
+    """Wrap the student's SplitLinesRecursive so every (recursive) call is counted with its nesting depth
+    (its recursion calls the module's name, so the inner calls are counted too)."""
     from hw2lib.lines import split_merge as sm
 
-    inner = sm.SplitLinesRecursive.__wrapped__
+    inner = sm.SplitLinesRecursive
     state = {"depth": 0, "max_depth": 0, "calls": 0}
 
-    def counted(theta, rho, startIdx, endIdx, params=None, sums=None):
+    def counted(theta, rho, startIdx, endIdx, params):
         state["depth"] += 1
         state["calls"] += 1
         state["max_depth"] = max(state["max_depth"], state["depth"])
         try:
-            return inner(theta, rho, startIdx, endIdx, params, sums)
+            return inner(theta, rho, startIdx, endIdx, params)
         finally:
             state["depth"] -= 1
 
-    monkeypatch.setattr(sm, "SplitLinesRecursive", sm.deep_recursion(counted))
+    monkeypatch.setattr(sm, "SplitLinesRecursive", counted)
     return sm, state
 
 
-def test_split_lines_recursive_recurses_and_survives_a_36000_point_run(monkeypatch):
+def test_split_lines_recursive_recurses_and_survives_a_deep_run(monkeypatch):
     # Points on y = exp(x): the farthest point from each fitted line is near the steep end, so every
-    # split peels a few points off and the recursion goes thousands of calls deep.
-    sm, state = _counting_splitter(monkeypatch)
-    n = 36000
+    # split peels a few points off and the recursion goes thousands of calls deep; split_run lets it.
+    from hw2lib.lines.extract import split_run
+
+    _, state = _counting_splitter(monkeypatch)
+    n = 12000
     x, y = np.linspace(1, 30, n), np.exp(np.linspace(0, 12, n))
     theta, rho = np.arctan2(y, x), np.hypot(x, y)
     limit = sys.getrecursionlimit()
-    alpha, r, idx = sm.SplitLinesRecursive(theta, rho, 0, n, {"LINE_POINT_DIST_THRESHOLD": 0.02})
+    alpha, r, idx = split_run(theta, rho, 0, n, line_params({"LINE_POINT_DIST_THRESHOLD": 0.02}))
     assert sys.getrecursionlimit() == limit, "the recursion limit is restored"
     assert state["max_depth"] > 2 * limit, f"only {state['max_depth']} nested calls: not a deep case"
     assert state["calls"] == 2 * len(alpha) - 1, "one call per line and one per split: a binary recursion"
     assert idx[0, 0] == 0 and idx[-1, 1] == n and np.array_equal(idx[1:, 0], idx[:-1, 1]), "pieces tile the run"
+    assert alpha.dtype == float and idx.dtype.kind == "i" and idx.shape == (len(alpha), 2)
 
 
 def test_extract_lines_goes_through_the_handouts_functions(monkeypatch):
@@ -272,29 +277,69 @@ def test_extract_lines_goes_through_the_handouts_functions(monkeypatch):
     assert state["calls"] > 1 and not missing, f"calls: {calls}, SplitLinesRecursive {state['calls']}"
 
 
-def test_the_fast_paths_give_the_plain_functions_results():
-    """FitLine / FindSplit with precomputed sums and points equal the handout's plain O(n) forms."""
-    from hw2lib.lines.split_merge import PointSums
+def test_the_student_file_has_the_handouts_signatures_only():
+    """The four functions take the handout's arguments and nothing else (no speed-only arguments)."""
+    import inspect
 
-    scan = read_scan_csv(course_scan_paths()[0])
-    valid = scan.valid()
-    theta, rho = scan.theta[valid], scan.rho[valid]
-    sums = PointSums(theta, rho)
-    for i, j in [(0, 40), (17, 90), (100, 101 + 50)]:
-        fast, plain = FitLine(theta[i:j], rho[i:j], sums.run(i, j)), FitLine(theta[i:j], rho[i:j])
-        np.testing.assert_allclose(fast, plain, rtol=1e-9, atol=1e-9)
-        assert FindSplit(theta[i:j], rho[i:j], *plain, xy=sums.xy(i, j)) == FindSplit(theta[i:j], rho[i:j], *plain)
-    segments = ExtractLines(theta, rho)
-    alpha, r, idx = SplitLinesRecursive(theta, rho, 0, len(rho))  # no sums: computes its own
-    merged = MergeColinearNeighbors(theta, rho, alpha, r, idx)
-    assert len(merged[0]) <= len(alpha) and len(segments[0]) <= len(merged[0])
+    from hw2lib.lines import split_merge as sm
+
+    expected = {"FitLine": ["theta", "rho"], "FindSplit": ["theta", "rho", "alpha", "r", "params"],
+                "SplitLinesRecursive": ["theta", "rho", "startIdx", "endIdx", "params"],
+                "MergeColinearNeighbors": ["theta", "rho", "alpha", "r", "pointIdx", "params"]}
+    for name, args in expected.items():
+        assert list(inspect.signature(getattr(sm, name)).parameters) == args, name
+    public = sorted(n for n, v in vars(sm).items() if inspect.isfunction(v) and v.__module__ == sm.__name__)
+    assert public == sorted(expected), public
+
+
+def _points_fitted(monkeypatch, scan, params):
+    """ExtractLines on `scan`, counting the points the student's FitLine and FindSplit are handed."""
+    from hw2lib.lines import split_merge as sm
+
+    seen = [0]
+    for name in ("FitLine", "FindSplit"):
+        original = getattr(sm, name)
+
+        def counted(theta, rho, *args, _original=original):
+            seen[0] += len(rho)
+            return _original(theta, rho, *args)
+
+        monkeypatch.setattr(sm, name, counted)
+    lines = ExtractLines(scan.theta, scan.rho, params)
+    monkeypatch.undo()
+    return seen[0], lines
+
+
+def test_dense_scans_cost_n_log_n_and_the_presplit_keeps_every_line(monkeypatch):
+    """The work of a scan (points handed to FitLine and FindSplit) grows as n log n from 3600 to 36000
+    beams, not n^2 (x100), on noisy and on noise-free scans (whose long runs the corner presplit cuts);
+    and the presplit keeps the lines the handout's plain recursion finds on the whole runs: the same
+    number, every segment on a true boundary, the same coverage to 0.1%."""
+    from hw2lib.lines import extract
+    from hw2lib.lines.scans import simulate_scan
+
+    params = line_params()
+    n_log_n = 36000 * np.log(36000) / (3600 * np.log(3600))   # 12.8
+    for sigma in (0.005, 0.0):
+        work = {n: _points_fitted(monkeypatch, simulate_scan(5, 5, n, sigma=sigma, seed=0), params)[0]
+                for n in (3600, 36000)}
+        growth = work[36000] / work[3600]
+        assert growth < 1.5 * n_log_n, f"sigma {sigma}: work x{growth:.1f} for 10x the beams (n log n: x{n_log_n:.1f})"
+    scan = simulate_scan(5, 5, 36000, sigma=0.0, seed=0)
+    assert np.diff(np.r_[0, find_breakpoints(scan.theta, scan.rho, params), len(scan)]).max() > 2 * extract.LONG_RUN
+    cut = extract_scan_lines(scan, params)
+    monkeypatch.setattr(extract, "LONG_RUN", 10**9)  # no presplit: SplitLinesRecursive on every whole run
+    whole = extract_scan_lines(scan, params)
+    q_cut, q_whole = (assess_lines(x.segend, 5, 5, x.theta) for x in (cut, whole))
+    assert cut.n_lines == whole.n_lines and q_cut.on_boundary == q_whole.on_boundary == 1.0
+    assert abs(q_cut.coverage - q_whole.coverage) < 1e-3 and q_cut.n_bridging == q_whole.n_bridging == 0
 
 
 def test_range_noise_recovers_the_noise_of_simulated_scans():
     """range_noise against the generator's sigma (ground truth), and 5 cm range steps counted as noise:
     between q / sqrt(12) (the spread of a uniform rounding error) and q / 2 (its largest value)."""
+    from hw2lib.lines.extract import range_noise
     from hw2lib.lines.scans import simulate_scan
-    from hw2lib.lines.split_merge import range_noise
 
     for sigma in (0.005, 0.01, 0.03):
         est = [range_noise(s.theta, s.rho) for s in (simulate_scan(5, 5, 360, sigma=sigma, seed=k) for k in range(3))]
@@ -305,8 +350,8 @@ def test_range_noise_recovers_the_noise_of_simulated_scans():
 
 
 def test_the_adaptive_threshold_keeps_the_handout_threshold_as_floor():
+    from hw2lib.lines.extract import adapted_params
     from hw2lib.lines.scans import simulate_scan
-    from hw2lib.lines.split_merge import adapted_params
 
     quiet = simulate_scan(5, 5, 360, sigma=0.002, seed=0)
     noisy = simulate_scan(5, 5, 360, sigma=0.02, seed=0)
@@ -334,7 +379,7 @@ def test_the_parameter_check_wants_the_handout_algorithm():
 
 
 def test_cut_at_gaps_cuts_at_large_gaps_drops_lone_returns_and_scales_with_beam_spacing():
-    from hw2lib.lines.split_merge import cut_at_gaps
+    from hw2lib.lines.extract import cut_at_gaps
 
     # a wall x = 2: ten returns 0.1 m apart, a 0.5 m gap, ten more, then a lone return 0.7 m further on
     y = np.r_[np.arange(10) * 0.1, 1.4 + np.arange(10) * 0.1, 3.0]
