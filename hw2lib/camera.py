@@ -1,61 +1,44 @@
-"""The workbook's one camera model: a pinhole K with radial distortion k = [k1, k2].
+"""The workbook's camera: a pinhole K with radial distortion k = [k1, k2], computed by OpenCV.
 
 A point P_c = [X_c, Y_c, Z_c] in the camera's optical frame (x right, y down, z forward) has
-normalised image coordinates (x, y) = (X_c / Z_c, Y_c / Z_c). Radial distortion (Zhang 2000, eq. 11)
+normalised image coordinates (x, y) = (X_c / Z_c, Y_c / Z_c), distorted radially (Zhang 2000,
+eq. 11, OpenCV's plumb_bob model with k1, k2 only) and taken to pixels by K = [[fx, gamma, cx],
+[0, fy, cy], [0, 0, 1]] (eq. 12). Pixels follow OpenCV: u right, v down, integer values at pixel
+centres.
 
-    x_d = x D,  y_d = y D,  D = 1 + k1 r^2 + k2 r^4,  r^2 = x^2 + y^2,
-
-and the intrinsics K = [[fx, gamma, cx], [0, fy, cy], [0, 0, 1]] give the pixel (eq. 12)
-
-    [u, v, 1]^T = K [x_d, y_d, 1]^T.
-
-This is OpenCV's model with k1, k2 only (no tangential terms, no k3): `project` equals
-cv2.projectPoints (tests/test_camera.py). Pixels follow OpenCV: u right, v down, integer values
-at pixel centres. Used by the chessboard renderer and its ground truth, undistortion for figures,
-the simulated camera and its CameraInfo. The handout's own projections (Problem 1's
-transformWorld2..., Problem 5's project_pixel_to_ray) are the student's implementation of this
-model; their checks compare them with this module.
+The projection and its inverse are OpenCV's (`cv2.projectPoints`, `cv2.undistortPoints`), an
+implementation independent of the handout's functions: the chessboard renderer and its ground truth,
+the simulated camera and the checks of Problems 1 and 5 use it, and the student writes the handout's
+own projections (Problem 1's transformWorld2..., Problem 5's project_pixel_to_ray), which the checks
+compare with it. K acts on homogeneous coordinates here (OpenCV's functions take no skew, so they run
+with an identity camera matrix and K is applied as a matrix).
 """
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 NO_DISTORTION = (0.0, 0.0)
 
 
-def radial_factor(x, y, dist_k):
-    """D = 1 + k1 r^2 + k2 r^4 with r^2 = x^2 + y^2 (Zhang eq. 11)."""
-    r2 = x * x + y * y
-    return 1 + dist_k[0] * r2 + dist_k[1] * r2 * r2
-
-
-def distort(x, y, dist_k):
-    """Distorted normalised coordinates (x_d, y_d) = (x D, y D) (Zhang eq. 11)."""
-    D = radial_factor(x, y, dist_k)
-    return x * D, y * D
-
-
-def undistort(x_d, y_d, dist_k, iterations: int = 30):
-    """Invert eq. 11 by fixed-point iteration x = x_d / D(x, y), vectorised (as cv2.undistortPoints).
-
-    Converges for the mild distortion of real lenses (|k1 r^2| well below 1 over the image)."""
-    x, y = np.array(x_d, float), np.array(y_d, float)
-    for _ in range(iterations):
-        D = radial_factor(x, y, dist_k)
-        x, y = x_d / D, y_d / D
-    return x, y
+def plumb_bob(dist_k) -> np.ndarray:
+    """OpenCV's distortion vector [k1, k2, p1, p2, k3] of the radial k = [k1, k2]."""
+    return np.array([dist_k[0], dist_k[1], 0.0, 0.0, 0.0], float)
 
 
 def normalised_to_pixel(x, y, K):
-    """Pixel (u, v) of normalised (x, y): u = fx x + gamma y + cx, v = fy y + cy (eq. 12)."""
-    return K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]
+    """Pixel (u, v) of normalised (x, y): [u, v, 1]^T = K [x, y, 1]^T (eq. 12)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    uvw = np.stack([x, y, np.ones_like(x)], axis=-1) @ np.asarray(K, float).T
+    return uvw[..., 0], uvw[..., 1]
 
 
 def pixel_to_normalised(u, v, K):
-    """Normalised (x, y) of pixel (u, v): the inverse of `normalised_to_pixel` (K^-1 [u v 1])."""
-    y = (v - K[1, 2]) / K[1, 1]
-    return (u - K[0, 2] - K[0, 1] * y) / K[0, 0], y
+    """Normalised (x, y) of pixel (u, v): K^-1 [u, v, 1]^T."""
+    u, v = np.asarray(u, float), np.asarray(v, float)
+    xyw = np.stack([u, v, np.ones_like(u)], axis=-1) @ np.linalg.inv(np.asarray(K, float)).T
+    return xyw[..., 0], xyw[..., 1]
 
 
 def to_camera(P_world, R, t) -> np.ndarray:
@@ -64,28 +47,39 @@ def to_camera(P_world, R, t) -> np.ndarray:
 
 
 def project(P_world, R, t, K, dist_k=NO_DISTORTION) -> np.ndarray:
-    """Pixels (N, 2) of world points (N, 3) seen by the camera at pose (R, t), world -> camera:
-    P_c = R P + t, (x, y) = (X_c / Z_c, Y_c / Z_c), distorted (eq. 11), then K (eq. 12)."""
-    Pc = to_camera(P_world, R, t)
-    x_d, y_d = distort(Pc[:, 0] / Pc[:, 2], Pc[:, 1] / Pc[:, 2], dist_k)
-    return np.column_stack(normalised_to_pixel(x_d, y_d, np.asarray(K, float)))
+    """Pixels (N, 2) of world points (N, 3) seen by the camera at pose (R, t), world -> camera
+    (cv2.projectPoints to distorted normalised coordinates, then K)."""
+    P = np.asarray(P_world, float).reshape(-1, 1, 3)
+    rvec = cv2.Rodrigues(np.asarray(R, float))[0]
+    xd = cv2.projectPoints(P, rvec, np.asarray(t, float).reshape(3, 1), np.eye(3), plumb_bob(dist_k))[0]
+    return np.column_stack(normalised_to_pixel(xd[:, 0, 0], xd[:, 0, 1], K))
+
+
+def distort(x, y, dist_k):
+    """Distorted normalised coordinates (x_d, y_d) of normalised (x, y) (cv2.projectPoints of (x, y, 1))."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    P = np.stack([x.ravel(), y.ravel(), np.ones(x.size)], axis=-1).reshape(-1, 1, 3)
+    xd = cv2.projectPoints(P, np.zeros(3), np.zeros(3), np.eye(3), plumb_bob(dist_k))[0].reshape(-1, 2)
+    return xd[:, 0].reshape(x.shape), xd[:, 1].reshape(x.shape)
+
+
+def undistort(x_d, y_d, dist_k, iterations: int = 30):
+    """Undistorted normalised (x, y) of distorted (x_d, y_d): cv2.undistortPoints with `iterations`
+    fixed-point steps (it converges for the mild distortion of real lenses)."""
+    x_d, y_d = np.asarray(x_d, float), np.asarray(y_d, float)
+    if not np.any(dist_k):
+        return x_d.copy(), y_d.copy()
+    p = np.stack([x_d.ravel(), y_d.ravel()], axis=-1).reshape(-1, 1, 2)
+    criteria = (cv2.TERM_CRITERIA_COUNT, int(iterations), 0.0)
+    xy = cv2.undistortPoints(p, np.eye(3), plumb_bob(dist_k), criteria=criteria).reshape(-1, 2)
+    return xy[:, 0].reshape(x_d.shape), xy[:, 1].reshape(x_d.shape)
 
 
 def pixel_to_ray(u, v, K, dist_k=NO_DISTORTION, iterations: int = 30) -> np.ndarray:
     """Unit rays (..., 3) in the optical frame through pixels (u, v): K^-1, undistort, normalise."""
-    x, y = pixel_to_normalised(np.asarray(u, float), np.asarray(v, float), np.asarray(K, float))
-    if np.any(dist_k):
-        x, y = undistort(x, y, dist_k, iterations)
+    x, y = undistort(*pixel_to_normalised(u, v, K), dist_k, iterations)
     rays = np.stack([x, y, np.ones_like(x)], axis=-1)
     return rays / np.linalg.norm(rays, axis=-1, keepdims=True)
-
-
-def corner_grid(n_cols: int, n_rows: int, square: float):
-    """World coordinates (X, Y) of a chessboard's inner corners, each (n_rows * n_cols,), Z = 0.
-
-    OpenCV's order: row by row, X along a row (n_cols corners), Y down the rows."""
-    X, Y = np.meshgrid(np.arange(n_cols) * square, np.arange(n_rows) * square)
-    return X.ravel().astype(float), Y.ravel().astype(float)
 
 
 def bilinear(image: np.ndarray, u, v) -> np.ndarray:
@@ -117,10 +111,3 @@ def camera_info_fields(K, dist_k=NO_DISTORTION) -> dict:
     K = np.asarray(K, float)
     return {"distortion_model": "plumb_bob", "d": np.array([dist_k[0], dist_k[1], 0.0, 0.0, 0.0], float),
             "k": K.ravel().copy(), "r": np.eye(3).ravel(), "p": np.hstack([K, np.zeros((3, 1))]).ravel()}
-
-
-def from_camera_info(k, d=None):
-    """(K (3, 3), dist_k [k1, k2]) from CameraInfo's flat k (9) and d (plumb_bob, 5 or empty)."""
-    K = np.asarray(k, float).reshape(3, 3)
-    d = np.zeros(2) if d is None or len(d) == 0 else np.asarray(d, float)
-    return K, d[:2].copy()

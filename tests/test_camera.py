@@ -1,4 +1,5 @@
-"""hw2lib.camera, the one camera model, against OpenCV (an independent implementation)."""
+"""hw2lib.camera (OpenCV's projectPoints / undistortPoints behind it) against the closed form of Zhang's
+eq. 11-12 written out here (instructor-only: tests/ is not shipped to students)."""
 
 import cv2
 import numpy as np
@@ -20,21 +21,21 @@ def _scene(seed=0, n=200):
     return (P_cam - t) @ R, R, t  # P_world with R P_world + t = P_cam
 
 
+def closed_form(P_world, R, t, K_, dist_k):
+    """Pixels of world points by eq. 11-12 directly: P_c = R P + t, x = X/Z, y = Y/Z, D = 1 + k1 r^2 + k2 r^4,
+    [u v 1] = K [x D, y D, 1]."""
+    Pc = P_world @ R.T + t
+    x, y = Pc[:, 0] / Pc[:, 2], Pc[:, 1] / Pc[:, 2]
+    r2 = x**2 + y**2
+    D = 1 + dist_k[0] * r2 + dist_k[1] * r2**2
+    return np.column_stack([K_[0, 0] * x * D + K_[0, 1] * y * D + K_[0, 2], K_[1, 1] * y * D + K_[1, 2]])
+
+
 @pytest.mark.parametrize("dist_k", [(0.0, 0.0), (0.12, -0.03), (-0.25, 0.08)])
 @pytest.mark.parametrize("K_", [K, K_SKEW], ids=["zero skew", "skew"])
-def test_project_equals_cv2_project_points(dist_k, K_):
+def test_project_equals_the_closed_form(dist_k, K_):
     P, R, t = _scene()
-    ours = camera.project(P, R, t, K_, dist_k)
-    if K_[0, 1] == 0:
-        ref, _ = cv2.projectPoints(P.reshape(-1, 1, 3), cv2.Rodrigues(R)[0], t.reshape(3, 1), K_,
-                                   np.array([dist_k[0], dist_k[1], 0, 0, 0], float))
-        ref = ref.reshape(-1, 2)
-    else:  # cv2.projectPoints ignores a skew: apply it by hand to OpenCV's distorted normalised points
-        xd, _ = cv2.projectPoints(P.reshape(-1, 1, 3), cv2.Rodrigues(R)[0], t.reshape(3, 1), np.eye(3),
-                                  np.array([dist_k[0], dist_k[1], 0, 0, 0], float))
-        xd = xd.reshape(-1, 2)
-        ref = np.column_stack([K_[0, 0] * xd[:, 0] + K_[0, 1] * xd[:, 1] + K_[0, 2], K_[1, 1] * xd[:, 1] + K_[1, 2]])
-    np.testing.assert_allclose(ours, ref, atol=1e-9)
+    np.testing.assert_allclose(camera.project(P, R, t, K_, dist_k), closed_form(P, R, t, K_, dist_k), atol=1e-9)
 
 
 def test_undistort_inverts_distort_and_matches_cv2():
@@ -49,6 +50,10 @@ def test_undistort_inverts_distort_and_matches_cv2():
                                 K, np.array([*dist_k, 0, 0, 0]))
     np.testing.assert_allclose(back.reshape(-1, 2), uv, atol=1e-8)  # OpenCV's forward model takes them home
     np.testing.assert_allclose(np.column_stack(camera.distort(x, y, dist_k)), np.column_stack([x_d, y_d]),
+                               atol=1e-12)
+    r2 = x**2 + y**2  # eq. 11 by hand
+    D = 1 + dist_k[0] * r2 + dist_k[1] * r2**2
+    np.testing.assert_allclose(np.column_stack(camera.distort(x, y, dist_k)), np.column_stack([x * D, y * D]),
                                atol=1e-12)
     u, v = camera.normalised_to_pixel(x_d, y_d, K)
     np.testing.assert_allclose(np.column_stack([u, v]), uv, atol=1e-9)
@@ -76,15 +81,11 @@ def test_bilinear_matches_cv2_remap():
     np.testing.assert_array_equal(camera.bilinear(image, np.array([49.0]), np.array([39.0])), image[39, 49])
 
 
-def test_corner_grid_and_camera_info_round_trip():
-    X, Y = camera.corner_grid(7, 9, 0.0205)
-    assert X.shape == (63,) and X[1] == pytest.approx(0.0205) and Y[7] == pytest.approx(0.0205) and Y[6] == 0
+def test_camera_info_fields():
     fields = camera.camera_info_fields(K, (0.12, -0.03))
     assert fields["distortion_model"] == "plumb_bob" and list(fields["d"]) == [0.12, -0.03, 0, 0, 0]
     np.testing.assert_array_equal(fields["p"].reshape(3, 4)[:, :3], K)
-    K2, k2 = camera.from_camera_info(fields["k"], fields["d"])
-    np.testing.assert_array_equal(K2, K)
-    assert list(k2) == [0.12, -0.03] and list(camera.from_camera_info(fields["k"], [])[1]) == [0, 0]
+    np.testing.assert_array_equal(fields["k"].reshape(3, 3), K)
 
 
 def test_intrinsics_from_fov_sees_the_field_of_view():

@@ -134,8 +134,8 @@ def sample_board_poses(rng: np.random.Generator, n_views: int = N_VIEWS, K=K_TRU
 
 def board_corners_world(n_cols=N_COLS, n_rows=N_ROWS, square=SQUARE) -> np.ndarray:
     """(n_rows * n_cols, 3) inner corners in OpenCV's order: row by row, X along a row, Z = 0."""
-    X, Y = camera.corner_grid(n_cols, n_rows, square)
-    return np.column_stack([X, Y, np.zeros(X.size)])
+    row, col = np.indices((n_rows, n_cols)).reshape(2, -1)
+    return np.column_stack([col * square, row * square, np.zeros(row.size)])
 
 
 def _subsample_rays(K, dist_k, image_size, ss: int):

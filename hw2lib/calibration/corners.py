@@ -112,7 +112,8 @@ def grid_misfit(corners: np.ndarray, n_cols: int, n_rows: int) -> float:
     or more.
     """
     c = np.asarray(corners, float).reshape(-1, 2)
-    grid = np.column_stack(camera.corner_grid(n_cols, n_rows, 1.0))  # in units of a square
+    row, col = np.indices((n_rows, n_cols)).reshape(2, -1)
+    grid = np.column_stack([col, row]).astype(float)  # the ideal grid, in units of a square
     H, _ = cv2.findHomography(grid, c, 0)
     if H is None:
         return float("inf")

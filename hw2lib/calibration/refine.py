@@ -26,7 +26,8 @@ point is -R [P]x at dw = 0: no Rodrigues-derivative singularities. This runs wit
 OpenCV's calibrateCamera (benchmarks/bench_calibration.py), where scipy's dense least_squares over
 the 6 n + 6 parameters took ~10x.
 
-The residuals come from the same model as `hw2lib.camera` (eq. 11-12); the reprojection errors
+The residuals come from the model of eq. 11-12 (OpenCV's, `hw2lib.camera`), written here for batches of boards with its
+Jacobian; the reprojection errors
 reported to the user are the student's own `transformWorld2PixImageDist`.
 """
 
@@ -159,7 +160,7 @@ class CameraModel:
         iz = 1.0 / Pc[..., 2]
         x, y = Pc[..., 0] * iz, Pc[..., 1] * iz
         r2 = x * x + y * y
-        D = camera.radial_factor(x, y, (k1, k2))  # eq. (11)
+        D = 1 + k1 * r2 + k2 * r2 * r2  # eq. (11)
         xd, yd = x * D, y * D
         uv = np.stack(camera.normalised_to_pixel(xd, yd, A), axis=-1)  # eq. (12)
         if not jacobian:

@@ -85,5 +85,6 @@ def read_calibration_yaml(path):
     import yaml
 
     d = yaml.safe_load(Path(path).read_text())
-    A, k = camera.from_camera_info(d["camera_matrix"]["data"], d["distortion_coefficients"]["data"])
+    A = np.reshape(np.asarray(d["camera_matrix"]["data"], float), (3, 3))
+    k = np.asarray(d["distortion_coefficients"]["data"] or [0.0, 0.0], float)[:2]
     return A, k, (d["image_width"], d["image_height"]), d.get("camera_name", "")

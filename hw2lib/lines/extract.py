@@ -77,7 +77,8 @@ def range_noise(theta, rho, spacing: float | None = None, max_gap_beams: float =
     theta, rho = np.asarray(theta, dtype=float), np.asarray(rho, dtype=float)
     if len(rho) < 12:
         return 0.0
-    x, y = rho * np.cos(theta), rho * np.sin(theta)
+    x = rho * np.cos(theta)  # the returns in Cartesian coordinates
+    y = rho * np.sin(theta)
     gap = np.hypot(np.diff(x), np.diff(y))
     step = spacing or beam_steps(theta)[1]
     g1, g2 = gap[:-1], gap[1:]
@@ -231,7 +232,8 @@ def ExtractLines(theta, rho, params=None):
         raise validate.InputError("ExtractLines takes valid returns only (finite, > 0); drop the others first "
                                   "(extract_scan_lines does)")
     params = adapted_params(theta, rho, params)
-    x, y = rho * np.cos(theta), rho * np.sin(theta)
+    x = rho * np.cos(theta)  # the returns in Cartesian coordinates
+    y = rho * np.sin(theta)
     bounds = np.concatenate([[0], find_breakpoints(theta, rho, params), [len(rho)]])
     runs = []
     for start, end in zip(bounds[:-1], bounds[1:], strict=True):

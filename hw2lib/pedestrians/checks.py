@@ -142,14 +142,31 @@ def _check_against_skimage():
                           "and L2-normalised 1-cell blocks, the descriptor should equal skimage.feature.hog's")
 
 
+def _striped_windows(rng, n: int, horizontal: bool) -> np.ndarray:
+    """n uint8 windows (128, 64, 3) of 4-pixel stripes, horizontal (gradients along the rows: 90 degrees)
+    or vertical (along the columns: 0 degrees), with a little noise so that no two are alike."""
+    stripe = (np.arange(128 if horizontal else 64) // 4) % 2 * 160 + 40
+    base = np.broadcast_to(stripe[:, None] if horizontal else stripe[None, :], (128, 64))
+    noise = rng.integers(-8, 9, (n, 128, 64, 3))
+    return np.clip(base[None, :, :, None] + noise, 0, 255).astype(np.uint8)
+
+
+def _dominant_bin(rows: np.ndarray) -> np.ndarray:
+    """The orientation bin with the most weight over all cells of each (N, 1152) HOG row."""
+    return rows.reshape(len(rows), -1, 9).sum(axis=1).argmax(axis=1)
+
+
 @check("P3 (vi) get_hog_data", timeout=60)
 def check_get_hog_data() -> str:
+    """Positives are horizontal stripes and negatives vertical ones, so each row's dominant orientation
+    (90 against 0 degrees, 4-5 bins of 20 degrees apart) says which it came from; each row must also be
+    the HOG of the window at its place (positives in order, then negatives)."""
     from hw2lib.pedestrians.hog import hog_descriptor
     from hw2lib.pedestrians.svm import get_hog_data
 
     rng = np.random.default_rng(4)
     sizes = {"train": (3, 2), "eval": (1, 2), "test": (2, 1)}
-    dataset = {f"{s}_{kind}": rng.integers(0, 256, (n, 128, 64, 3), dtype=np.uint8)
+    dataset = {f"{s}_{kind}": _striped_windows(rng, n, horizontal=kind == "pos")
                for s, ns in sizes.items() for kind, n in zip(("pos", "neg"), ns, strict=True)}
     data = get_hog_data(dataset)
     for s, (n_pos, n_neg) in sizes.items():
@@ -158,7 +175,17 @@ def check_get_hog_data() -> str:
             raise CheckFailed(f"x_{s} should be (N, 1152) and y_{s} (N, 1); got {x.shape} and {y.shape}")
         if not (np.all(y[:n_pos] == 1) and np.all(y[n_pos:] == -1)):
             raise CheckFailed(f"y_{s} should be +1 for the positives (first) and -1 for the negatives")
-        expected = hog_descriptor(np.concatenate([dataset[f"{s}_pos"], dataset[f"{s}_neg"]]))
-        if not np.allclose(x, expected, atol=1e-5):
-            raise CheckFailed(f"x_{s} should hold the HOG descriptors of {s}_pos then {s}_neg, row by row")
+        dominant = _dominant_bin(x)
+        pos_bins, neg_bins = set(dominant[:n_pos].tolist()), set(dominant[n_pos:].tolist())
+        apart = len(pos_bins) == len(neg_bins) == 1 and min((p - q) % 9 for p in pos_bins for q in neg_bins) in (4, 5)
+        if not apart:
+            raise CheckFailed(f"x_{s}: the first {n_pos} rows should be the positives' HOG (horizontal stripes, 90 "
+                              f"degrees) and the rest the negatives' (vertical stripes, 0 degrees); dominant bins "
+                              f"{dominant.tolist()}")
+        windows = [*dataset[f"{s}_pos"], *dataset[f"{s}_neg"]]
+        wrong = [k for k, window in enumerate(windows) if not np.allclose(x[k], hog_descriptor(window[None])[0],
+                                                                          atol=1e-5)]
+        if wrong:
+            raise CheckFailed(f"x_{s}: rows {wrong} are not the HOG descriptors of their windows ({s}_pos then "
+                              f"{s}_neg, in order)")
     return "HOG rows and +-1 labels of each split, positives first"

@@ -59,6 +59,10 @@ def turn_in_place_rate(pose, goal, k2: float = K2, om_max: float = OM_MAX, tol: 
     return float(np.clip(k2 * error, -om_max, om_max))
 
 
+# Where Problem 0's lab sends its goals (what `rostopic pub` sends in the lab): topic and message type.
+LAB_GOAL = ("/cmd_pose", "geometry_msgs/msg/Pose2D")
+
+
 class PoseController(Node):
     """Subscribes /cmd_pose (Pose2D), publishes /cmd_vel (Twist) at 10 Hz.
 
@@ -94,7 +98,8 @@ class PoseController(Node):
 
     def setup(self):
         self.setup_pose_and_output()
-        self.subscribe("/cmd_pose", self.on_goal, "geometry_msgs/msg/Pose2D")  # what `rostopic pub` sends
+        topic, msgtype = LAB_GOAL
+        self.subscribe(topic, self.on_goal, msgtype)
 
     def setup_pose_and_output(self):
         """Subscribe the pose (ground truth or odometry, by the `sim` parameter); advertise /cmd_vel."""

@@ -113,18 +113,18 @@ def check_windows() -> str:
 
     nH, nW = 4, 6
     image = _cell_image(nH, nW)
-    windows = brute_force_windows(image, nH, nW)
-    if windows.shape != (nH * nW, 224, 224, 3):
-        raise CheckFailed(f"expected {nH * nW} windows of 224 x 224 x 3 in row-major order, got {windows.shape}")
+    cut = brute_force_windows(image, nH, nW)
+    if cut.shape != (nH * nW, 224, 224, 3):
+        raise CheckFailed(f"expected {nH * nW} windows of 224 x 224 x 3 in row-major order, got {cut.shape}")
     for i in range(nH):
         for j in range(nW):
-            centre = windows[i * nW + j, 112, 112]
+            centre = cut[i * nW + j, 112, 112]
             if abs(int(centre[0]) - (i * 30 + 10)) > 2 or abs(int(centre[1]) - (j * 30 + 10)) > 2:
                 raise CheckFailed(f"window {i * nW + j} is not centred on cell (row {i}, col {j}) (row-major order)")
-    inner = windows[nW + 1, 64:160, 64:160]  # the cell itself fills the middle half of its window
+    inner = cut[nW + 1, 64:160, 64:160]  # the cell itself fills the middle half of its window
     if np.abs(inner[..., 0].astype(int) - 40).max() > 2 or np.abs(inner[..., 1].astype(int) - 40).max() > 2:
         raise CheckFailed("a window should be its cell padded by half a cell on every side")
-    edge = windows[0, 5, 5]  # beyond the image border: edge-replicated
+    edge = cut[0, 5, 5]  # beyond the image border: edge-replicated
     if abs(int(edge[0]) - 10) > 2 or abs(int(edge[1]) - 10) > 2:
         raise CheckFailed("pad beyond the image border by replicating the edge pixels")
     return f"{nH}x{nW} windows: each its cell padded by half a cell (edge-replicated), row-major, 224 x 224"

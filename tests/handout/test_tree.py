@@ -1,4 +1,4 @@
-"""The real workbook as a handout (issue 8's CI checks), over whatever markers and checks exist:
+"""The real workbook as a handout, over whatever markers and checks exist:
 
 1. the solution tree: `hw2 grade` reports every part solved;
 2. the student tree builds, imports, and `hw2 grade` there reports every part "not yet";
@@ -6,16 +6,14 @@
 4. no line of a solution region or a hidden test appears in the student tree or its zips;
 5. a wrong answer planted in one part is "wrong" with a hint, the other parts stay solved.
 
-"A line" in 4: a region's line, whitespace-stripped, that is not trivial (:func:`trivial`) and does
-not also occur outside every region in the solution tree (such a line, e.g. ``import numpy as np``,
-is no evidence of a leak). Lines of a region that do occur elsewhere in the library are counted too:
-a region most of whose lines live on in another file is the solution shipped twice.
+"A line" in 4: a region's line, whitespace-stripped, longer than 25 characters (LEAK_MIN_CHARS), found
+as a substring of any .py, .ipynb or .md file of the student tree or its zips; no allow-list and no
+exception for one-line regions.
 """
 
 import ast
 import json
 import os
-import re
 import shutil
 import subprocess
 import sys
@@ -26,15 +24,6 @@ import pytest
 
 from hw2lib.handout import build, grade
 from hw2lib.paths import REPO_ROOT
-
-WORD = re.compile(r"[A-Za-z_][A-Za-z_0-9]*|\d+(?:\.\d*)?")
-
-
-def trivial(line: str) -> bool:
-    """Blank, punctuation, a keyword or two (``return x``, ``else:``, ``pass``, ``)``), or shorter than
-    12 characters: lines any file may hold."""
-    text = line.strip()
-    return len(text) < 12 or len(WORD.findall(text)) < 3
 
 
 @pytest.fixture(scope="module")
@@ -101,85 +90,61 @@ def test_regions_put_back_give_the_solution_byte_for_byte(handout, tmp_path):
     assert differ == []
 
 
-def _region_lines(handout):
-    inside: dict[str, str] = {}   # stripped line -> where
+# A region's line (whitespace-stripped) longer than this may occur nowhere in the student tree: not in
+# another library file, a check, a notebook or the docs. No allow-list, no exception for one-line regions.
+LEAK_MIN_CHARS = 25
+SEARCHED = (".py", ".ipynb", ".md")
+
+
+def _region_lines(handout) -> dict[str, str]:
+    """Stripped lines of every solution region and hidden test longer than LEAK_MIN_CHARS -> where."""
+    inside: dict[str, str] = {}
     for r in handout.regions:
         body = r.lines if r.kind == "hidden" else r.lines[1:-1]
         for line in body:
-            if not trivial(line):
+            if len(line.strip()) > LEAK_MIN_CHARS:
                 inside.setdefault(line.strip(), r.where())
     return inside
 
 
-def _text_lines(name: str, data: bytes) -> list[str]:
-    """Lines of a shipped file; a notebook's cell sources line by line."""
+def _searchable(name: str, data: bytes) -> str:
+    """A shipped file's text as searched: a notebook's cell sources (and its raw JSON), else the file."""
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
-        return []
+        return ""
     if name.endswith(".ipynb"):
         cells = json.loads(text)["cells"]
-        return [ln for c in cells for ln in "".join(c["source"]).splitlines()]
-    return text.splitlines()
+        return "\n".join("".join(c["source"]) for c in cells) + "\n" + text
+    return text
 
 
-def _outside_lines(handout) -> dict[str, set[str]]:
-    """Stripped lines of the solution tree outside every region -> the files holding them."""
-    by_path: dict[str, list] = {}
-    for r in handout.regions:
-        by_path.setdefault((r.path, r.cell), []).append(r)
-    seen: dict[str, set[str]] = {}
-    for name in handout.files:
-        data = (REPO_ROOT / name).read_bytes()
-        if name.endswith(".ipynb"):
-            cells = json.loads(data.decode("utf-8"))["cells"]
-            chunks = [("".join(c["source"]).splitlines(True), by_path.get((name, i), [])) for i, c in enumerate(cells)]
-        else:
-            chunks = [(_text_lines(name, data), by_path.get((name, None), []))]
-        for lines, regions in chunks:
-            masked = set()
-            for r in regions:
-                masked.update(range(r.start, r.start + len(r.lines)))
-            for i, line in enumerate(lines):
-                if i not in masked:
-                    seen.setdefault(line.strip(), set()).add(name)
-    return seen
+def _student_texts(handout):
+    """(name, text) of every .py, .ipynb and .md file of the student tree and of its zips."""
+    for path in sorted(p for p in handout.out.rglob("*") if p.is_file()):
+        name = path.relative_to(handout.out).as_posix()
+        if name.endswith(".zip"):
+            with zipfile.ZipFile(path) as zf:
+                for member in zf.namelist():
+                    if member.endswith(SEARCHED):
+                        yield f"{name}:{member}", _searchable(member, zf.read(member))
+        elif name.endswith(SEARCHED):
+            yield name, _searchable(name, path.read_bytes())
 
 
 def test_no_solution_line_in_the_student_tree_or_zips(handout):
-    inside, outside = _region_lines(handout), _outside_lines(handout)
-    private = {line: where for line, where in inside.items() if line not in outside}
-    leaks = []
-    for path in sorted(p for p in handout.out.rglob("*") if p.is_file()):
-        name = path.relative_to(handout.out).as_posix()
-        members = ([(f"{name}:{m}", zipfile.ZipFile(path).read(m)) for m in zipfile.ZipFile(path).namelist()]
-                   if name.endswith(".zip") else [(name, path.read_bytes())])
-        for member, data in members:
-            leaks += [(member, line.strip(), private[line.strip()]) for line in _text_lines(member, data)
-                      if line.strip() in private]
+    inside = _region_lines(handout)
+    assert len(inside) > 100, f"only {len(inside)} region lines: the markers were not found"
+    leaks = [(name, line, where) for name, text in _student_texts(handout) for line, where in inside.items()
+             if line in text]
     assert leaks == []
 
 
-# Regions whose lines the shared base holds too, by design (hw2lib/camera.py is the workbook's one camera
-# model, used by the chessboard renderer): a student who reads camera.py finds these answers.
-KNOWN_ELSEWHERE = {
-    "P1 (i) genCornerCoordinates": "camera.corner_grid, the renderer's world grid",
-    "P1 (vi) transformWorld2NormImageDist": "camera.distort / radial_factor, eq. 11",
-}
-
-
-def test_no_region_is_shipped_twice(handout):
-    """A region at least half of whose non-trivial lines occur outside the regions too is a second copy
-    of the solution somewhere in the student tree (KNOWN_ELSEWHERE lists the accepted ones)."""
-    outside = _outside_lines(handout)
-    twice = []
-    for r in handout.regions:
-        lines = [ln.strip() for ln in r.lines[1:-1] if not trivial(ln)]
-        elsewhere = [ln for ln in lines if ln in outside]
-        if len(lines) >= 2 and len(elsewhere) >= len(lines) / 2 and r.part not in KNOWN_ELSEWHERE:
-            files = sorted(set().union(*(outside[ln] for ln in elsewhere)))
-            twice.append((r.part, r.where(), f"{len(elsewhere)}/{len(lines)} lines also in {files}"))
-    assert twice == []
+def test_the_leak_search_finds_a_planted_line(handout, tmp_path):
+    """The search above is not vacuous: a region's line copied into a shipped docstring is found."""
+    line, where = next(iter(_region_lines(handout).items()))
+    planted = f'"""Notes.\n\n    {line}\n"""\n'
+    assert line in _searchable("notes.py", planted.encode()) and where
 
 
 # -- 5. planted wrong answers -------------------------------------------------------------------
