@@ -148,7 +148,7 @@ def real_figures(params=None):
 def test_real_scans_with_the_default_parameters():
     """>= 100 scans from the five logs with the default parameters, judged against their own returns.
 
-    Bars (issue 12): >= 75% of the returns within 5 cm of a segment (median over scans), <= 5% of the
+    Bars: >= 75% of the returns within 5 cm of a segment (median over scans), <= 5% of the
     segments with a stretch farther than 15 cm from every return. The noise-adaptive threshold (5 sigma)
     keeps noisy walls whole; the gap cut (no segment spans consecutive returns more than 0.3 m apart)
     keeps far and grazing walls from being bridged. Measured 76.1% / 1.5% (75.1-77.6% / 1.5-2.0% over
