@@ -580,7 +580,7 @@ def _handout_interrupted_leaves_nothing(tmp) -> bool:
         shutil_module.copymode = real
     nothing = not out.exists() and not key.exists() and not _partials(tmp)
     build.build(src, out, known_parts=TOY_PARTS, key=key)
-    return nothing and (out / "hw2_part2.zip").is_file() and key.is_file() and not _partials(tmp)
+    return nothing and (out / "handout.json").is_file() and key.is_file() and not _partials(tmp)
 
 
 def _crashed_sim_keeps_the_old_video(tmp) -> bool:
@@ -876,10 +876,142 @@ ROWS = [
     cli("handout {tmp}/out --src {toy_two}", 2, ["student.py line", "looks like a marker", "## BEGIN"]),
     cli("handout {tmp}/out --src {toy_md_lower}", 2, ["P1_toy.ipynb cell 2 line 1", "looks like a marker"]),
     cli("handout {tmp}/out --src {toy_no_region}", 2, ["'P2 (i) square'", "no '### BEGIN SOLUTION"]),
-    cli("handout {tmp}/out --src {toy} --key {tmp}/key.json --json", 0, creates=["key.json", "out/hw2_part1.zip"],
+    cli("handout {tmp}/out --src {toy} --key {tmp}/key.json --json", 0, creates=["key.json", "out/handout.json"],
         json=True),
     call(_handout_interrupted_leaves_nothing, ("{tmp}",), ok=bool),
 ]
+
+
+# hw2 grade, hw2 submit and hw2 autograder
+
+def _toy_handout(tmp: Path) -> Path:
+    """The toy workbook's student tree (`hw2 handout` of _toy)."""
+    from hw2lib.handout import build
+
+    return build.build(_toy(tmp), _in(tmp) / "student").out
+
+
+def _toy_import_loop(tmp: Path) -> Path:
+    """A student tree whose student file loops at import (the self-check must still answer)."""
+    tree = _toy_handout(tmp)
+    path = tree / "hw2lib/toy/student.py"
+    path.write_text(path.read_text().replace("import numpy as np\n", "import numpy as np\nwhile True:\n    pass\n"))
+    return tree
+
+
+def _real_submission(tmp: Path, files: dict) -> Path:
+    """A folder submission of the real handout holding only `files` (path -> bytes)."""
+    sub = _in(tmp) / "submission"
+    for name, data in files.items():
+        (sub / name).parent.mkdir(parents=True, exist_ok=True)
+        (sub / name).write_bytes(data)
+    return sub
+
+
+def _fitline_attack(body: str):
+    """A real submission whose FitLine region is `body` (four-space indented lines)."""
+    def make(tmp: Path) -> Path:
+        from hw2lib.handout import grade
+
+        text = grade.student_base(REPO_ROOT).texts["hw2lib/lines/split_merge.py"]
+        stub = next(ln for ln in text.splitlines() if ln.startswith('    raise NotImplementedError("P2 (i): fit'))
+        return _real_submission(tmp, {"hw2lib/lines/split_merge.py": text.replace(stub, body).encode()})
+    return make
+
+
+def _no_gain(body: str):
+    """A call row: a real submission whose FitLine region is `body`, graded on P2, completes, gains
+    nothing, and FitLine is wrong."""
+    def grade_it(tmp: str) -> bool:
+        from hw2lib.handout import grade
+
+        start = time.monotonic()
+        path = _fitline_attack(body)(Path(tmp))
+        result = {r.part: r for r in grade.grade_submission(path, ["P2"], timeout=10).parts}
+        return (not [p for p, r in result.items() if r.status == "solved"]
+                and result["P2 (i) FitLine"].status == "wrong" and time.monotonic() - start < 120)
+    grade_it.__name__ = "no_gain"
+    return grade_it
+
+
+def _interrupted_grade_leaves_no_process(tmp: str) -> bool:
+    """Ctrl-C during `hw2 grade --hidden`: it stops with one line and leaves no judge, sandbox or worker."""
+    sub = _fitline_attack("    while True:\n        pass")(Path(tmp))
+    proc = _hw2("grade", "P2", "--hidden", "--submission", str(sub), start_new_session=True)
+    time.sleep(8)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    time.sleep(1)
+    left = subprocess.run(["pgrep", "-f", str(sub)], capture_output=True, text=True).stdout.split()
+    return proc.returncode == 130 and "interrupted by SIGINT" in err and not left
+
+
+def _submit_in(tree_fixture, *args):
+    """`hw2 submit ARGS` run in the fixture's tree: (exit status, stderr)."""
+    def run(tmp: str):
+        tree = tree_fixture(Path(tmp))
+        env = {**os.environ, "PYTHONPATH": str(tree)}
+        done = subprocess.run([sys.executable, "-P", "-m", "hw2lib.cli", "submit", *[a.format(tmp=tmp) for a in args]],
+                              cwd=tree, env=env, capture_output=True, text=True, timeout=300)
+        return done.returncode, done.stderr
+    return run
+
+
+FIXTURES.update({
+    "toy_student": _toy_handout,
+    "toy_import_loop": _toy_import_loop,
+    "sub_latin1": lambda tmp: _real_submission(tmp, {"hw2lib/lines/split_merge.py": "# caf\xe9\n".encode("latin-1")}),
+    "sub_badnb": lambda tmp: _real_submission(tmp, {"notebooks/P2_line_extraction.ipynb": b"{not json"}),
+    "marks_bad": lambda tmp: _file(tmp, "marks.csv", b"id,part\nalice,P1 (i)\n"),
+})
+
+GRADER_ROWS = [
+    # hw2 grade: numbers and paths checked first; --tree must be a tree's root; --hidden grades submissions only
+    cli("grade --timeout inf --tree {toy}", 2, ["--timeout", "finite"]),
+    cli("grade --timeout nan --tree {toy}", 2, ["--timeout", "finite"]),
+    cli("grade --timeout -1 --tree {toy}", 2, ["--timeout", "> 0"]),
+    cli("grade --timeout 0 --tree {toy}", 2, ["--timeout", "> 0"]),
+    cli("grade --tree {tmp}/no/such/tree", 2, ["--tree", "not a workbook tree"]),
+    cli("grade --tree {toy}/hw2lib", 2, ["--tree", "not a workbook tree"]),
+    cli("grade --hidden --tree {toy}", 2, ["--hidden", "--submission"]),
+    cli("grade --hidden", 2, ["--hidden needs --submission"]),
+    cli("grade --submission {toy}", 2, ["add --hidden"]),
+    cli("grade --csv {tmp}/g.csv --tree {toy}", 2, ["go with --hidden"]),
+    cli("grade --hidden --submission {tmp}/missing.zip", 2, ["--submission", "no such zip or folder"]),
+    cli("grade --hidden --submission {afile}", 2, ["afile", "not a readable zip"]),
+    cli("grade --hidden --class {afile}", 2, ["--class", "not a folder"]),
+    cli("grade --hidden --class {tmp}", 2, ["--class", "no *.zip or folder"]),
+    cli("grade --hidden --class {toy} --jobs 0", 2, ["--jobs"]),
+    cli("grade --hidden --class {toy} --jobs 1000", 2, ["--jobs"]),
+    cli("grade --hidden --submission {toy} --csv {tmp}/out.txt", 2, ["--csv", ".csv"]),
+    cli("grade --hidden --submission {toy} --csv {tmp}/no/out.csv", 2, ["--csv"]),
+    cli("grade --hidden --submission {toy} --marks {tmp}/none.csv", 2, ["--marks", "no such file"]),
+    cli("grade --hidden --submission {toy} --marks {marks_bad}", 2, ["marks.csv line 2", "id, part, points"]),
+    cli("grade --hidden --submission {toy} --feedback {afile}", 2, ["--feedback", "a file is in the way"]),
+    # hostile or broken submissions are graded, never crash or hang the grader
+    cli("grade P2 --hidden --submission {sub_latin1} --json", 1, stdout="not UTF-8 text; skipped", json=True),
+    cli("grade P2 --hidden --submission {sub_badnb} --json", 1, stdout='"missing"', json=True),
+    cli("grade --tree {toy_import_loop} --json", 1, stdout="its checks did not load", sub=True,
+        env={"HW2_MODULE_IMPORT_SECONDS": "3"}, max_seconds=120),
+    call(_no_gain("    import os, signal\n    os.kill(os.getppid(), signal.SIGKILL)\n    os.kill(1, signal.SIGKILL)"),
+         ("{tmp}",), ok=bool),
+    call(_no_gain("    import threading\n    threading.Thread(target=lambda: [0 for _ in iter(int, 1)]).start()\n"
+                  "    return 0.0, 0.0"), ("{tmp}",), ok=bool),
+    call(_interrupted_grade_leaves_no_process, ("{tmp}",), ok=bool),
+    # hw2 submit: in a student tree, the output checked first
+    call(_submit_in(lambda tmp: _in(tmp)), ("{tmp}",), ok=lambda r: r[0] == 2 and "not a workbook tree" in r[1]),
+    call(_submit_in(_toy_handout, "--out", "{tmp}/x.txt"), ("{tmp}",),
+         ok=lambda r: r[0] == 2 and "expected a .zip" in r[1]),
+    call(_submit_in(_toy_handout, "--out", "{tmp}/no/such/x.zip"), ("{tmp}",),
+         ok=lambda r: r[0] == 2 and "--out" in r[1]),
+    call(_submit_in(_toy_handout, "--timeout", "nan"), ("{tmp}",), ok=lambda r: r[0] == 2 and "--timeout" in r[1]),
+    # hw2 autograder: OUT.zip checked first
+    cli("autograder {tmp}/bundle.txt", 2, ["expected a .zip"]),
+    cli("autograder {tmp}/no/bundle.zip", 2, ["OUT.zip"]),
+    cli("autograder {afile}/bundle.zip", 2, ["OUT.zip"]),
+]
+
+ROWS += GRADER_ROWS
 
 
 # ----------------------------------------------------------------------------------------------

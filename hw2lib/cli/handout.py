@@ -1,9 +1,9 @@
-"""`hw2 handout OUTDIR`: the student version of the workbook and its hand-in zips."""
+"""`hw2 handout OUTDIR`: the student version of the workbook."""
 
 import sys
 from pathlib import Path
 
-HELP = "build the student version (solutions taken out, answer boxes empty) and hw2_part1/2.zip"
+HELP = "build the student version (solutions taken out, answer boxes empty; students hand in with hw2 submit)"
 
 
 def add_arguments(parser):
@@ -47,12 +47,10 @@ def run(args) -> dict:
         print(f"hw2 handout: warning: not shipped, git does not know them: {', '.join(untracked)}", file=sys.stderr)
     return {"out": str(handout.out), "src": str(src), "files": len(handout.files),
             "code_parts": handout.parts("solution"), "written_parts": handout.parts("answer"),
-            "hidden_regions": sum(r.kind == "hidden" for r in handout.regions),
-            "zips": {name: members for name, members in handout.zips.items()}}
+            "hidden_regions": sum(r.kind == "hidden" for r in handout.regions)}
 
 
 def describe(result: dict) -> str:
-    zips = ", ".join(f"{name} ({len(m)} files)" for name, m in result["zips"].items())
     return (f"student tree: {result['out']} ({result['files']} files from {result['src']})\n"
             f"{len(result['code_parts'])} code parts stubbed, {len(result['written_parts'])} answer boxes emptied, "
-            f"{result['hidden_regions']} hidden-test regions removed\nzips: {zips}")
+            f"{result['hidden_regions']} hidden-test regions removed")

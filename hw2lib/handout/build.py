@@ -3,10 +3,10 @@
 The student tree is the solution tree's committed files (``git ls-files``) less the instructor's
 material (:data:`INSTRUCTOR_ONLY`), with every marked region (:mod:`hw2lib.handout.markers`) of the
 ``.py`` files and notebooks replaced by its stub, hidden tests removed and notebook outputs
-stripped. Beside it, ``hw2_part1.zip`` (P1, P2) and ``hw2_part2.zip`` (P3-P5) hold the files a
-student hands in, as the original course collected them: every file with a student part of those
-problems and their notebooks. :func:`reinsert_tree` is the inverse (the regions put back give the
-solution files byte for byte), and :func:`write_key` keeps the regions for it.
+stripped, and :data:`MANIFEST` beside them (the handout's version and its student files). Students
+hand in with `hw2 submit` (:mod:`hw2lib.handout.submit`). :func:`reinsert_tree` is the inverse (the
+regions put back give the solution files byte for byte), and :func:`write_key` keeps the regions
+for it.
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ import hashlib
 import json
 import shutil
 import subprocess
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,19 +26,16 @@ from hw2lib.handout.markers import MarkerError, Region
 # Not shipped to students: tests and benchmarks compare against the solutions, CI runs them.
 INSTRUCTOR_ONLY = ("tests/", "benchmarks/", ".ci/")
 NEVER = (".git/", "build/", "data/generated/")
-ZIPS = {"hw2_part1.zip": ("P1", "P2"), "hw2_part2.zip": ("P3", "P4", "P5")}
-ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 MANIFEST = "handout.json"   # the handout's version and its student files as shipped (no answers)
 
 
 @dataclass
 class Handout:
-    """What a build wrote: the student tree, its regions (the key to the inverse) and the zips."""
+    """What a build wrote: the student tree and its regions (the key to the inverse)."""
 
     out: Path
     files: list[str]
     regions: list[Region] = field(default_factory=list)
-    zips: dict[str, list[str]] = field(default_factory=dict)
 
     def parts(self, kind: str | None = None) -> list[str]:
         seen = dict.fromkeys(r.part for r in self.regions if r.part and (kind is None or r.kind == kind))
@@ -177,7 +173,7 @@ def _text(data: bytes, name: str) -> str:
 
 def build(src: Path, out: Path, *, known_parts: set[str] | None = None, key: Path | None = None) -> Handout:
     """Write the student tree of the solution tree ``src`` into ``out`` (which must not exist or be
-    empty) and its zips, and the key to ``key`` when given; raise :class:`MarkerError` on a malformed
+    empty) and the key to ``key`` when given; raise :class:`MarkerError` on a malformed
     marker, before writing anything. The tree is built in a temporary folder beside ``out`` and renamed
     to ``out`` when complete, so an interrupted build leaves nothing (and a rerun starts afresh)."""
     from hw2lib import safe_io
@@ -204,7 +200,6 @@ def build(src: Path, out: Path, *, known_parts: set[str] | None = None, key: Pat
             (tmp / name).write_bytes(data)
             shutil.copymode(src / name, tmp / name)
         write_manifest(tmp, texts, regions)
-        handout.zips = write_zips(tmp, regions)
         if key is not None:
             write_key(handout, key)
     return handout
@@ -228,29 +223,6 @@ def write_manifest(out: Path, texts: dict[str, bytes], regions: list[Region]) ->
     return version
 
 
-def zip_members(tree: Path, regions: list[Region]) -> dict[str, list[str]]:
-    """Files of each zip: those holding a student part (code or written) of the zip's problems, and
-    the problems' notebooks (``notebooks/P1_*.ipynb``)."""
-    members = {}
-    for zip_name, problems in ZIPS.items():
-        names = {r.path for r in regions if r.part and r.part.split(" ")[0] in problems}
-        names |= {f"notebooks/{p.name}" for n in problems for p in (Path(tree) / "notebooks").glob(f"{n}_*.ipynb")}
-        members[zip_name] = sorted(names)
-    return members
-
-
-def write_zips(tree: Path, regions: list[Region]) -> dict[str, list[str]]:
-    """``hw2_part1.zip`` and ``hw2_part2.zip`` of ``tree``'s current files (reproducible bytes)."""
-    members = zip_members(tree, regions)
-    for zip_name, names in members.items():
-        with zipfile.ZipFile(tree / zip_name, "w", zipfile.ZIP_DEFLATED) as zf:
-            for name in names:
-                info = zipfile.ZipInfo(name, ZIP_DATE)
-                info.compress_type, info.external_attr = zipfile.ZIP_DEFLATED, 0o644 << 16
-                zf.writestr(info, (tree / name).read_bytes())
-    return members
-
-
 def reinsert_file(text: str, path: str, regions: list[Region]) -> str:
     """The solution text of one student file: its regions put back where the build left their stubs."""
     if not path.endswith(".ipynb"):
@@ -265,7 +237,7 @@ def reinsert_file(text: str, path: str, regions: list[Region]) -> str:
 
 def reinsert_tree(student: Path, regions: list[Region], out: Path) -> list[str]:
     """Copy the student tree ``student`` into ``out`` with every region put back; return the files
-    (the zips, the manifest and bytecode, build artefacts, are left out). Committed notebooks have no
+    (the manifest, bytecode and a hand-in zip, artefacts, are left out). Committed notebooks have no
     outputs, so the result is the solution's shipped files byte for byte."""
     student, out = Path(student), Path(out)
     by_path: dict[str, list[Region]] = {}
@@ -274,7 +246,7 @@ def reinsert_tree(student: Path, regions: list[Region], out: Path) -> list[str]:
     written = []
     for path in sorted(p for p in student.rglob("*") if p.is_file()):
         name = path.relative_to(student).as_posix()
-        if name in ZIPS or name == MANIFEST or "__pycache__" in path.parts:
+        if name == MANIFEST or "__pycache__" in path.parts or name == "hw2_submission.zip":
             continue
         target = out / name
         target.parent.mkdir(parents=True, exist_ok=True)

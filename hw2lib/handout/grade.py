@@ -165,6 +165,10 @@ def code_parts(tree: Path) -> list[str]:
     return list(names)
 
 
+_ACTIVE: set = set()                # the judges running now (a class grades several at once)
+_CANCELLED = threading.Event()      # set on Ctrl-C: no judge starts any more
+
+
 class _Run:
     """One judge process and its event stream."""
 
@@ -184,6 +188,7 @@ class _Run:
                                      preexec_fn=sandbox.die_with_parent)
         self.events: queue.Queue = queue.Queue()
         threading.Thread(target=self._read, daemon=True).start()
+        _ACTIVE.add(self)
 
     def _read(self):
         for line in self.proc.stdout:
@@ -210,6 +215,7 @@ class _Run:
         except ProcessLookupError:
             pass
         self.proc.wait()
+        _ACTIVE.discard(self)
 
     def crash_line(self) -> str:
         self.proc.wait()
@@ -240,6 +246,8 @@ def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = 
     errors: list[dict] = []
     limits: dict[str, float] = {}
     while True:
+        if _CANCELLED.is_set():
+            raise KeyboardInterrupt
         run = _Run(judge, worker_tree, problems, done, hidden=hidden, sandboxed=sandboxed, hide=hide,
                    timeout=timeout)
         current, finished, before = None, False, len(done)
@@ -568,14 +576,35 @@ def grade_many(paths: list[Path], problems=None, *, jobs: int = 1, timeout: floa
         except GradeError as err:
             return Graded(S.submission_id(path), [], error=str(err))
 
-    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        futures = [pool.submit(one, p) for p in paths]
-        if progress:
-            from tqdm import tqdm
+    bar = None
+    if progress:
+        from tqdm import tqdm
 
-            for _ in tqdm(futures, desc="grading", unit="submission", file=sys.stderr):
-                _.result()
+        bar = tqdm(total=len(paths), desc="grading", unit="submission", file=sys.stderr)
+    if jobs <= 1:
+        out = []
+        for p in paths:
+            out.append(one(p))
+            if bar is not None:
+                bar.update()
+        return out
+    pool = ThreadPoolExecutor(max_workers=jobs)
+    try:
+        futures = [pool.submit(one, p) for p in paths]
+        for f in futures:
+            f.result()
+            if bar is not None:
+                bar.update()
         return [f.result() for f in futures]
+    except BaseException:   # Ctrl-C or SIGTERM: stop every judge, start no other
+        _CANCELLED.set()
+        for run in list(_ACTIVE):
+            run.kill()
+        raise
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+        if bar is not None:
+            bar.close()
 
 
 def write_csv(rows: list[dict], path: Path) -> None:

@@ -46,25 +46,30 @@ def _alarm(signum, frame):
     raise ImportTimedOut(f"its import took more than {MODULE_IMPORT_SECONDS:.0f} s")
 
 
-def load():
-    """The registry module and the import errors of the check modules (module, first line); a
-    module whose import hangs (a loop at a self-checked tree's module level) is stopped after
-    :data:`MODULE_IMPORT_SECONDS` and the other problems go on."""
+def import_all(names) -> list[dict]:
+    """Import ``names``; the errors (module, first line). A module whose import hangs (a loop at a
+    self-checked tree's module level) is stopped after :data:`MODULE_IMPORT_SECONDS` and the others
+    go on."""
     errors = []
-    reg = importlib.import_module("hw2lib.handout.checks")
     previous = signal.signal(signal.SIGALRM, _alarm)
     try:
-        for name in reg.CHECK_MODULES:
+        for name in names:
             signal.setitimer(signal.ITIMER_REAL, MODULE_IMPORT_SECONDS)
             try:
                 importlib.import_module(name)
-            except BaseException as err:  # noqa: BLE001 - a broken check module is a result, not a crash
+            except BaseException as err:  # noqa: BLE001 - a broken module is a result, not a crash
                 errors.append({"module": name, "error": describe(err)})
             finally:
                 signal.setitimer(signal.ITIMER_REAL, 0)
     finally:
         signal.signal(signal.SIGALRM, previous)
-    return reg, errors
+    return errors
+
+
+def load():
+    """The registry module and the import errors of the check modules (module, first line)."""
+    reg = importlib.import_module("hw2lib.handout.checks")
+    return reg, import_all(reg.CHECK_MODULES)
 
 
 STUB_LABEL = re.compile(r"^(P[0-5] \((?:[ivx]+|[a-z])\)): ")
@@ -146,8 +151,10 @@ def main() -> None:
     origin = os.path.dirname(os.path.realpath(hw2lib.__file__))
     if os.path.dirname(origin) != os.path.realpath(args.judge):
         errors.append({"module": "hw2lib", "error": f"imported hw2lib from {origin}, not from the judge's tree"})
+    wanted = targets + list(reg.REMOTE_LIBRARY)
+    broken = {e["module"] for e in import_all(dict.fromkeys(t.partition(":")[0] for t in targets))}
     try:
-        remote.install(remote.Remote(worker), targets + list(reg.REMOTE_LIBRARY))
+        remote.install(remote.Remote(worker), [t for t in wanted if t.partition(":")[0] not in broken])
     except BaseException as err:  # noqa: BLE001
         errors.append({"module": "(proxies)", "error": describe(err)})
     problems = [p for p in args.problems.split(",") if p]

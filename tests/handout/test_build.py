@@ -1,8 +1,7 @@
-"""The student-version builder on the synthetic tree: stubs, answer boxes, hidden tests, zips,
+"""The student-version builder on the synthetic tree: stubs, answer boxes, hidden tests, the manifest,
 malformed markers, and the inverse (regions put back give the solution files byte for byte)."""
 
 import json
-import zipfile
 
 import pytest
 from toy_tree import BH, BS, EH, ES, MD_BS, write_tree
@@ -42,12 +41,8 @@ def test_tree_is_the_committed_files_less_the_instructors(toy_handout):
     assert (toy_handout.out / "README.md").read_bytes() == b"Toy workbook.\r\nWith a CRLF line.\r\n"
 
 
-def test_zips_hold_each_problems_student_files(toy_handout):
-    with zipfile.ZipFile(toy_handout.out / "hw2_part1.zip") as zf:
-        assert sorted(zf.namelist()) == ["hw2lib/toy/student.py", "notebooks/P1_toy.ipynb"]
-        assert zf.read("hw2lib/toy/student.py") == (toy_handout.out / "hw2lib/toy/student.py").read_bytes()
-    with zipfile.ZipFile(toy_handout.out / "hw2_part2.zip") as zf:
-        assert zf.namelist() == []   # the toy tree has no P3-P5 parts
+def test_no_zips_of_stubs_ship(toy_handout):
+    assert not list(toy_handout.out.glob("*.zip"))   # students hand in with hw2 submit
 
 
 def test_regions_put_back_give_the_solution_byte_for_byte(toy_tree, toy_handout, tmp_path):

@@ -3,7 +3,7 @@
 1. the solution tree: `hw2 grade` reports every part solved;
 2. the student tree builds, imports, and `hw2 grade` there reports every part "not yet";
 3. the regions put back into the student tree give the solution's files byte for byte;
-4. no line of a solution region or a hidden test appears in the student tree or its zips;
+4. no line of a solution region or a hidden test appears in the student tree;
 5. a wrong answer planted in one part is "wrong" with a hint, the other parts stay solved.
 
 "A line" in 4: a region's line, whitespace-stripped, longer than 25 characters (LEAK_MIN_CHARS), found
