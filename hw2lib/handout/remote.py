@@ -17,6 +17,8 @@ left on them copied back (plain data only), graphs the subscriptions the call ma
 from __future__ import annotations
 
 import ast
+import importlib.abc
+import importlib.machinery
 import itertools
 import os
 import select
@@ -349,6 +351,46 @@ def _proxy(remote: Remote, target: str, original):
 
 def _poisoned(*args, **kwargs):
     raise RuntimeError("the grader reached a solution in the judge (a student function was not proxied)")
+
+
+class _ProxyOnImport(importlib.abc.MetaPathFinder):
+    """Installs the proxies of a module's targets the moment it is imported (before any other
+    module can take a name from it), for modules the judge has not imported yet."""
+
+    def __init__(self, remote: Remote, targets: list[str]):
+        self.remote = remote
+        self.pending: dict[str, list[str]] = {}
+        for t in targets:
+            self.pending.setdefault(t.partition(":")[0], []).append(t)
+
+    def find_spec(self, name, path=None, target=None):
+        if name not in self.pending:
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(name, path)
+        if spec is None or spec.loader is None:
+            return spec
+        loader, finder = spec.loader, self
+
+        class Loader(importlib.abc.Loader):
+            def create_module(self, spec):
+                return loader.create_module(spec)
+
+            def exec_module(self, module):
+                loader.exec_module(module)
+                install(finder.remote, finder.pending.pop(name, []))
+
+        spec.loader = Loader()
+        return spec
+
+
+def install_lazily(remote: Remote, targets: list[str]) -> None:
+    """:func:`install` the targets of modules already imported now, and those of the others when
+    they are imported."""
+    now = [t for t in targets if t.partition(":")[0] in sys.modules]
+    install(remote, now)
+    later = [t for t in targets if t not in now]
+    if later:
+        sys.meta_path.insert(0, _ProxyOnImport(remote, later))
 
 
 def install(remote: Remote, targets: list[str]) -> list[str]:

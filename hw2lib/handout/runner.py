@@ -66,10 +66,26 @@ def import_all(names) -> list[dict]:
     return errors
 
 
-def load():
-    """The registry module and the import errors of the check modules (module, first line)."""
+CHECK_DECORATOR = re.compile(r"""^@check\(\s*["'](P[0-5]) """, re.M)
+
+
+def problems_of(root: str, module: str) -> set[str]:
+    """The problems a check module registers parts of, read from its source."""
+    path = os.path.join(root, *module.split(".")) + ".py"
+    try:
+        with open(path, encoding="utf-8") as f:
+            return set(CHECK_DECORATOR.findall(f.read()))
+    except OSError:
+        return set()
+
+
+def load(root: str, problems: list[str]):
+    """The registry module and the import errors of the check modules (module, first line): those
+    that register parts of ``problems`` (all when empty)."""
     reg = importlib.import_module("hw2lib.handout.checks")
-    return reg, import_all(reg.CHECK_MODULES)
+    wanted = [m for m in reg.CHECK_MODULES if not problems or problems_of(root, m) & set(problems)
+              or not problems_of(root, m)]
+    return reg, import_all(wanted)
 
 
 STUB_LABEL = re.compile(r"^(P[0-5] \((?:[ivx]+|[a-z])\)): ")
@@ -145,19 +161,17 @@ def main() -> None:
     if not args.list:
         worker.preload = sorted({t.partition(":")[0] for t in targets})
         worker.start()   # the worker imports the student's modules while the judge loads its checks
-    reg, errors = load()
+    problems = [p for p in args.problems.split(",") if p]
+    reg, errors = load(args.judge, problems)
     import hw2lib
 
     origin = os.path.dirname(os.path.realpath(hw2lib.__file__))
     if os.path.dirname(origin) != os.path.realpath(args.judge):
         errors.append({"module": "hw2lib", "error": f"imported hw2lib from {origin}, not from the judge's tree"})
-    wanted = targets + list(reg.REMOTE_LIBRARY)
-    broken = {e["module"] for e in import_all(dict.fromkeys(t.partition(":")[0] for t in targets))}
-    try:
-        remote.install(remote.Remote(worker), [t for t in wanted if t.partition(":")[0] not in broken])
+    try:   # a student module not imported yet gets its proxies when it is (no solution runs here)
+        remote.install_lazily(remote.Remote(worker), targets + list(reg.REMOTE_LIBRARY))
     except BaseException as err:  # noqa: BLE001
         errors.append({"module": "(proxies)", "error": describe(err)})
-    problems = [p for p in args.problems.split(",") if p]
     parts = {part: [c for c in checks if args.hidden or not c.hidden] for part, checks in reg.REGISTRY.items()
              if not problems or part.split(" ")[0] in problems}
     parts = {part: checks for part, checks in parts.items() if checks}
