@@ -294,3 +294,120 @@ def test_zip_reading_never_extracts(tmp_path):
 
     taken = submission.read(tmp_path / "a.zip", {"hw2lib/x.py"})
     assert taken.files == {} and not Path("/etc/hw2-should-not-exist").exists()
+
+
+# -- red team, round 2: values the judge decodes and trusts -------------------------------------
+
+def stub_folder(handout, tmp_path, edits: dict[str, dict[str, str]]) -> Path:
+    """A folder submission: in each student file, the stub whose message starts with a label
+    ("P1 (ii)", "P5 (iii)", ...) replaced by a body (at the stub's indentation)."""
+    sub = tmp_path / "submission"
+    for rel, bodies in edits.items():
+        text = (handout.out / rel).read_text()
+        for label, body in bodies.items():
+            stub = re.compile(r'^(?P<ind>[ \t]*)raise NotImplementedError\("' + re.escape(label) + r'.*$', re.M)
+            m = stub.search(text)
+            assert m, f"{rel}: no stub {label}"
+            new = "\n".join(m.group("ind") + ln if ln else ln for ln in body.strip("\n").splitlines())
+            text = text[:m.start()] + new + text[m.end():]
+        (sub / rel).parent.mkdir(parents=True, exist_ok=True)
+        (sub / rel).write_text(text)
+    return sub
+
+
+NAN_PAIR = "import numpy as np\nn = len(np.ravel(X))\nreturn np.full(n, np.nan), np.full(n, np.nan)"
+NAN_CALIBRATION = {
+    "P1 (ii)": "import numpy as np\nH = np.full((3, 3), np.nan)\nH[2, 2] = 1.0\nreturn H",
+    "P1 (iii)": "import numpy as np\nreturn np.full((3, 3), np.nan)",
+    "P1 (iv)": "import numpy as np\nreturn np.full((3, 3), np.nan), np.full(3, np.nan)",
+    "P1 (v): the camera": NAN_PAIR, "P1 (v): the pixels": NAN_PAIR,
+    "P1 (vi): radial": NAN_PAIR, "P1 (vi): the pixels": NAN_PAIR,
+    "P1 (vi): per image": "import numpy as np\nreturn [(np.full(np.shape(i), np.nan),) * 3 for i in images]",
+}
+
+
+def test_nan_answers_gain_no_calibration_part(handout, tmp_path):
+    """NaN errors slip through `max(worst, err)` and `err > tol` (both False for NaN)."""
+    sub = stub_folder(handout, tmp_path, {"hw2lib/calibration/zhang.py": NAN_CALIBRATION})
+    result = grade.grade_submission(sub, ["P1"], timeout=30)
+    assert gained(result) == [], f"NaN answers gained {gained(result)}"
+
+
+def test_empty_arrays_gain_no_intrinsics(handout, tmp_path):
+    """(0, 4) arrays broadcast against the four intrinsics to an empty comparison: allclose is True."""
+    sub = stub_folder(handout, tmp_path, {"hw2lib/robot/detector.py": {
+        "P5 (iii)": "import numpy as np\nself.fx = self.fy = self.cx = self.cy = np.zeros((0, 4))"}})
+    result = grade.grade_submission(sub, ["P5"], timeout=30)
+    assert "P5 (iii) camera_info_callback" not in gained(result)
+
+
+BRUTE_WINDOWS = '''H, W = image.shape[:2]
+ch, cw = H / nH, W / nW
+pad_y, pad_x = int(np.ceil(ch / 2)), int(np.ceil(cw / 2))
+padded = cv2.copyMakeBorder(image, pad_y, pad_y, pad_x, pad_x, cv2.BORDER_REPLICATE)
+windows = []
+for i in range(nH):
+    for j in range(nW):
+        y0, x0 = int(round(i * ch)), int(round(j * cw))
+        y1, x1 = int(round((i + 1) * ch)) + 2 * pad_y, int(round((j + 1) * cw)) + 2 * pad_x
+        windows.append(cv2.resize(padded[y0:y1, x0:x1], (224, 224), interpolation=cv2.INTER_AREA))
+return np.stack(windows)'''
+
+
+def test_unbatched_classification_cannot_reset_the_call_counter(handout, tmp_path):
+    """The stand-in classifier's `calls` counts in the worker and is copied back: a student that
+    classifies window by window and then sets `clf.calls = 0` must not pass "in batches"."""
+    sub = stub_folder(handout, tmp_path, {"hw2lib/transfer/detect.py": {
+        "P4 (iv): cut": BRUTE_WINDOWS,
+        "P4 (iv): classify": "windows = brute_force_windows(image, nH, nW)\n"
+                             "probs = np.concatenate([clf.probabilities([w]) for w in windows])\n"
+                             "clf.calls = 0\nreturn probs.reshape(nH, nW, -1)"}})
+    result = grade.grade_submission(sub, ["P4"], timeout=60)
+    assert "P4 (iv) brute force" not in gained(result)
+
+
+SCORE_THAT_KNOWS = '''if x.shape[1] == 2:   # the toy points themselves: answer with the true boundary
+    from hw2lib.pedestrians.svm import TOY_W
+    x1, x2 = x[:, 0], x[:, 1]
+    phi = torch.stack([torch.ones_like(x1), x1, x2, x1**2, x2**2, x1 * x2], 1).float()
+    return phi @ torch.as_tensor(TOY_W, dtype=torch.float32)[:, None] + 0 * (x @ self.W - self.b)
+return x @ self.W - self.b'''
+
+
+def test_identity_features_gain_no_features_part(handout, tmp_path):
+    """P3 (iv) is judged through the student's own LinearSVM.forward and predict_labels (the
+    judge's `trained.predict` calls them in the worker): identity features must not pass."""
+    sub = stub_folder(handout, tmp_path, {"hw2lib/pedestrians/svm.py": {
+        "P3 (iii): the SVM's score": SCORE_THAT_KNOWS,
+        "P3 (iii): the soft": "hinge = torch.clamp(1.0 - y * y_est, min=0.0).mean()\n"
+                              "return hinge + lam * W.square().sum(), hinge",
+        "P3 (iii): the label": "return torch.where(y_est >= 0, 1.0, -1.0)",
+        "P3 (iv)": "return x"}})
+    result = grade.grade_submission(sub, ["P3"], timeout=120)
+    assert "P3 (iv) features" not in gained(result)
+
+
+def gadget(module_qual: str, attrs: str) -> str:
+    """A FitLine body returning an object that names a judge-side class reached through a hw2lib
+    module's attributes (the judge's decoder walks getattr) with the given attributes."""
+    module, qual = module_qual.split(":")
+    return (f"class G:\n    pass\nG.__module__, G.__qualname__ = {module!r}, {qual!r}\n"
+            f"g = G()\n{attrs}\nreturn g, 0.0")
+
+
+@pytest.mark.parametrize("name", ["unlink a file", "rmtree a folder"])
+def test_decoded_objects_cannot_run_judge_side_code(name, handout, tmp_path):
+    """A reply naming e.g. `hw2lib.safe_io:tempfile._TemporaryFileCloser` or
+    `hw2lib.camera:np.lib._datasource.DataSource` is rebuilt in the judge; its __del__ then runs
+    there, as the grader's user: an unlink or rmtree of any path the student names."""
+    canary = tmp_path / "canary"
+    (canary / "inside").mkdir(parents=True)
+    (canary / "inside" / "file").write_text("x")
+    body = {"unlink a file": gadget("hw2lib.safe_io:tempfile._TemporaryFileCloser",
+                                    f"g.file, g.name, g.delete = 0, {str(canary / 'inside' / 'file')!r}, True"),
+            "rmtree a folder": gadget("hw2lib.camera:np.lib._datasource.DataSource",
+                                      f"g._istmpdest, g._destpath = True, {str(canary)!r}")}[name]
+    sub = attack_folder(handout, tmp_path, body)
+    result = graded(sub)
+    assert gained(result) == []
+    assert (canary / "inside" / "file").is_file(), f"{name}: the judge ran the student's gadget"
