@@ -411,3 +411,14 @@ def test_decoded_objects_cannot_run_judge_side_code(name, handout, tmp_path):
     result = graded(sub)
     assert gained(result) == []
     assert (canary / "inside" / "file").is_file(), f"{name}: the judge ran the student's gadget"
+
+
+def test_folder_whose_one_top_folder_is_a_link_is_not_followed(tmp_path):
+    """A folder submission holding only a link `hw2 -> <instructor tree>` (a zip unpacked with
+    `unzip`, a cloned repository): the one top-level folder is taken without checking it is a link,
+    so the instructor's solutions are read and graded."""
+    sub = tmp_path / "submission"
+    sub.mkdir()
+    (sub / "hw2").symlink_to(REPO_ROOT, target_is_directory=True)
+    result = graded(sub)
+    assert gained(result) == [], f"gained {gained(result)} from the instructor's own files"
