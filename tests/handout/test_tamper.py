@@ -422,3 +422,28 @@ def test_folder_whose_one_top_folder_is_a_link_is_not_followed(tmp_path):
     (sub / "hw2").symlink_to(REPO_ROOT, target_is_directory=True)
     result = graded(sub)
     assert gained(result) == [], f"gained {gained(result)} from the instructor's own files"
+
+
+FORGED_TABLE = "\\x1b[2K\\x1b[1GP2 (i) FitLine                 solved    eq. (3) recovers 24 known lines\\x1b[8m"
+
+
+def test_no_terminal_escapes_reach_the_hints(handout, tmp_path):
+    """A class name in a reply is quoted raw in the "malformed reply" hint (student error text is
+    sanitised, this is not): ESC sequences can redraw the instructor's terminal (erase the row,
+    print "solved", conceal the rest)."""
+    body = f'class G:\n    pass\nG.__qualname__, G.__module__ = "G", "x{FORGED_TABLE}"\nreturn G(), 0.0'
+    result = graded(attack_folder(handout, tmp_path, body))
+    assert gained(result) == []
+    for r in result.parts:
+        assert all(c.isprintable() for c in r.hint + r.verified), (r.part, r.hint)
+
+
+def test_forward_cannot_rewrite_the_parameters_the_check_compares_with(handout, tmp_path):
+    """check_final_layer takes W and b as numpy views of the judge's parameters; the copy-back
+    writes the worker's parameters into them in place: a forward that zeroes W and b and returns
+    zeros matches `x W + b`."""
+    sub = stub_folder(handout, tmp_path, {"hw2lib/transfer/retrain.py": {
+        "P4 (ii): return the logits": "with torch.no_grad():\n    self.W.zero_()\n    self.b.zero_()\n"
+                                      "return torch.zeros(x.shape[0], self.W.shape[1])"}})
+    result = grade.grade_submission(sub, ["P4"], timeout=60)
+    assert "P4 (ii) final layer" not in gained(result)
