@@ -14,7 +14,6 @@ itself.
 from __future__ import annotations
 
 import tempfile
-from pathlib import Path
 
 import numpy as np
 
@@ -22,9 +21,16 @@ from hw2lib import camera
 from hw2lib.calibration import boards
 from hw2lib.calibration import zhang as z
 from hw2lib.handout import CheckFailed, check
+from hw2lib.handout.remote import OutputPath
 
 K = boards.K_TRUE
 DIST_K = boards.DIST_K_TRUE
+
+
+def _worse(*errors) -> float:
+    """The largest error, NaN when any is NaN (``max`` would drop it: ``max(0.0, nan)`` is 0.0)."""
+    values = [float(e) for e in errors]
+    return float("nan") if any(v != v for v in values) else max(values)
 
 
 def _poses(n: int, seed: int = 0):
@@ -77,18 +83,18 @@ def check_homography() -> str:
             H = np.asarray(z.estimateHomography(m[:, 0], m[:, 1], X, Y), float)
             if H.shape != (3, 3):
                 raise CheckFailed(f"estimateHomography should return a 3 x 3 matrix; got shape {H.shape}")
-            if abs(H[2, 2] - 1) > 1e-9:
+            if not abs(H[2, 2] - 1) <= 1e-9:
                 raise CheckFailed(f"H should be scaled so that H[2, 2] = 1; got H[2, 2] = {H[2, 2]:.4g}")
             q = np.column_stack([X, Y, np.ones_like(X)]) @ H.T
             err = float(np.abs(q[:, :2] / q[:, 2:] - uv).max())
             if noise == 0:
-                worst_exact = max(worst_exact, err)
+                worst_exact = _worse(worst_exact, err)
             else:
-                worst_noisy = max(worst_noisy, err)
-    if worst_exact > 1e-6:
+                worst_noisy = _worse(worst_noisy, err)
+    if not worst_exact <= 1e-6:   # not <=: NaN fails
         raise CheckFailed(f"on exact corners of 6 generated boards, H maps the world grid {worst_exact:.2g} px from "
                           "the true pixels; expected < 1e-6 px ([u v 1] ~ H [X Y 1])")
-    if worst_noisy > 0.5:
+    if not worst_noisy <= 0.5:
         raise CheckFailed(f"with 0.2 px corner noise, H maps the world grid up to {worst_noisy:.2g} px from the true "
                           "pixels; expected < 0.5 px (normalise the points before the SVD)")
     return (f"H of 6 generated boards: exact to {worst_exact:.1g} px, within {worst_noisy:.2f} px of the truth with "
@@ -103,7 +109,7 @@ def check_intrinsics() -> str:
     if A.shape != (3, 3):
         raise CheckFailed(f"getCameraIntrinsics should return the 3 x 3 matrix A; got shape {A.shape}")
     err = np.abs(A - K).max()
-    if err > 1e-6 * K[0, 0]:
+    if not err <= 1e-6 * K[0, 0]:
         raise CheckFailed(f"from the exact homographies of 10 generated boards (each up to an arbitrary scale) A is "
                           f"off by up to {err:.3g} px; expected the generator's camera to 1e-6 relative (Zhang "
                           "eq. 8 and App. B; A = [[alpha, gamma, u0], [0, beta, v0], [0, 0, 1]])")
@@ -119,16 +125,16 @@ def check_extrinsics() -> str:
         R, t = np.asarray(R, float), np.asarray(t, float).ravel()
         if R.shape != (3, 3) or t.shape != (3,):
             raise CheckFailed(f"getExtrinsics should return R (3, 3) and t (3,); got {R.shape}, {t.shape}")
-        worst = max(worst, np.abs(R - R_true).max(), np.abs(t - t_true).max() / np.linalg.norm(t_true))
+        worst = _worse(worst, np.abs(R - R_true).max(), np.abs(t - t_true).max() / np.linalg.norm(t_true))
         H_noisy = _true_H(R_true, t_true) * (1 + rng.normal(0, 1e-3, (3, 3)))
         R2, t2 = z.getExtrinsics(H_noisy / H_noisy[2, 2], K)
         R2 = np.asarray(R2, float)
-        if np.abs(R2.T @ R2 - np.eye(3)).max() > 1e-9 or abs(np.linalg.det(R2) - 1) > 1e-9:
+        if not (np.abs(R2.T @ R2 - np.eye(3)).max() <= 1e-9 and abs(np.linalg.det(R2) - 1) <= 1e-9):
             raise CheckFailed("from a slightly noisy H, R should still be a rotation (R^T R = I, det R = +1): "
                               "project [r1 r2 r3] onto SO(3) by SVD (Zhang App. C)")
         if np.ravel(t2)[2] <= 0:
             raise CheckFailed("the board must come out in front of the camera (t_z > 0): choose the sign of lambda")
-    if worst > 1e-8:
+    if not worst <= 1e-8:
         raise CheckFailed(f"from exact homographies and A of 8 generated boards, (R, t) are off by up to {worst:.2g} "
                           "(R entries / relative t); expected the generator's poses (world -> camera) to 1e-8")
     return "(R, t) of 8 generated boards from exact H and A; R a rotation and the board in front from a noisy H"
@@ -157,7 +163,7 @@ def _check_projection(name: str, func, with_A: bool, with_k: bool) -> float:
         dist = DIST_K if with_k else (0.0, 0.0)
         args = (P[:, 0], P[:, 1], P[:, 2], R, t) + ((K,) if with_A else ()) + ((DIST_K,) if with_k else ())
         got = np.column_stack(_pair(func(*args), name, len(P)))
-        worst = max(worst, float(np.abs(got - _opencv(P, R, t, A, dist)).max()))
+        worst = _worse(worst, float(np.abs(got - _opencv(P, R, t, A, dist)).max()))
     return worst
 
 
@@ -165,7 +171,7 @@ def _projection_check(name: str, with_A: bool, with_k: bool, what: str) -> str:
     worst = _check_projection(name, getattr(z, name), with_A, with_k)
     tol = 1e-6 if with_A else 1e-9
     unit = "px" if with_A else "(normalised)"
-    if worst > tol:
+    if not worst <= tol:
         raise CheckFailed(f"{name} differs from cv2.projectPoints by up to {worst:.3g} {unit} on board corners and "
                           f"3-D points of 4 generated poses; expected < {tol:g} ({what})")
     return f"equals cv2.projectPoints to {tol:g} {unit} ({what}), board corners and 3-D points"
@@ -212,7 +218,7 @@ def check_undistort_images() -> str:
             if panel.shape != image.shape:
                 raise CheckFailed(f"{label} should have the image's shape {image.shape}; got {panel.shape}")
             diff = float(np.abs(panel[inner] - truth[inner].astype(float)).mean())
-            if diff > 1.0:
+            if not diff <= 1.0:
                 raise CheckFailed(f"{label} differs from cv2.undistort (into the same camera A) by {diff:.2f} grey "
                                   "levels on average; expected < 1 (A alone changes nothing: only k bends the image)")
     return "the triples equal cv2.undistort into the same camera A (A alone leaves the image unchanged)"
@@ -225,7 +231,7 @@ def check_yaml() -> str:
     A = np.array([[502.1, 0.3, 310.7], [0.0, 468.6, 243.1], [0.0, 0.0, 1.0]])
     k = (0.151, -0.012)
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "camera.yaml"
+        path = OutputPath(tmp, "camera.yaml")   # the worker's file comes back here
         z.writeCalibrationYaml(A, k, (640, 480), path)
         if not path.is_file():
             raise CheckFailed("writeCalibrationYaml(A, dist_k, image_size, path) should write the YAML to path")
@@ -267,7 +273,7 @@ def hidden_homography_any_order() -> str:
     uv = camera.project(boards.board_corners_world(), R, t, K)
     order = np.random.default_rng(6).permutation(len(X))
     H = np.asarray(z.estimateHomography(uv[order, 0], uv[order, 1], X[order], Y[order]), float)
-    if np.abs(H - _true_H(R, t)).max() > 1e-8 * np.abs(_true_H(R, t)).max():
+    if not np.abs(H - _true_H(R, t)).max() <= 1e-8 * np.abs(_true_H(R, t)).max():
         raise CheckFailed("the correspondences in another order should give the same H (hidden test)")
     return "the same H from shuffled correspondences (hidden)"
 ### END HIDDEN TESTS

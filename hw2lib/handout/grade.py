@@ -31,6 +31,7 @@ from hw2lib.handout.checks import PART_RE
 RUNNER = Path(__file__).with_name("runner.py")
 INSTRUCTOR_ROOT = Path(__file__).resolve().parents[2]
 IMPORT_TIMEOUT = 420.0   # s: the judge stops each check module's import after 60 s itself
+SUBMISSION_SECONDS = 900.0   # s: one submission's whole grade; parts not reached by then are wrong
 JUDGE_MARGIN = 60.0   # s: the judge stops a part's worker at its limit; this is for the judge itself
 PROBLEMS = ("P0", "P1", "P2", "P3", "P4", "P5")
 STATUSES = ("solved", "wrong", "not yet", "blocked", "missing", "to mark", "marked")
@@ -240,21 +241,31 @@ def registered_parts(tree: Path, *, hidden: bool = False) -> tuple[list[str], li
 
 
 def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = False, sandboxed: bool = False,
-               hide=(), timeout: float | None = None):
-    """Results of the registered code parts and the check modules' import errors."""
+               hide=(), timeout: float | None = None, budget: float | None = None):
+    """Results of the registered code parts and the check modules' import errors. With ``budget``
+    (seconds for the whole run), the parts not reached by then are wrong."""
     done: dict[str, Result] = {}
     errors: list[dict] = []
     limits: dict[str, float] = {}
+    spent_by = None if budget is None else time.monotonic() + budget
     while True:
         if _CANCELLED.is_set():
             raise KeyboardInterrupt
+        if spent_by is not None and time.monotonic() > spent_by:
+            for part in limits:
+                done.setdefault(part, Result(part, "wrong", f"not run: the submission's time budget of {budget:.0f} s "
+                                                            "was spent on earlier parts"))
+            return done, errors, limits
         run = _Run(judge, worker_tree, problems, done, hidden=hidden, sandboxed=sandboxed, hide=hide,
                    timeout=timeout)
-        current, finished, before = None, False, len(done)
+        current, finished, before, over = None, False, len(done), False
         deadline = time.monotonic() + IMPORT_TIMEOUT
         try:
             while True:
-                event = run.next(deadline - time.monotonic())
+                event = run.next(min(deadline, spent_by or deadline) - time.monotonic())
+                if event == "timeout" and spent_by is not None and time.monotonic() > spent_by and current is None:
+                    over = True
+                    break
                 if event == "timeout":
                     run.kill()
                     if current is None:
@@ -286,6 +297,8 @@ def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = 
                     finished = True
         finally:
             run.kill()
+        if over:
+            continue   # the budget check above marks the parts not reached
         if finished or len(done) == before or all(p in done for p in limits):
             return done, errors, limits
 
@@ -520,6 +533,9 @@ def grade_submission(path: Path, problems=None, *, instructor: Path = INSTRUCTOR
     if why:
         raise GradeError(f"hw2 grade --hidden refuses to run student code unsandboxed: {why}")
     instructor = Path(instructor).resolve()
+    real = Path(os.path.realpath(path))
+    if real == instructor or real.is_relative_to(instructor) or instructor.is_relative_to(real):
+        raise GradeError(f"{path}: is (or holds, or is inside) the instructor's tree {instructor}; grade a copy")
     problems = list(problems or [])
     base = student_base(instructor)
     try:
@@ -532,7 +548,7 @@ def grade_submission(path: Path, problems=None, *, instructor: Path = INSTRUCTOR
         spliced_texts = {name: (tree / name).read_text(encoding="utf-8") for name in base.texts}
         os.chmod(tmp, 0o755)
         done, errors, _ = run_checks(instructor, tree, problems, hidden=True, sandboxed=True,
-                                     hide=hidden_folders(instructor), timeout=timeout)
+                                     hide=hidden_folders(instructor), timeout=timeout, budget=SUBMISSION_SECONDS)
         results = dict(done)
         _merge(results, errors, instructor, tree, problems, hidden=True)
     _own_stubs_not_yet(results, stub_parts(spliced_texts))

@@ -12,11 +12,15 @@ that form; :func:`decode` turns them back. What can cross:
 * objects, as their class's name and their encodable attributes (``__obj__``); torch modules as
   their parameters, buffers, submodules and plain attributes (``__torch__``); a message of
   rosbags' typestore as its fields (``__ns__``, a ``SimpleNamespace`` on the other side); a
-  :class:`hw2lib.robot.graph.Graph` as ``__graph__`` (the worker records what is done to it).
+  :class:`hw2lib.robot.graph.Graph` as ``__graph__`` (the worker records what is done to it); an
+  object whose class lists ``__hw2_judge_side__`` methods as ``__judge__``: it stays in the judge,
+  and the worker's stand-in calls those methods back across the pipe (so the judge counts them).
 
-The judge decodes with ``trusted_classes=False``: a class named in a reply is looked up only among
-the judge's own ``hw2lib`` modules and rebuilt from plain data without running its ``__init__``.
-Nothing a worker sends is evaluated.
+The judge decodes with ``trusted_classes=False``: an enum or named tuple named in a reply must be
+defined exactly where it says in the judge's own ``hw2lib``; an object or torch module is rebuilt
+only when its class is one of :data:`JUDGE_CLASSES` (without its ``__init__``, public attributes
+only), and any other object arrives as a ``SimpleNamespace`` of its data. Nothing a worker sends is
+evaluated.
 """
 
 from __future__ import annotations
@@ -33,7 +37,16 @@ from pathlib import Path, PurePath
 
 import numpy as np
 
-MAX_FRAME = 256 << 20        # bytes: a reply larger than this is malformed
+MAX_FRAME = 256 << 20        # bytes: a reply's arrays together
+MAX_HEADER = 8 << 20         # bytes: a reply's JSON (arrays travel as blobs, not in it)
+MAX_ITEMS = 200_000          # values in one header (lists, dicts, numbers...)
+
+# The classes the judge rebuilds from a reply (by name, without running their __init__, public
+# attributes only); any other object arrives as a SimpleNamespace of its data.
+JUDGE_CLASSES = frozenset({
+    "hw2lib.pedestrians.svm:TrainedSVM", "hw2lib.pedestrians.svm:SVMParams", "hw2lib.pedestrians.svm:LinearSVM",
+    "hw2lib.transfer.retrain:FinalLayer",
+})
 MAX_DEPTH = 24
 _HEADER = struct.Struct(">Q")
 
@@ -59,8 +72,9 @@ def _torch():
 class Encoder:
     """Encodes one message; ``blobs`` collects the arrays' ``.npy`` bytes."""
 
-    def __init__(self):
+    def __init__(self, handles: list | None = None):
         self.blobs: list[bytes] = []
+        self.handles = handles   # the judge's: objects that stay in the judge (``__hw2_judge_side__``)
 
     def array(self, a: np.ndarray) -> dict:
         if a.dtype.hasobject or a.dtype.kind not in "biufc":
@@ -108,6 +122,10 @@ class Encoder:
             return self.module(v, depth)
         if _is_graph(v):
             return {"__graph__": {"time": self.value(getattr(v, "time", 0.0), depth + 1)}}
+        methods = getattr(type(v), "__hw2_judge_side__", None)
+        if methods and self.handles is not None:   # it stays in the judge; the worker calls back
+            self.handles.append(v)
+            return {"__judge__": len(self.handles) - 1, "methods": [str(m) for m in methods]}
         if callable(v) and not hasattr(v, "__dict__"):
             raise Unencodable(f"{type(v).__name__} cannot cross")
         if isinstance(v, types.FunctionType | types.MethodType | types.ModuleType | type):
@@ -161,8 +179,9 @@ class Decoder:
     """Decodes one message. ``trusted_classes`` (the worker) imports any named class; the judge's
     decoder resolves only ``hw2lib`` classes and never runs their ``__init__``."""
 
-    def __init__(self, blobs: list[bytes], *, trusted_classes: bool, graph_factory=None):
+    def __init__(self, blobs: list[bytes], *, trusted_classes: bool, graph_factory=None, judge_stub=None):
         self.blobs, self.trusted, self.graph_factory = blobs, trusted_classes, graph_factory
+        self.judge_stub = judge_stub   # the worker's: makes the stand-in of a judge-side object
 
     def array(self, ref) -> np.ndarray:
         if not isinstance(ref, int) or not 0 <= ref < len(self.blobs):
@@ -175,20 +194,28 @@ class Decoder:
             raise ProtocolError(f"an array of dtype {a.dtype}")
         return a
 
-    def cls(self, name):
+    def cls(self, name, *, kinds=()):
+        """The class ``module:qualname``. The judge's decoder takes only a class defined exactly
+        there (no walking through other modules' attributes) and, for objects and torch modules,
+        only one of :data:`JUDGE_CLASSES`; ``kinds`` are the base classes it must have."""
         if not isinstance(name, str) or ":" not in name:
             raise ProtocolError("a class name is not module:qualname")
         module, qual = name.split(":", 1)
         if not self.trusted and not (module == "hw2lib" or module.startswith("hw2lib.")):
-            raise ProtocolError(f"class {name} is not one of the workbook's")
+            raise ProtocolError(f"class {name!r} is not one of the workbook's")
         try:
             obj = importlib.import_module(module)
             for part in qual.split("."):
                 obj = getattr(obj, part)
-        except (ImportError, AttributeError) as err:
-            raise ProtocolError(f"class {name} not found: {err}") from None
+        except (ImportError, AttributeError, ValueError) as err:
+            raise ProtocolError(f"class {name!r} not found: {err}") from None
         if not isinstance(obj, type):
-            raise ProtocolError(f"{name} is not a class")
+            raise ProtocolError(f"{name!r} is not a class")
+        if not self.trusted:
+            if obj.__module__ != module or obj.__qualname__ != qual:
+                raise ProtocolError(f"{name!r} is not defined there")
+            if kinds and not issubclass(obj, kinds):
+                raise ProtocolError(f"{name!r} is not of the kind expected here")
         return obj
 
     def value(self, v, depth: int = 0):
@@ -232,12 +259,12 @@ class Decoder:
         if tag == "__path__" and isinstance(body, str):
             return Path(body)
         if tag == "__enum__" and rest:
-            cls = self.cls(body)
+            cls = self.cls(body, kinds=(enum.Enum,))
             if not issubclass(cls, enum.Enum) or rest[0][1] not in cls.__members__:
                 raise ProtocolError(f"{body} has no member {rest[0][1]!r}")
             return cls[rest[0][1]]
         if tag == "__nt__" and rest:
-            cls = self.cls(body)
+            cls = self.cls(body, kinds=(tuple,))
             if not (issubclass(cls, tuple) and hasattr(cls, "_fields")):
                 raise ProtocolError(f"{body} is not a named tuple")
             fields = self.value(rest[0][1], depth + 1)
@@ -246,15 +273,19 @@ class Decoder:
             return tuple.__new__(cls, fields)
         if tag == "__ns__":
             return types.SimpleNamespace(**self.attrs(body, depth))
+        if tag == "__judge__" and rest:
+            if self.judge_stub is None:
+                raise ProtocolError("a judge-side object cannot cross this way")
+            return self.judge_stub(body, [str(m) for m in rest[0][1]])
         if tag == "__graph__":
             if self.graph_factory is None:
                 raise ProtocolError("a graph cannot cross this way")
             return self.graph_factory(self.attrs(body, depth))
         if tag == "__obj__" and rest:
+            if not self.trusted and body not in JUDGE_CLASSES:   # anything else is data, never a class
+                return types.SimpleNamespace(**self.attrs(rest[0][1], depth))
             cls = self.cls(body)
-            obj = object.__new__(cls) if self.trusted or not issubclass(cls, enum.Enum) else None
-            if obj is None:
-                raise ProtocolError(f"{body}: an enum cannot be rebuilt as an object")
+            obj = object.__new__(cls)
             self.restore(obj, rest[0][1], depth)
             return obj
         raise ProtocolError(f"an unknown tag {tag!r}")
@@ -265,9 +296,9 @@ class Decoder:
         return {str(k): self.value(x, depth + 1) for k, x in body.items()}
 
     def restore(self, obj, state, depth: int = 0) -> None:
-        """Set the decoded attributes of ``state`` on ``obj``."""
+        """Set the decoded attributes of ``state`` on ``obj`` (the judge's decoder: public ones only)."""
         for k, x in self.attrs(state, depth).items():
-            if k.startswith("__"):
+            if k.startswith("__") or (not self.trusted and k.startswith("_")):
                 continue
             try:
                 object.__setattr__(obj, k, x)
@@ -277,9 +308,12 @@ class Decoder:
     def module(self, v: dict, depth: int = 0):
         import torch
 
-        cls = self.cls(v.get("__torch__"))
+        name = v.get("__torch__")
+        if not self.trusted and name not in JUDGE_CLASSES:
+            raise ProtocolError(f"torch module {name!r} is not one the judge rebuilds")
+        cls = self.cls(name, kinds=(torch.nn.Module,))
         if not issubclass(cls, torch.nn.Module):
-            raise ProtocolError(f"{v.get('__torch__')} is not a torch module")
+            raise ProtocolError(f"{name!r} is not a torch module")
         m = cls.__new__(cls)
         torch.nn.Module.__init__(m)
         self.update_module(m, v, depth)
@@ -339,11 +373,14 @@ def _read_exact(fd: int, n: int, read=os.read) -> bytes:
 def read_frame(fd: int, read=os.read) -> tuple[dict, list[bytes]]:
     """Read one frame from ``fd``: (header, blobs); :class:`ProtocolError` if it is not well-formed."""
     (size,) = _HEADER.unpack(_read_exact(fd, _HEADER.size, read))
-    if size > MAX_FRAME:
-        raise ProtocolError(f"a frame header of {size} bytes")
+    if size > MAX_HEADER:
+        raise ProtocolError(f"a frame header of {size} bytes (at most {MAX_HEADER})")
+    raw = _read_exact(fd, size, read)
+    if raw.count(b",") + raw.count(b"[") + raw.count(b"{") > MAX_ITEMS:
+        raise ProtocolError(f"a frame header of more than {MAX_ITEMS} values")
     try:
-        header = json.loads(_read_exact(fd, size, read))
-    except (ValueError, UnicodeDecodeError):
+        header = json.loads(raw)
+    except (ValueError, UnicodeDecodeError, RecursionError):
         raise ProtocolError("a frame header that is not JSON") from None
     sizes = header.get("blobs") if isinstance(header, dict) else None
     if not (isinstance(sizes, list) and all(isinstance(s, int) and 0 <= s for s in sizes)

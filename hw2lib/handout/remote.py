@@ -35,6 +35,12 @@ WORKER = Path(__file__).with_name("worker.py")
 START_TIMEOUT = 120.0
 
 
+class OutputPath(type(Path())):
+    """A path a check hands a student function to write (writeCalibrationYaml's): under `hw2 grade`
+    the worker writes its own file and the judge gets the text back and writes it here. Any other
+    path is only a name to the worker."""
+
+
 class WorkerFailed(Exception):
     """The worker did not answer a call (one line: what happened)."""
 
@@ -82,6 +88,7 @@ class Worker:
         self.tree, self.sandboxed, self.hide = Path(tree), sandboxed, list(hide)
         self.proc: subprocess.Popen | None = None
         self.ready = False
+        self.starts = 0
         self.ids = itertools.count(1)
         self.deadline: float | None = None   # set by the judge per part
         self.limit: float | None = None
@@ -105,6 +112,7 @@ class Worker:
         os.close(req_r)
         os.close(rep_w)
         os.set_blocking(req_w, False)   # writes wait in select, with the part's deadline
+        self.starts += 1
         self.req, self.rep, self.ready = req_w, rep_r, False
 
     def _handshake(self) -> None:
@@ -120,8 +128,10 @@ class Worker:
             line = self._exit_line()
             self.stop()
             raise WorkerFailed(f"the worker did not start ({line})") from None
-        finally:   # the part's own time starts once the worker is up
-            self.deadline = None if part_deadline is None else part_deadline + (time.monotonic() - started)
+        finally:   # the part's own time starts once the first worker is up; a restart is the part's time
+            first = self.starts == 1
+            self.deadline = None if part_deadline is None else part_deadline + (
+                time.monotonic() - started if first else 0.0)
         if hello.get("ready") is not True:
             self.stop()
             raise WorkerFailed("the worker did not start (an unexpected first frame)")
@@ -218,10 +228,31 @@ class Worker:
         except BlockingIOError:
             return 0
 
+    def _call_back(self, request: dict, blobs, handles: list) -> None:
+        """Run a method of a judge-side object that the student's code called in the worker."""
+        handle, name = request.get("callback"), request.get("method")
+        obj = handles[handle] if isinstance(handle, int) and 0 <= handle < len(handles) else None
+        allowed = getattr(type(obj), "__hw2_judge_side__", ()) if obj is not None else ()
+        if name not in allowed:
+            raise protocol.ProtocolError(f"a call back of {name!r}, which the judge does not offer")
+        dec = protocol.Decoder(blobs, trusted_classes=False)
+        args, kwargs = dec.value(request.get("args")), dec.value(request.get("kwargs"))
+        if not (isinstance(args, list) and isinstance(kwargs, dict) and all(isinstance(k, str) for k in kwargs)):
+            raise protocol.ProtocolError("a call back without its arguments")
+        try:
+            result = getattr(obj, name)(*args, **kwargs)
+            head, rblobs = protocol.encode(result)
+            answer = {"ok": True, "result": head}
+        except Exception as err:  # noqa: BLE001 - the stand-in refused the student's arguments
+            answer, rblobs = {"ok": False, "error": f"{type(err).__name__}: {err}"[:300]}, []
+        protocol.write_frame(self.req, answer, rblobs, write=self._write)
+
     def call(self, target: str, args: tuple, kwargs: dict, *, track: list[str], outputs: dict):
         """Run ``target`` on the worker: the decoded reply header, its decoder and its blobs."""
+        handles: list = []
         try:
-            head, blobs = protocol.encode([list(args), kwargs])
+            enc = protocol.Encoder(handles)
+            head, blobs = enc.value([list(args), kwargs]), enc.blobs
         except protocol.Unencodable as err:
             raise WorkerFailed(f"the grader cannot send this call's inputs to the worker ({err})") from None
         if self.proc is None:
@@ -232,7 +263,11 @@ class Worker:
         try:
             protocol.write_frame(self.req, {"id": rid, "target": target, "args": head[0], "kwargs": head[1],
                                             "track": track, "outputs": outputs}, blobs, write=self._write)
-            reply, rblobs = protocol.read_frame(self.rep, read=self._read)
+            while True:
+                reply, rblobs = protocol.read_frame(self.rep, read=self._read)
+                if "callback" not in reply:
+                    break
+                self._call_back(reply, rblobs, handles)
         except TimeoutError:
             self.stop()
             after = f" after {self.limit:.0f} s" if self.limit else ""
@@ -260,8 +295,8 @@ class Remote:
     def call(self, target: str, *args, **kwargs):
         self.calls += 1
         track = [str(i) for i, a in enumerate(args) if _is_object(a)] + [k for k, a in kwargs.items() if _is_object(a)]
-        outputs = {str(i): f"{i}" for i, a in enumerate(args) if isinstance(a, os.PathLike)}
-        outputs.update({k: k for k, a in kwargs.items() if isinstance(a, os.PathLike)})
+        outputs = {str(i): f"{i}" for i, a in enumerate(args) if isinstance(a, OutputPath)}
+        outputs.update({k: k for k, a in kwargs.items() if isinstance(a, OutputPath)})
         reply, blobs = self.worker.call(target, args, kwargs, track=track, outputs=outputs)
         if not reply["ok"]:
             message = "".join(c if c.isprintable() else " " for c in str(reply.get("error", ""))[:400])
@@ -296,6 +331,8 @@ class Remote:
 def _is_object(a) -> bool:
     if a is None or isinstance(a, bool | int | float | str | bytes | list | tuple | dict | os.PathLike):
         return False
+    if getattr(type(a), "__hw2_judge_side__", None):
+        return False   # it stays in the judge: nothing to copy back
     if type(a).__module__.split(".")[0] in ("numpy", "torch", "rosbags", "builtins"):
         torch = sys.modules.get("torch")
         return torch is not None and isinstance(a, torch.nn.Module)
@@ -307,13 +344,45 @@ def _copy_back(dec: protocol.Decoder, obj, state) -> None:
     if torch is not None and isinstance(obj, torch.nn.Module):
         dec.update_module(obj, state)
         return
-    for k, v in dec.attrs(state, 0).items():
+    if not isinstance(state, dict):
+        raise protocol.ProtocolError("an object's state is not a mapping")
+    for k, raw in state.items():
+        k = str(k)
         if k.startswith("_") or _is_graph(getattr(obj, k, None)) or callable(getattr(type(obj), k, None)):
+            continue
+        if _plain_kind(getattr(obj, k, None)) is False:
+            continue   # never over an object of the judge's (a module, a stand-in)
+        try:
+            v = dec.value(raw, 1)
+        except protocol.ProtocolError:
+            continue   # not data: left behind
+        if not _plain(v):
             continue
         try:
             setattr(obj, k, v)
         except (AttributeError, TypeError):
             continue
+
+
+def _plain(v, depth: int = 0) -> bool:
+    """Numbers, strings, arrays, tensors, and lists, tuples and dicts of them."""
+    import numpy as np
+
+    torch = sys.modules.get("torch")
+    if v is None or isinstance(v, bool | int | float | str | np.ndarray | np.generic):
+        return True
+    if torch is not None and isinstance(v, torch.Tensor) and not isinstance(v, torch.nn.Parameter):
+        return True
+    if isinstance(v, list | tuple) and depth < 4 and not hasattr(type(v), "_fields"):
+        return all(_plain(x, depth + 1) for x in v)
+    if isinstance(v, dict) and depth < 4:
+        return all(_plain(k, depth + 1) and _plain(x, depth + 1) for k, x in v.items())
+    return False
+
+
+def _plain_kind(v) -> bool | None:
+    """False when the judge's current value is an object that plain data must not replace."""
+    return None if v is None or _plain(v) else False
 
 
 def _is_graph(v) -> bool:

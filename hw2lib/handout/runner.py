@@ -24,6 +24,11 @@ import sys
 import time
 
 
+def printable(text: str, limit: int = 600) -> str:
+    """``text`` with every control character (terminal escapes, carriage returns) a space."""
+    return "".join(c if c.isprintable() else " " for c in str(text))[:limit]
+
+
 def first_line(err: BaseException) -> str:
     text = str(err).strip()
     return text.splitlines()[0] if text else ""
@@ -151,6 +156,9 @@ def main() -> None:
     faulthandler.enable()
 
     def emit(**event):
+        for key in ("hint", "verified"):   # what reaches a terminal or a gradebook: printable text only
+            if key in event:
+                event[key] = printable(event[key])
         proto.write(json.dumps(event) + "\n")
         proto.flush()
 

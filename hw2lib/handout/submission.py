@@ -46,6 +46,7 @@ class Taken:
     notes: list[str] = field(default_factory=list)
 
     def note(self, line: str) -> None:
+        line = "".join(c if c.isprintable() else "?" for c in line)[:300]   # names from a zip are anyone's
         if len(self.notes) < MAX_NOTES:
             self.notes.append(line)
         elif len(self.notes) == MAX_NOTES:
@@ -140,11 +141,15 @@ def read_folder(path: Path, wanted: set[str]) -> Taken:
     folders a wanted file lives in are looked at (a tree beside its virtual environment is fine)."""
     path = Path(path)
     taken = Taken(submission_id(path))
+    real = Path(os.path.realpath(path))   # the folder the instructor named; nothing below it is followed
     tops = {w.split("/", 1)[0] for w in wanted}
-    entries = {e.name for e in os.scandir(path)} if path.is_dir() else set()
-    root = path
-    if not entries & tops and len(entries) == 1 and (path / next(iter(entries))).is_dir():
-        root = path / next(iter(entries))   # one top-level folder
+    entries = list(os.scandir(real))
+    root = real
+    if not {e.name for e in entries} & tops and len(entries) == 1:
+        if entries[0].is_symlink():
+            raise SubmissionError(f"{path}: its one folder {entries[0].name} is a symbolic link (not followed)")
+        if entries[0].is_dir(follow_symlinks=False):
+            root = real / entries[0].name   # one top-level folder
     total = 0
     for rel in sorted(wanted):
         full = root / rel
@@ -152,7 +157,8 @@ def read_folder(path: Path, wanted: set[str]) -> Taken:
             info = os.lstat(full)
         except OSError:
             continue
-        if any(os.path.islink(root / Path(rel).parents[k]) for k in range(len(Path(rel).parents) - 1)):
+        linked = any(os.path.islink(root / Path(rel).parents[k]) for k in range(len(Path(rel).parents) - 1))
+        if linked or not os.path.realpath(full).startswith(str(root) + os.sep):
             taken.note(f"{rel}: inside a linked folder; skipped")
             continue
         if stat.S_ISLNK(info.st_mode) or not stat.S_ISREG(info.st_mode):

@@ -50,6 +50,31 @@ class RecordingGraph:
         return default
 
 
+class JudgeObject:
+    """The worker's stand-in of an object that stays in the judge: its methods are calls back."""
+
+    __hw2_skip__ = True
+
+    def __init__(self, handle: int, methods: list[str], req_fd: int, rep_fd: int):
+        self._handle, self._fds = handle, (req_fd, rep_fd)
+        for name in methods:
+            setattr(self, name, self._method(name))
+
+    def _method(self, name):
+        def call(*args, **kwargs):
+            from hw2lib.handout import protocol as P
+
+            head, blobs = P.encode([list(args), kwargs])
+            P.write_frame(self._fds[1], {"callback": self._handle, "method": name, "args": head[0],
+                                         "kwargs": head[1]}, blobs)
+            reply, rblobs = P.read_frame(self._fds[0])
+            if not reply.get("ok"):
+                raise RuntimeError(str(reply.get("error", "the judge refused the call")))
+            return P.Decoder(rblobs, trusted_classes=True).value(reply.get("result"))
+        call.__name__ = name
+        return call
+
+
 def _resolve(target: str):
     module, _, qual = target.partition(":")
     obj = importlib.import_module(module)
@@ -76,7 +101,8 @@ def serve(tree: str, req_fd: int, rep_fd: int) -> None:
             graphs.append(g)
             return g
 
-        dec = P.Decoder(blobs, trusted_classes=True, graph_factory=graph_factory)
+        dec = P.Decoder(blobs, trusted_classes=True, graph_factory=graph_factory,
+                        judge_stub=lambda handle, methods: JudgeObject(handle, methods, req_fd, rep_fd))
         files: dict[str, str] = {}
         try:
             args = dec.value(header["args"])

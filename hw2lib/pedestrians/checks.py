@@ -96,7 +96,12 @@ def check_features(test_accuracy: float | None = None) -> str:
     x = d["x_test"]
     x1, x2 = x[:, 0], x[:, 1]
     truth = np.where(np.stack([np.ones(len(x)), x1, x2, x1**2, x2**2, x1 * x2], 1) @ svm.TOY_W >= 0, 1, -1)
-    agree = float(np.mean(trained.predict(svm.custom_features(x)) == truth))
+    W, b = (np.asarray(trained.model.W.detach(), float), np.asarray(trained.model.b.detach(), float))
+    phi_test = np.asarray(svm.custom_features(x), float)
+    if W.shape != (phi.shape[1], 1) or phi_test.shape != (len(x), phi.shape[1]):
+        raise CheckFailed(f"custom_features should give the same {phi.shape[1]} columns for every point")
+    predicted = np.where(phi_test @ W[:, 0] - b.reshape(-1)[0] >= 0, 1, -1)   # here, from the weights
+    agree = float(np.mean(predicted == truth))
     if agree < 0.97:
         raise CheckFailed(f"with your features the SVM agrees with the true (noise-free) boundary on {agree:.1%} "
                           "of new points; a quadratic boundary needs features in which it is a plane (>= 97%)")

@@ -149,6 +149,10 @@ def check_camera_info_callback() -> str:
         got = [getattr(det, name, None) for name in ("fx", "fy", "cx", "cy")]
         if any(g is None for g in got):
             raise CheckFailed("camera_info_callback must set self.fx, self.fy, self.cx and self.cy")
+        try:
+            got = [float(g) for g in got]
+        except (TypeError, ValueError):
+            raise CheckFailed("fx, fy, cx and cy should each be one number") from None
         if not np.allclose(got, [K[0, 0], K[1, 1], K[0, 2], K[1, 2]]):
             raise CheckFailed("fx, fy, cx, cy do not match the CameraInfo's K = [fx 0 cx; 0 fy cy; 0 0 1] "
                               "(a flat 9-array in ROS 2's msg.k, ROS 1's msg.K)")

@@ -31,7 +31,7 @@ def check_final_layer() -> str:  # the logits; W and b themselves are given
     params = dict(layer.named_parameters())
     if set(params) != {"W", "b"}:
         raise CheckFailed(f"FinalLayer should have exactly two parameters W and b, found {sorted(params)}")
-    W, b = layer.W.detach().numpy(), layer.b.detach().numpy()
+    W, b = layer.W.detach().numpy().copy(), layer.b.detach().numpy().copy()   # not views: forward runs elsewhere
     if W.shape != (1280, 3) or b.shape != (3,):
         raise CheckFailed(f"W should be (bottleneck_dim, n_classes) = (1280, 3) and b (3,); got {W.shape}, {b.shape}")
     if not (0.0005 < W.std() < 0.0015) or np.abs(b).max() != 0:
@@ -94,22 +94,32 @@ def _cell_image(nH, nW, H=240, W=320):
 
 
 class _ColourClassifier:
-    """Stand-in classifier: 'probabilities' of a window are a function of its centre pixel's colour."""
+    """Stand-in classifier: 'probabilities' of a window are its centre pixel's colour weighted by
+    weights drawn here (unknown to the student's code). Under `hw2 grade` it stays in the judge and
+    the worker calls ``probabilities`` back across the pipe, so the judge counts the calls."""
 
     labels = ["a", "b", "c"]
+    __hw2_judge_side__ = ("probabilities",)
 
-    def __init__(self):
+    def __init__(self, seed: int = 0):
         self.calls = 0
+        self._weights = np.random.default_rng(seed).uniform(0.5, 2.0, 3)
 
     def probabilities(self, images):
         self.calls += 1
         images = images if isinstance(images, list) else [images]
         out = []
         for im in images:
+            im = np.asarray(im)
             r, g, _ = im[im.shape[0] // 2, im.shape[1] // 2].astype(float)
-            out.append([r, g, 1.0])
+            out.append(np.array([r, g, 1.0]) * self._weights)
         out = np.array(out)
         return out / out.sum(axis=1, keepdims=True)
+
+    def truth(self, colours: np.ndarray) -> np.ndarray:
+        """The probabilities of windows whose centre colours (..., 3) are known."""
+        w = colours * self._weights
+        return w / w.sum(axis=-1, keepdims=True)
 
 
 @check("P4 (iv) windows")
@@ -141,13 +151,12 @@ def check_brute_force() -> str:
 
     nH, nW = 4, 6
     image = _cell_image(nH, nW)
-    clf = _ColourClassifier()
-    probs = brute_force_classification(clf, image, nH, nW)
-    truth = np.array([[[i * 30 + 10, j * 30 + 10, 1.0] for j in range(nW)] for i in range(nH)])
-    truth /= truth.sum(axis=2, keepdims=True)
+    clf = _ColourClassifier(int(np.random.default_rng().integers(1 << 30)))
+    probs = np.asarray(brute_force_classification(clf, image, nH, nW), float)
+    truth = clf.truth(np.array([[[i * 30 + 10, j * 30 + 10, 1.0] for j in range(nW)] for i in range(nH)]))
     if probs.shape != (nH, nW, 3) or not np.allclose(probs, truth, atol=0.02):
         raise CheckFailed(f"probabilities should be (nH, nW, n_labels) = {(nH, nW, 3)}, window (i, j) at [i, j]")
-    if clf.calls > int(np.ceil(nH * nW / 8)):
+    if not 1 <= clf.calls <= int(np.ceil(nH * nW / 8)):
         raise CheckFailed(f"classify the windows in batches (used {clf.calls} calls for {nH * nW} windows)")
     return f"{nH}x{nW} windows classified in batches, arranged (nH, nW, n_labels)"
 

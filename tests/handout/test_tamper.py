@@ -265,7 +265,7 @@ def test_nothing_the_worker_writes_reaches_the_graders_output(handout, secrets, 
     done = subprocess.run([sys.executable, "-P", "-m", "hw2lib.cli", "grade", "P2", "--hidden", "--submission",
                            str(sub), "--json", "--timeout", "20"], cwd=tmp_path, env=env, capture_output=True,
                           text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
+    assert done.returncode == 1, done.stderr   # graded, not solved
     assert done.stderr == ""
     result = json.loads(done.stdout)   # exactly one JSON object, nothing else on stdout
     assert result["id"] == "submission" and not [p for p in result["parts"] if p["status"] == "solved"]
@@ -422,8 +422,8 @@ def test_folder_whose_one_top_folder_is_a_link_is_not_followed(tmp_path):
     sub = tmp_path / "submission"
     sub.mkdir()
     (sub / "hw2").symlink_to(REPO_ROOT, target_is_directory=True)
-    result = graded(sub)
-    assert gained(result) == [], f"gained {gained(result)} from the instructor's own files"
+    with pytest.raises(grade.GradeError, match="is a symbolic link"):   # refused: nothing is read through it
+        graded(sub)
 
 
 FORGED_TABLE = "\\x1b[2K\\x1b[1GP2 (i) FitLine                 solved    eq. (3) recovers 24 known lines\\x1b[8m"
