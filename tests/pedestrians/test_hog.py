@@ -51,13 +51,13 @@ def test_cell_histograms_match_per_pixel_reference(windows, interpolate):
 
 
 def test_extreme_gradients_and_float_windows_match_reference(windows):
-    # 0/255 noise: gradients of +-255 (the corners of the uint8 vote table) and many channel ties
+    # 0/255 noise: gradients of +-255 (the largest a uint8 window has) and many channel ties
     binary = np.random.default_rng(5).integers(0, 2, (2, 24, 16, 3)).astype(np.uint8) * 255
     x = np.concatenate([windows, binary])
     ours = cell_histograms(x).numpy()
     for i in (-2, -1):
         np.testing.assert_allclose(ours[i], reference_cells(x[i]), rtol=1e-4, atol=1e-2)
-    # float windows take the per-pixel arithmetic instead of the table: the same histograms
+    # float windows of the same values: the same histograms
     np.testing.assert_allclose(cell_histograms(x.astype(np.float32)).numpy(), ours, rtol=1e-5, atol=1e-2)
     np.testing.assert_allclose(cell_histograms(x.astype(np.float32), interpolate=False).numpy(),
                                cell_histograms(x, interpolate=False).numpy(), rtol=1e-5, atol=1e-2)
