@@ -92,12 +92,12 @@ def save_npz(arrays: dict, path, meta: dict | None = None) -> Path:
     return path
 
 
-def check_arrays(arrays: dict, where: str) -> None:
+def check_arrays(arrays: dict, where: str, keys=KEYS) -> None:
     """DatasetError naming `where` and the key when a key is missing or not (N, 128, 64, 3) uint8."""
-    missing = [k for k in KEYS if k not in arrays]
+    missing = [k for k in keys if k not in arrays]
     if missing:
-        raise DatasetError(f"{where}: missing key(s) {', '.join(missing)} (expected {', '.join(KEYS)})")
-    for k in KEYS:
+        raise DatasetError(f"{where}: missing key(s) {', '.join(missing)} (expected {', '.join(keys)})")
+    for k in keys:
         a = arrays[k]
         if a.ndim != 4 or a.shape[1:] != (*WINDOW, 3):
             raise DatasetError(f"{where}: {k} has shape {a.shape}, expected (N, {WINDOW[0]}, {WINDOW[1]}, 3)")
@@ -144,15 +144,74 @@ def write_pedestrians(seed: int = 0, out=None, n_scale: float | None = None, fro
     workers = render_options.get("workers")
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers {workers!r}: expected at least 1")
-    meta = _meta(seed, n_scale, version)
-    if path.is_file() and read_meta(path) == meta:
-        return {"files": 0, "dir": str(path.parent), "path": str(path), "cached": True, "seed": seed,
-                "sizes": counts}
-    start = time.perf_counter()
-    arrays = render(seed, counts, **render_options)
-    save_npz(arrays, path, meta)
-    return {"files": 1, "dir": str(path.parent), "path": str(path), "cached": False, "seed": seed,
-            "sizes": counts, "render_seconds": round(time.perf_counter() - start, 1)}
+    meta, start, files = _meta(seed, n_scale, version), time.perf_counter(), 0
+    if not (path.is_file() and read_meta(path) == meta):
+        save_npz(render(seed, counts, **render_options), path, meta)
+        files += 1
+    select, select_meta = selection_path(path), selection_meta(seed, n_scale, version)
+    if not (select.is_file() and read_meta(select) == select_meta):
+        arrays = render(select_meta["seed"], {"eval": counts["eval"]}, **render_options)
+        save_selection(arrays["eval_pos"], arrays["eval_neg"], select, select_meta)
+        files += 1
+    figures = {"files": files, "dir": str(path.parent), "path": str(path), "selection_path": str(select),
+               "cached": files == 0, "seed": seed, "selection_seed": select_meta["seed"], "sizes": counts}
+    if files:
+        figures["render_seconds"] = round(time.perf_counter() - start, 1)
+    return figures
+
+
+# --- the selection split: lambda and the decision threshold of a rendered-trained SVM ----------------
+
+SELECTION_SEED_OFFSET = 1  # the selection split of seed s is the eval split rendered with seed s + 1
+
+
+def selection_path(path) -> Path:
+    """The selection file beside a rendered set: pedestrian_dataset.npz -> pedestrian_dataset_selection.npz."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}_selection.npz")
+
+
+def selection_meta(seed, n_scale, version) -> dict:
+    """The record a rendered set of `seed` expects in its selection file's zip comment."""
+    return {**_meta(seed + SELECTION_SEED_OFFSET, n_scale, version), "split": "eval", "selects_for_seed": int(seed)}
+
+
+def save_selection(pos: np.ndarray, neg: np.ndarray, path, meta: dict) -> Path:
+    """Write the selection split (eval_pos, eval_neg) atomically, `meta` in the zip comment."""
+    path = Path(path)
+    arrays = {"eval_pos": pos, "eval_neg": neg}
+    check_arrays(arrays, str(path), keys=("eval_pos", "eval_neg"))
+    with safe_io.atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+        with zipfile.ZipFile(tmp, "a") as z:
+            z.comment = json.dumps(meta).encode()
+    return path
+
+
+def load_selection(dataset_path) -> dict:
+    """{"pos", "neg"} of the selection split that belongs to the rendered set at `dataset_path`.
+
+    DatasetError when the file is missing, malformed, or was rendered for another seed, size or
+    renderer version than the set beside it (run `hw2 data pedestrians` again).
+    """
+    dataset_path = Path(dataset_path)
+    path = selection_path(dataset_path)
+    if not path.is_file():
+        raise DatasetError(f"{path}: no such file (the selection split beside {dataset_path.name}; "
+                           "`hw2 data pedestrians` writes both)")
+    owner = read_meta(dataset_path) or {}
+    expected = selection_meta(owner.get("seed", -1), owner.get("n_scale"), owner.get("version"))
+    if read_meta(path) != expected:
+        raise DatasetError(f"{path}: was not rendered for {dataset_path.name} (seed {owner.get('seed')}); "
+                           "run `hw2 data pedestrians` again")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in ("eval_pos", "eval_neg") if k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile) as err:
+        raise DatasetError(f"{path}: not a readable npz ({err})") from None
+    check_arrays(arrays, str(path), keys=("eval_pos", "eval_neg"))
+    return {"pos": arrays["eval_pos"], "neg": arrays["eval_neg"]}
 
 
 # --- INRIA-style folders ---------------------------------------------------------------------------

@@ -112,13 +112,18 @@ def toy_data(seed: int = 0, sizes: dict | None = None) -> dict:
     return data
 
 
-def get_hog_data(dataset, variant: str = "original", progress: bool = False) -> dict:
+def get_hog_data(dataset, variant: str = "original", progress: bool = False, histograms=None) -> dict:
     """The original's get_hog_data: HOG rows and +-1 labels (N, 1) of each split of a pedestrian dataset.
 
     dataset: a mapping with the course npz keys train_pos, train_neg, eval_pos, ... (N, 128, 64, 3) uint8.
-    Rows are the positives first, then the negatives, as the original stacked them.
+    Rows are the positives first, then the negatives, as the original stacked them. histograms: the
+    function computing the HOG cell histograms (default: hog.cell_histograms, part (v)).
     """
+    from functools import partial
+
     from hw2lib.pedestrians.hog import hog_descriptor
+
+    hog_descriptor = partial(hog_descriptor, histograms=histograms)  # with the chosen cell histograms
 
     data = {"name": "hog", "variant": variant}
     for split in SPLITS:
@@ -181,17 +186,25 @@ def batch_indices(n: int, steps: int, batch_size: int, seed: int) -> torch.Tenso
 
 
 def train(x_train, y_train, params: SVMParams | None = None, x_eval=None, y_eval=None, logdir=None,
-          checkpoint_dir=None, progress: bool = False) -> TrainedSVM:
+          checkpoint_dir=None, progress: bool = False, gradient: str = "autograd") -> TrainedSVM:
     """Minibatch gradient descent on the soft-margin loss (plain SGD with learning rate params.lr).
 
+    Each step scores the batch with LinearSVM.forward, evaluates svm_loss and steps W and b against
+    the loss's gradient as autograd gives it (``gradient="autograd"``), so the model is whatever
+    the score and the loss say. ``gradient="hand-written"`` uses the subgradient of the textbook
+    loss written out instead (`_descend_hand_written`: the same steps, faster, but blind to svm_loss).
     logdir: a TensorBoard log folder (None: no logging); checkpoint_dir: where {W, b} are saved every
     params.checkpoint_every steps (ckpt-<step>.pt) and at the end (model.pt); None: not saved.
     """
+    if gradient not in GRADIENTS:
+        raise ValueError(f"gradient {gradient!r}: expected one of {', '.join(GRADIENTS)}")
     p = params or SVMParams()
     x = torch.as_tensor(np.asarray(x_train, np.float32))
     y = torch.as_tensor(np.asarray(y_train, np.float32)).reshape(-1, 1)
     model = LinearSVM(x.shape[1], seed=p.seed)
     idx = batch_indices(len(x), p.steps, p.batch_size, p.seed)
+    if gradient == "autograd":
+        check_differentiable(model, x[:p.batch_size], y[:p.batch_size], p.lam)
     writer = _writer(logdir, model, x[:p.batch_size]) if logdir else None
     if checkpoint_dir:
         checkpoint_dir = Path(checkpoint_dir)
@@ -205,7 +218,7 @@ def train(x_train, y_train, params: SVMParams | None = None, x_eval=None, y_eval
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # batches of 32: thread hand-offs cost more than they save (10x on a busy machine)
     try:
-        _descend(model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir)
+        GRADIENTS[gradient](model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir)
     finally:
         torch.set_num_threads(threads)
     seconds = time.perf_counter() - t0
@@ -214,13 +227,55 @@ def train(x_train, y_train, params: SVMParams | None = None, x_eval=None, y_eval
     return TrainedSVM(model, p, seconds, history, checkpoint_dir)
 
 
-def _descend(model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir):
+class LossNotDifferentiable(RuntimeError):
+    """svm_loss returned something autograd cannot differentiate with respect to W and b."""
+
+
+def check_differentiable(model, x, y, lam) -> None:
+    """LossNotDifferentiable unless svm_loss on (x, y) is a torch scalar with a gradient."""
+    loss = svm_loss(model(x), y, model.W, lam)[0]
+    if not (isinstance(loss, torch.Tensor) and loss.requires_grad and loss.numel() == 1):
+        raise LossNotDifferentiable("svm_loss must return a torch expression of W and b (the loss is "
+                                    "trained by autograd), got one without a gradient")
+
+
+def _descend_autograd(model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir):
+    """The SGD loop of `train`: W <- W - lr dL/dW, b <- b - lr dL/db, the gradients of svm_loss by autograd."""
+    W, b = model.W, model.b
+    for step in steps:
+        rows = idx[step - 1]
+        xb, yb = x.index_select(0, rows), y.index_select(0, rows)
+        y_est = model(xb)
+        loss, hinge = svm_loss(y_est, yb, W, p.lam)
+        gW, gb = torch.autograd.grad(loss, (W, b), allow_unused=True, materialize_grads=True)
+        with torch.no_grad():
+            W.sub_(gW, alpha=p.lr)
+            b.sub_(gb, alpha=p.lr)
+        _after_step(step, loss, hinge, y_est.detach(), yb, model, x_eval, y_eval, p, writer, history,
+                    checkpoint_dir)
+
+
+def _after_step(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer, history, checkpoint_dir):
+    """Summaries every p.summary_every steps and checkpoints every p.checkpoint_every (and at the end)."""
+    if step % p.summary_every == 0 or step == p.steps:
+        history[step] = _summary(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer)
+    _checkpoint(step, model, p, checkpoint_dir)
+
+
+def _checkpoint(step, model, p, checkpoint_dir):
+    if checkpoint_dir and (step % p.checkpoint_every == 0 or step == p.steps):
+        torch.save({"W": model.W.detach().clone(), "b": model.b.detach().clone(), "step": step, "params": vars(p)},
+                   checkpoint_dir / ("model.pt" if step == p.steps else f"ckpt-{step}.pt"))
+
+
+def _descend_hand_written(model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir):
     """The SGD loop of `train`, with the loss's (sub)gradient written out, as autograd would give it:
 
         dL/dy_est_i = -y_i [1 - y_i y_est_i >= 0] / n,  dL/dW = x^T dL/dy_est + 2 lambda W,  dL/db = -sum_i dL/dy_est_i
 
-    (autograd's bookkeeping would cost more than the arithmetic on batches of 32). The scores come
-    from the model's forward; the loss itself (svm_loss) is evaluated for the summaries.
+    (autograd's bookkeeping costs more than the arithmetic on batches of 32). The scores come from
+    the model's forward; svm_loss is evaluated for the summaries only, so a wrong loss goes unnoticed
+    here: `train(gradient="hand-written")` only, tests/pedestrians/test_svm.py holds it equal to autograd.
     """
     W, b = model.W, model.b
     n = idx.shape[1]
@@ -238,9 +293,10 @@ def _descend(model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkp
             b.add_(d_y_est.sum(), alpha=p.lr)
             if summary:
                 history[step] = _summary(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer)
-            if checkpoint_dir and (step % p.checkpoint_every == 0 or step == p.steps):
-                torch.save({"W": W.detach().clone(), "b": b.detach().clone(), "step": step, "params": vars(p)},
-                           checkpoint_dir / ("model.pt" if step == p.steps else f"ckpt-{step}.pt"))
+            _checkpoint(step, model, p, checkpoint_dir)
+
+
+GRADIENTS = {"autograd": _descend_autograd, "hand-written": _descend_hand_written}
 
 
 def _summary(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer) -> tuple:

@@ -255,7 +255,7 @@ def render_split(seed: int, split: str, n_pos: int, n_neg: int, progress=None, p
 
 
 def render_dataset(seed: int, counts: dict, show_progress: bool = True, workers: int | None = None) -> dict:
-    """The six arrays (train_pos, ..., test_neg) for counts {split: (n_pos, n_neg)}; same seed, same arrays
+    """The arrays (train_pos, ..., test_neg) of the splits in counts {split: (n_pos, n_neg)}; same seed, same arrays
     for any number of `workers` (rendering processes, default `default_workers()`)."""
     workers = default_workers() if workers is None else workers
     if workers < 1:
@@ -266,7 +266,7 @@ def render_dataset(seed: int, counts: dict, show_progress: bool = True, workers:
     try:
         with tqdm(total=total, desc=f"rendering pedestrians (seed {seed})", unit="window",
                   disable=not show_progress) as bar:
-            for split in SPLITS:
+            for split in [s for s in SPLITS if s in counts]:  # (a subset of the splits, in their order)
                 arrays[f"{split}_pos"], arrays[f"{split}_neg"] = render_split(seed, split, *counts[split], bar, pool)
     finally:
         if pool is not None:

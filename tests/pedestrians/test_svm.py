@@ -66,12 +66,26 @@ def toy_runs():
     return d, runs
 
 
+NOISE_FLOOR = 0.9275  # the true quadratic boundary's expected accuracy on the noisy toy labels (below)
+
+
+def test_the_noise_floor_of_the_toy_labels():
+    """The expected accuracy of the noise-free boundary on labels sign(phi . w + 0.02 N(0, 1)) is
+    E[Phi(|phi . w| / 0.02)] over x ~ N(0, I2): 92.75 %, computed here by quadrature on 4 million points."""
+    from scipy.special import ndtr
+
+    x = np.random.default_rng(123).standard_normal((4_000_000, 2))
+    x1, x2 = x[:, 0], x[:, 1]
+    margin = np.stack([np.ones(len(x)), x1, x2, x1**2, x2**2, x1 * x2], 1) @ svm.TOY_W
+    assert float(np.mean(ndtr(np.abs(margin) / svm.TOY_NOISE))) == pytest.approx(NOISE_FLOOR, abs=5e-4)
+
+
 def test_custom_features_reach_the_noise_floor(toy_runs):
     d, runs = toy_runs
     pred = runs["custom"][1]
-    bayes = np.mean(noise_free_labels(d["x_test"]) == d["y_test"][:, 0])  # the best any classifier can do
     assert np.mean(pred == noise_free_labels(d["x_test"])) >= 0.97  # the true boundary, found
-    assert np.mean(pred == d["y_test"][:, 0]) >= bayes - 0.01
+    # 1000 test labels: the floor's sampling sd is 0.008; a point below it is allowed, no more
+    assert np.mean(pred == d["y_test"][:, 0]) >= NOISE_FLOOR - 0.01
 
 
 def test_identity_features_miss_the_lower_branch(toy_runs):
@@ -84,6 +98,28 @@ def test_identity_features_miss_the_lower_branch(toy_runs):
     lower_positive = (y == 1) & (d["x_test"][:, 1] < -0.8)
     assert np.mean(lower_positive[wrong]) > 0.5
     assert np.mean(pred[lower_positive] == -1) > 0.8
+
+
+def test_training_goes_through_the_student_loss_and_equals_the_hand_written_subgradient(monkeypatch):
+    d = svm.toy_data(0)
+    x, p = svm.custom_features(d["x_train"]), SVMParams(steps=2000, lr=0.1, lam=1e-3)
+    auto = svm.train(x, d["y_train"], p)
+    hand = svm.train(x, d["y_train"], p, gradient="hand-written")
+    np.testing.assert_allclose(auto.model.W.detach().numpy(), hand.model.W.detach().numpy(), atol=1e-4)
+    assert float(auto.model.b.detach()) == pytest.approx(float(hand.model.b.detach()), abs=1e-4)
+    assert sorted(auto.history) == sorted(hand.history)
+    np.testing.assert_allclose([auto.history[k][:4] for k in auto.history], [hand.history[k][:4] for k in hand.history],
+                               rtol=1e-4, atol=1e-5)
+    # the default trains on svm_loss: a loss with twice the hinge gives another W, the hand-written one does not
+    intact_loss = svm.svm_loss
+    monkeypatch.setattr(svm, "svm_loss", lambda y_est, y, W, lam: (lambda lo, h: (lo + h, 2 * h))(
+        *intact_loss(y_est, y, W, lam)))
+    assert not np.allclose(svm.train(x, d["y_train"], p).model.W.detach().numpy(), auto.model.W.detach().numpy(),
+                           atol=1e-3)
+    np.testing.assert_array_equal(svm.train(x, d["y_train"], p, gradient="hand-written").model.W.detach().numpy(),
+                                  hand.model.W.detach().numpy())
+    with pytest.raises(ValueError, match="gradient"):
+        svm.train(x, d["y_train"], p, gradient="newton")
 
 
 def test_training_is_seeded():
