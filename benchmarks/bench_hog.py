@@ -2,14 +2,17 @@
 
     python benchmarks/bench_hog.py [--windows 2048] [--threads 2] [--repeat 3]
 
-Ours: the batched torch HOG of hw2lib.pedestrians (1152-d original, 3780-d Dalal-Triggs), on one thread
-and on `--threads` threads. References, in the same run on the same windows: skimage.feature.hog (one window
-at a time, with matching settings) and cv2.HOGDescriptor.compute (OpenCV's C++, one window at a time,
-16x16 blocks = 3780-d and 8x8 blocks = 1152-d). OpenCV 5 dropped HOGDescriptor: `make bench`
-installs the OpenCV 4.x of benchmarks/requirements-bench.txt into build/bench-cv4, and only this
-script imports it from there (the project's OpenCV 5 is untouched). The figures are the best of
-`--repeat` interleaved runs (the machine is shared). Then the SVM: 10000 minibatch steps on the HOG
-rows at 1 thread, and its accuracy on the real Penn-Fudan windows when they are here.
+Ours: the batched torch HOG of hw2lib.pedestrians (1152-d original, 3780-d Dalal-Triggs) with both
+engines of the cell histograms: "plain", the student's textbook vote (hw2lib/pedestrians/hog.py, what
+`hw2 svm` runs by default) and "table", the lookup-table engine (hw2lib/pedestrians/hog_engine.py,
+`hw2 svm --hog-engine table`), on one thread and on `--threads` threads. References, in the same run on
+the same windows: skimage.feature.hog (one window at a time, with matching settings) and
+cv2.HOGDescriptor.compute (OpenCV's C++, one window at a time, 16x16 blocks = 3780-d and 8x8 blocks =
+1152-d). OpenCV 5 dropped HOGDescriptor: `make bench` installs the OpenCV 4.x of
+benchmarks/requirements-bench.txt into build/bench-cv4, and only this script imports it from there (the
+project's OpenCV 5 is untouched). The figures are the best of `--repeat` interleaved runs (the machine
+is shared). Then the SVM: 10000 minibatch steps on the HOG rows at 1 thread, through autograd and by
+the hand-written subgradient, and its accuracy on the real Penn-Fudan windows when they are here.
 """
 
 import argparse
@@ -92,18 +95,23 @@ def main(argv=None):
     print(f"{args.windows} windows 128x64 ({source}); glibc keeps freed memory: {kept}")
     cv2, cv_note = opencv4()
 
-    def ours(variant, threads, batch):
+    from hw2lib.pedestrians.hog_engine import ENGINES
+
+    def ours(variant, threads, batch, engine):
         def run():
             torch.set_num_threads(threads)
-            return hog_descriptor(x, variant, batch_size=batch)
+            return hog_descriptor(x, variant, batch_size=batch, histograms=ENGINES[engine])
         return run, len(x)
 
     torch.set_num_threads(1)
     one = default_batch_size()  # the library's default batch on one thread
-    runs = {f"ours 1152-d, 1 thread, batch {one}": ours("original", 1, one),
-            "ours 1152-d, 1 thread, batch 8": ours("original", 1, 8),
-            f"ours 1152-d, {args.threads} threads, batch 128": ours("original", args.threads, 128),
-            f"ours 3780-d, 1 thread, batch {one}": ours("dalal-triggs", 1, one)}
+    runs = {}
+    for engine in ENGINES:
+        runs.update({f"ours {engine} 1152-d, 1 thread, batch {one}": ours("original", 1, one, engine),
+                     f"ours {engine} 1152-d, 1 thread, batch 8": ours("original", 1, 8, engine),
+                     f"ours {engine} 1152-d, {args.threads} thr, batch 128": ours("original", args.threads, 128,
+                                                                               engine),
+                     f"ours {engine} 3780-d, 1 thread, batch {one}": ours("dalal-triggs", 1, one, engine)})
     if args.compile:
         torch.set_num_threads(args.threads)
         runs["ours 1152-d, torch.compile"] = (compiled_hog(x), len(x))
@@ -161,13 +169,15 @@ def print_rates(rates, cv_note):
     """The rates side by side, as multiples of OpenCV's (or skimage's), and the target ratio."""
     ref = rates.get("OpenCV 3780-d") or rates.get("skimage 1152-d")
     ref_name = "OpenCV 3780-d" if "OpenCV 3780-d" in rates else "skimage 1152-d"
-    print(f"\n{'HOG':<36}{'windows/s':>12}{'x ' + ref_name:>20}")
+    print(f"\n{'HOG':<40}{'windows/s':>12}{'x ' + ref_name:>20}")
     for name, rate in rates.items():
-        print(f"{name:<36}{rate:>12.0f}{rate / ref:>20.2f}")
+        print(f"{name:<40}{rate:>12.0f}{rate / ref:>20.2f}")
+    print()
     if "OpenCV 3780-d" in rates:
-        best = max(v for k, v in rates.items() if k.startswith("ours 1152-d"))
-        print(f"\nours 1152-d / OpenCV (the target: >= 1): 3780-d config {best / rates['OpenCV 3780-d']:.2f}, "
-              f"1152-d config {best / rates['OpenCV 1152-d']:.2f} ({cv_note})")
+        for engine in ("plain", "table"):
+            best = max(v for k, v in rates.items() if k.startswith(f"ours {engine} 1152-d"))
+            print(f"ours {engine} 1152-d / OpenCV (the target: >= 1): 3780-d config "
+                  f"{best / rates['OpenCV 3780-d']:.2f}, 1152-d config {best / rates['OpenCV 1152-d']:.2f} ({cv_note})")
 
 
 def bench_svm(x):
@@ -181,35 +191,16 @@ def bench_svm(x):
     else:
         xs = hog_descriptor(x[:1000])
         ys = np.where(rng.random((1000, 1)) < 0.5, 1.0, -1.0).astype(np.float32)
-    trained = train(xs, ys, DEFAULTS["hog"])
-    reference = autograd_sgd_seconds(xs, ys, DEFAULTS["hog"])
+    trained = train(xs, ys, DEFAULTS["hog"])  # what hw2 svm does: autograd on the student's svm_loss
+    hand = train(xs, ys, DEFAULTS["hog"], gradient="hand-written")
     print(f"\nSVM: {trained.params.steps} steps of batch {trained.params.batch_size} on {xs.shape[1]}-d HOG rows "
-          f"in {trained.seconds:.2f} s at 1 thread ({trained.params.steps / trained.seconds:.0f} steps/s); "
-          f"a plain autograd loop (reference): {reference:.2f} s")
+          f"at 1 thread: autograd on svm_loss (the default) {trained.seconds:.2f} s "
+          f"({trained.params.steps / trained.seconds:.0f} steps/s); the hand-written subgradient "
+          f"(--gradient hand-written) {hand.seconds:.2f} s")
     if real_dev_path().exists():
         pred = trained.predict(data["x_test"])
         print(f"real Penn-Fudan, trained and tested on its own splits: test accuracy "
               f"{np.mean(pred == data['y_test'][:, 0]):.1%}, balanced {balanced_accuracy(data['y_test'], pred):.1%}")
-
-
-def autograd_sgd_seconds(xs, ys, p) -> float:
-    """Seconds of the same SGD written plainly: x[idx] batches, svm_loss, autograd.grad, at 1 thread."""
-    from hw2lib.pedestrians.svm import LinearSVM, batch_indices, svm_loss
-
-    x, y = torch.as_tensor(xs), torch.as_tensor(ys).reshape(-1, 1)
-    model, idx = LinearSVM(x.shape[1], seed=p.seed), batch_indices(len(x), p.steps, p.batch_size, p.seed)
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    t = time.perf_counter()
-    for rows in idx:
-        loss, _ = svm_loss(model(x[rows]), y[rows], model.W, p.lam)
-        gW, gb = torch.autograd.grad(loss, (model.W, model.b))
-        with torch.no_grad():
-            model.W.sub_(gW, alpha=p.lr)
-            model.b.sub_(gb, alpha=p.lr)
-    seconds = time.perf_counter() - t
-    torch.set_num_threads(threads)
-    return seconds
 
 
 if __name__ == "__main__":

@@ -5,7 +5,10 @@ each (N, 128, 64, 3) uint8 RGB. The original file (INRIA crops) cannot be had, s
 one (`hw2lib.sim.pedestrian_windows`; `hw2 data pedestrians` joins renderer and writer, as this
 package does not import the simulator). The seed and renderer version are stored in the npz's zip
 comment (so the file still has exactly the six arrays); `write_pedestrians` skips the work when the
-file on disk was made by the same seed, version and size, and writes atomically.
+file on disk was made by the same seed, version and size, and writes atomically. Beside it,
+`pedestrian_dataset_selection.npz` holds the eval split of render seed + 1 (eval_pos, eval_neg): the
+split on which `hw2 svm` chooses lambda and the decision threshold of a rendered-trained SVM, so that
+no choice is made on the scenes of the training seed or on the test windows.
 
 Loaders: `load_npz(path)` (any npz with the six keys; extra keys ignored) and
 `load_inria_folder(folder)` (pos/ of 64 x 128 crops, or 96 x 160 crops whose 16 px border is cut

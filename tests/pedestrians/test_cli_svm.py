@@ -74,10 +74,11 @@ def test_breaking_the_student_loss_changes_what_hw2_svm_reports(capsys, tmp_path
 
 
 def test_breaking_the_student_hog_changes_what_hw2_svm_reports(capsys, tmp_path, monkeypatch, window_npz):
+    import sys
+
     import torch
 
     import hw2lib.pedestrians.hog  # noqa: F401  (the module, which hw2lib.pedestrians.hog the function hides)
-    import sys
 
     argv = ("--type", "hog", "--data", str(window_npz), "--steps", "1000", "--lam", "1e-3", "--logdir", str(tmp_path))
     status, intact, _ = run(capsys, *argv)

@@ -42,15 +42,32 @@ def test_rendered_set_has_the_original_keys_shapes_and_sizes(tiny):
     assert data.sizes(1.0) == {"train": (2000, 4000), "eval": (400, 800), "test": (400, 800)}
 
 
+def test_the_selection_split_is_another_seeds_eval_split_beside_the_set(tiny):
+    path, figures = tiny
+    select = data.selection_path(path)
+    assert figures["selection_path"] == str(select) == str(path.with_name("pedestrian_dataset_selection.npz"))
+    assert figures["selection_seed"] == 4 and figures["files"] == 2
+    assert data.read_meta(select) == {**data._meta(4, TINY, pedestrian_windows.VERSION), "split": "eval",
+                                      "selects_for_seed": 3}
+    chosen = data.load_selection(path)
+    n_pos, n_neg = data.sizes(TINY)["eval"]
+    assert chosen["pos"].shape == (n_pos, 128, 64, 3) and chosen["neg"].shape == (n_neg, 128, 64, 3)
+    own = data.load_npz(path)
+    assert not np.array_equal(chosen["pos"], own["eval_pos"])  # other scenes than the set's own eval split
+    # the same windows as rendering seed 4's eval split directly
+    pos, neg = pedestrian_windows.render_split(4, "eval", n_pos, n_neg)
+    assert np.array_equal(pos, chosen["pos"]) and np.array_equal(neg, chosen["neg"])
+
+
 def test_same_seed_same_arrays_on_two_workers_and_the_cache_is_reused(tiny, tmp_path):
     path, _ = tiny
     again = tmp_path / "again.npz"
     write_pedestrians(seed=3, out=again, n_scale=TINY, show_progress=False, workers=2)
     a, b = data.load_npz(path), data.load_npz(again)
     assert all(np.array_equal(a[k], b[k]) for k in data.KEYS)
-    stamp = again.stat().st_mtime_ns
+    stamp = again.stat().st_mtime_ns, data.selection_path(again).stat().st_mtime_ns
     assert write_pedestrians(seed=3, out=again, n_scale=TINY, show_progress=False)["cached"]
-    assert again.stat().st_mtime_ns == stamp
+    assert (again.stat().st_mtime_ns, data.selection_path(again).stat().st_mtime_ns) == stamp
     other = pedestrian_windows.render_split(4, "eval", 4, 8)
     assert not np.array_equal(other[0], a["eval_pos"])
 

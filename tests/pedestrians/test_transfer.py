@@ -1,66 +1,67 @@
-"""Rendered-to-real transfer: a HOG + linear SVM trained only on rendered windows, scored on real ones.
+"""Rendered-to-real transfer through the workbook's own command: `hw2 svm --type hog --test-data REAL.npz`.
 
-The full figure (2000 / 4000 rendered training windows, both HOG variants, side by side with a
-real-trained SVM) is benchmarks/bench_pedestrian_transfer.py's. Here a smaller rendered set that CI
-can afford (TRAIN windows of seed 0; C picked on the eval split of seed 1, rendered too: no real
-window is used for any choice) must clear the issue's 0.92 on every real Penn-Fudan window (all
-three splits) with the Dalal-Triggs HOG, the steadier of the two variants.
+`hw2 data pedestrians` renders the set (seed 0: 2000 / 4000 training windows) and, beside it, the eval
+split of render seed 1; `hw2 svm` trains on the rendered windows only, through the student's HOG and
+loss, and chooses lambda and its decision threshold on seed 1's split alone (no real window is used
+for any choice). Scored on every real Penn-Fudan window (all three splits: the model has seen none of
+them), it must clear 0.92 balanced accuracy with both HOG variants. Measured (seed 0): 0.945
+original, see README for the Dalal-Triggs figure and the real test split alone.
 """
 
-import importlib.util
+import json
 
 import numpy as np
 import pytest
 
-from hw2lib.paths import REPO_ROOT
+from hw2lib.cli import main
 from hw2lib.pedestrians import data
-from hw2lib.sim import pedestrian_windows
 
-TRAIN = (400, 800)  # positives, negatives
-VAL = (80, 160)
-BOUND = 0.92  # measured 0.933 at this size (0.945 with the full 2000 / 4000 set, benchmark)
-
-
-def _bench():
-    spec = importlib.util.spec_from_file_location("bench_transfer", REPO_ROOT / "benchmarks" /
-                                                  "bench_pedestrian_transfer.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+BOUND = 0.92
 
 
 @pytest.fixture(scope="module")
-def real():
+def real_path():
     path = data.real_dev_path()
     if not path.is_file():
         pytest.skip(f"real pedestrian windows not found at {path} (set HW2_SHARED_DATA to the folder next to "
                     "pedestrians_real_dev/)")
-    with np.load(path) as z:
-        return {kind: np.concatenate([z[f"{s}_{kind}"] for s in data.SPLITS]) for kind in ("pos", "neg")}
+    return path
 
 
-def test_rendered_trained_svm_separates_real_pedestrians(real):
-    pytest.importorskip("sklearn")
+@pytest.fixture(scope="module")
+def rendered(real_path):
+    """`hw2 data pedestrians` at its full size (cached in data/generated when it is there already)."""
+    from hw2lib.cli.data import write_pedestrians
     from hw2lib.sim import render
 
     if render.choose_backend() == "raycast":
         pytest.skip("the pedestrian scenes render with OpenGL (EGL or OSMesa), and none is available here")
-    bench = _bench()
-    hog = bench.hog_numpy.hog_dalal_triggs
-    train_pos, train_neg = pedestrian_windows.render_split(0, "train", *TRAIN)
-    val_pos, val_neg = pedestrian_windows.render_split(1, "eval", *VAL)
-    train = {"train_pos": hog(train_pos), "train_neg": hog(train_neg)}
-    val = {"pos": hog(val_pos), "neg": hog(val_neg)}
-    C, model, threshold = bench.select(train, val, "train")
-    sp, sn = model.decision_function(hog(real["pos"])), model.decision_function(hog(real["neg"]))
-    bacc, auc = bench.balanced_accuracy(sp, sn), bench.auc(sp, sn)
-    print(f"rendered-trained (C={C:g}) on {len(sp)} + {len(sn)} real windows: balanced accuracy {bacc:.3f}, "
-          f"AUC {auc:.3f}")
-    assert auc > 0.95, f"the ranking does not transfer: AUC {auc:.3f}"
-    assert bacc >= BOUND, f"balanced accuracy on real windows {bacc:.3f} < {BOUND}"
+    return write_pedestrians(seed=0, n_scale=1.0, show_progress=False)
 
 
-def test_the_real_dev_npz_loads_like_the_original_file(real):
-    arrays = data.load_npz(data.real_dev_path())  # its extra *_source keys are ignored
+@pytest.mark.parametrize("variant", ["original", "dalal-triggs"])
+def test_hw2_svm_trained_on_rendered_windows_separates_real_pedestrians(variant, rendered, real_path, tmp_path,
+                                                                        capsys, monkeypatch):
+    from hw2lib.sim import pedestrian_windows
+
+    def no_rendering(*args, **kwargs):
+        raise AssertionError("hw2 svm must not render")
+
+    monkeypatch.setattr(pedestrian_windows, "render_split", no_rendering)
+    monkeypatch.setattr(pedestrian_windows, "render_dataset", no_rendering)
+    status = main(["svm", "--type", "hog", "--hog", variant, "--test-data", str(real_path), "--logdir",
+                   str(tmp_path), "--json"])
+    assert status == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    print({k: result[k] for k in ("test_balanced_accuracy", "test_balanced_accuracy_at_zero", "lambda", "threshold",
+                                  "test_recall_people", "test_recall_background")})
+    assert result["selection"]["source"].startswith(rendered["selection_path"])
+    with np.load(real_path) as z:
+        assert result["test_size"] == sum(len(z[f"{s}_{k}"]) for s in data.SPLITS for k in ("pos", "neg")) == 680
+    assert result["test_balanced_accuracy"] >= BOUND, result["selection"]
+
+
+def test_the_real_dev_npz_loads_like_the_original_file(real_path):
+    arrays = data.load_npz(real_path)  # its extra *_source keys are ignored
     assert sorted(arrays) == sorted(data.KEYS)
-    assert sum(len(arrays[f"{s}_pos"]) for s in data.SPLITS) == len(real["pos"]) == 411
+    assert sum(len(arrays[f"{s}_pos"]) for s in data.SPLITS) == 411
