@@ -85,8 +85,9 @@ def check_features(test_accuracy: float | None = None) -> str:
     if agree < 0.97:
         raise CheckFailed(f"with your features the SVM agrees with the true (noise-free) boundary on {agree:.1%} "
                           "of new points; a quadratic boundary needs features in which it is a plane (>= 97%)")
-    if test_accuracy is not None and test_accuracy < 0.92:
-        raise CheckFailed(f"test accuracy {test_accuracy:.1%} is below the noise floor of the toy labels (~93%)")
+    if test_accuracy is not None and test_accuracy < 0.9175:
+        raise CheckFailed(f"test accuracy {test_accuracy:.1%} is below the noise floor of the toy labels (92.75%, "
+                          "less a point for the sample)")
     return f"an SVM on your features finds the true quadratic boundary on {agree:.1%} of new points"
 
 

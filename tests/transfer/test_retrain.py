@@ -67,3 +67,37 @@ def test_bottleneck_cache_is_keyed_by_content(tmp_path, monkeypatch, quick_signs
 def test_checks_pass_on_the_solution(part):
     for c in REGISTRY[part]:
         assert c.func()
+
+
+def test_hw2_retrain_trains_through_the_student_layer_and_step(quick_signs, tmp_path, monkeypatch, capsys):
+    """`hw2 retrain` is FinalLayer.forward and train_step (P4 (ii)): breaking either changes what it saves."""
+    import json
+
+    from hw2lib.cli import main
+
+    def retrain(name):
+        argv = ["retrain", "--image_dir", f"{quick_signs}/train", "--steps", "30", "--model", str(tmp_path / name),
+                "--json"]
+        assert main(argv) == 0
+        info = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+        return info, torch.load(tmp_path / name / "head.pt", weights_only=True)
+
+    intact, head = retrain("intact")
+    assert head["b"].abs().max() > 0 and intact["train_accuracy"] > 0.5
+
+    def no_step(layer, x, y, learning_rate):  # a step that computes the loss and changes nothing
+        loss = torch.nn.functional.cross_entropy(layer(x), y)
+        return float(loss), float((layer(x).argmax(1) == y).float().mean())
+
+    with monkeypatch.context() as m:
+        m.setattr(rt, "train_step", no_step)
+        _, frozen = retrain("no_step")
+    torch.manual_seed(0)
+    initial = rt.FinalLayer(1280, 3)  # what train_final_layer starts from (seeded the same way)
+    assert torch.equal(frozen["W"], initial.W.detach()) and not frozen["b"].any()
+    assert not torch.equal(head["W"], initial.W.detach())
+
+    with monkeypatch.context() as m:
+        m.setattr(rt.FinalLayer, "forward", lambda self, x: x @ self.W)  # the bias left out of the logits
+        _, no_bias = retrain("no_bias")
+    assert not no_bias["b"].any() and not torch.equal(no_bias["W"], head["W"])
