@@ -5,8 +5,9 @@ sign(y_est), and is trained by minibatch gradient descent on
 
     L(W, b) = (1/n) sum_i max(0, 1 - y_i (x_i W - b)) + lambda ||W||^2          (the soft-margin SVM)
 
-whose hinge term penalises points inside the margin |x W - b| < 1, of width 2 / ||W||. Batches of 32
-are drawn from epoch-wise shuffles of the training set, as tf.estimator's numpy_input_fn did.
+whose hinge term penalises points inside the margin |x W - b| < 1, of width 2 / ||W||: the gradient
+of `svm_loss` (part (iii)) by autograd, as TensorFlow's optimiser differentiated the original's loss.
+Batches of 32 are drawn from epoch-wise shuffles of the training set, as tf.estimator's numpy_input_fn did.
 TensorBoard gets the loss, its hinge part, the batch accuracy and the margin every 100 steps, the
 eval accuracy at every checkpoint (1000 steps), a histogram of W and the model graph.
 """
