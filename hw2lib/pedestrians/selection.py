@@ -41,7 +41,7 @@ def best_threshold(scores: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     s = np.unique(np.asarray(scores, np.float64))
     candidates = np.r_[s[0] - 1.0, (s[1:] + s[:-1]) / 2, s[-1] + 1.0]
     y = np.asarray(y).reshape(-1)
-    pos, neg = np.sort(s_of(scores, y, 1)), np.sort(s_of(scores, y, -1))
+    pos, neg = np.sort(_scores_of(scores, y, 1)), np.sort(_scores_of(scores, y, -1))
     # recall of people at t: share of positives with score >= t; of background: share of negatives < t
     recall_pos = 1.0 - np.searchsorted(pos, candidates, side="left") / max(len(pos), 1)
     recall_neg = np.searchsorted(neg, candidates, side="left") / max(len(neg), 1)
@@ -51,7 +51,7 @@ def best_threshold(scores: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     return t, balanced_accuracy_at(scores, y, t)
 
 
-def s_of(scores, y, label) -> np.ndarray:
+def _scores_of(scores, y, label) -> np.ndarray:
     return np.asarray(scores, np.float64).reshape(-1)[np.asarray(y).reshape(-1) == label]
 
 

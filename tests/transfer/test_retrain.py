@@ -86,8 +86,9 @@ def test_hw2_retrain_trains_through_the_student_layer_and_step(quick_signs, tmp_
     assert head["b"].abs().max() > 0 and intact["train_accuracy"] > 0.5
 
     def no_step(layer, x, y, learning_rate):  # a step that computes the loss and changes nothing
-        loss = torch.nn.functional.cross_entropy(layer(x), y)
-        return float(loss), float((layer(x).argmax(1) == y).float().mean())
+        with torch.no_grad():
+            logits = layer(x)
+        return float(torch.nn.functional.cross_entropy(logits, y)), float((logits.argmax(1) == y).float().mean())
 
     with monkeypatch.context() as m:
         m.setattr(rt, "train_step", no_step)
@@ -98,6 +99,8 @@ def test_hw2_retrain_trains_through_the_student_layer_and_step(quick_signs, tmp_
     assert not torch.equal(head["W"], initial.W.detach())
 
     with monkeypatch.context() as m:
-        m.setattr(rt.FinalLayer, "forward", lambda self, x: x @ self.W)  # the bias left out of the logits
-        _, no_bias = retrain("no_bias")
-    assert not no_bias["b"].any() and not torch.equal(no_bias["W"], head["W"])
+        m.setattr(rt.FinalLayer, "forward", lambda self, x: x @ self.W - self.b)  # the bias's sign flipped
+        _, flipped = retrain("flipped")
+    # the same logits all along with b -> -b: the same W, and the saved b is the negative of the intact one
+    torch.testing.assert_close(flipped["W"], head["W"])
+    torch.testing.assert_close(flipped["b"], -head["b"])
