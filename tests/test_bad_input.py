@@ -624,6 +624,25 @@ def _damaged_cache_entry_is_recomputed(tmp) -> bool:
     return value.shape == (1, 1280) and np.all(np.isfinite(value)) and np.array_equal(again, value[0])
 
 
+def _retrain_a_valid_head(tmp) -> bool:
+    """The good neighbour: `hw2 retrain --model {tmp}/m --steps 20` saves a head that loads (the
+    record of the last model, data/generated/retrain/last_model.txt, is put back afterwards)."""
+    from hw2lib.transfer.classifier import load_classifier
+    from hw2lib.transfer.retrain import LAST_MODEL
+
+    before = LAST_MODEL.read_bytes() if LAST_MODEL.exists() else None
+    try:
+        status = main(["retrain", "--image_dir", str(FIXTURES["imgs"](Path(tmp))), "--model", f"{tmp}/m",
+                       "--steps", "20", "--json"])
+        labels = load_classifier(Path(tmp) / "m").labels
+    finally:
+        if before is None:
+            LAST_MODEL.unlink(missing_ok=True)
+        else:
+            LAST_MODEL.write_bytes(before)
+    return status == 0 and labels == ["neg", "stop_sign"]
+
+
 def _save_nan_head(tmp):
     """save_model of a head with a NaN weight (a diverged training): refused, nothing written."""
     import torch
@@ -824,8 +843,7 @@ ROWS = [
     cli("retrain --image_dir {imgs} --model {tmp}/m --logdir {afile}/sub", 2, ["--logdir", "is a file"]),
     cli("retrain --image_dir {imgs} --model {imgs}/model", 2, ["--model", "inside --image_dir"]),
     cli("retrain --image_dir {imgs} --model {tmp}/m --logdir {imgs}/neg/logs", 2, ["--logdir", "inside --image_dir"]),
-    cli("retrain --image_dir {imgs} --model {tmp}/m --steps 20 --json", 0, creates=["m/head.pt", "m/labels.txt"],
-        json=True),
+    call(_retrain_a_valid_head, ("{tmp}",), ok=bool, creates=["m/head.pt", "m/labels.txt"]),
     call(_save_nan_head, ("{tmp}",), ModelError, ["NaN", "smaller --learning_rate"]),
     # hw2 classify / detect: heads validated on load (W (1280, n), b (n,), n unique labels, finite)
     cli("classify --test_image_dir {imgs} --model {head_nan}", 2, ["head.pt", "NaN"]),
