@@ -643,6 +643,30 @@ def _retrain_a_valid_head(tmp) -> bool:
     return status == 0 and labels == ["neg", "stop_sign"]
 
 
+def _diverged_retrain_leaves_nothing(tmp) -> bool:
+    """A training that diverges (the final layer's weights made NaN after training): `hw2 retrain` says so
+    in one line, exit 2, and removes the model folder and the logs it created."""
+    import torch
+
+    from hw2lib.transfer import retrain
+
+    real = retrain.train_final_layer
+
+    def diverged(*args, **kwargs):
+        layer, curves = real(*args, **kwargs)
+        with torch.no_grad():
+            layer.W.fill_(float("nan"))
+        return layer, curves
+
+    retrain.train_final_layer = diverged
+    try:
+        status = main(["retrain", "--image_dir", str(FIXTURES["imgs"](Path(tmp))), "--model", f"{tmp}/new/m",
+                       "--steps", "5"])
+    finally:
+        retrain.train_final_layer = real
+    return status == 2 and not (Path(tmp) / "new").exists() and not _partials(Path(tmp))
+
+
 def _save_nan_head(tmp):
     """save_model of a head with a NaN weight (a diverged training): refused, nothing written."""
     import torch
@@ -845,6 +869,7 @@ ROWS = [
     cli("retrain --image_dir {imgs} --model {tmp}/m --logdir {imgs}/neg/logs", 2, ["--logdir", "inside --image_dir"]),
     call(_retrain_a_valid_head, ("{tmp}",), ok=bool, creates=["m/head.pt", "m/labels.txt"]),
     call(_save_nan_head, ("{tmp}",), ModelError, ["NaN", "smaller --learning_rate"]),
+    call(_diverged_retrain_leaves_nothing, ("{tmp}",), ok=bool),
     # hw2 classify / detect: heads validated on load (W (1280, n), b (n,), n unique labels, finite)
     cli("classify --test_image_dir {imgs} --model {head_nan}", 2, ["head.pt", "NaN"]),
     cli("classify --test_image_dir {imgs} --model {head_extra}", 2, ["W has shape (1280, 2)", "3 labels"]),

@@ -169,15 +169,45 @@ def save_model(model_dir, layer: FinalLayer, labels: list[str], info: dict) -> P
 def retrain(image_dir, steps: int = STEPS, learning_rate: float = LEARNING_RATE,
             batch_size: int = TRAIN_BATCH_SIZE, logdir=None, model_dir=None, seed: int = 0,
             progress: bool = True) -> dict:
-    """`hw2 retrain`: bottlenecks (cached), the final layer trained, TensorBoard logs, the model saved."""
-    from torch.utils.tensorboard import SummaryWriter
-
+    """`hw2 retrain`: bottlenecks (cached), the final layer trained, TensorBoard logs, the model saved.
+    A run that fails or is interrupted (a diverged head is refused) removes the folders it created."""
     start = time.perf_counter()
     labels, sets = split_image_lists(image_dir)
     x = {s: bn.bottlenecks(files, progress=progress, desc=f"bottlenecks ({s})") for s, (files, _) in sets.items()}
     y = {s: labels_ for s, (_, labels_) in sets.items()}
     model_dir = Path(model_dir) if model_dir else DEFAULT_MODEL_DIR
     logdir = Path(logdir) if logdir else model_dir / "logs"
+    new_folders = _new_folders(model_dir, logdir)
+    try:
+        curves, info = _train_and_save(x, y, labels, sets, (steps, learning_rate, batch_size, seed), logdir,
+                                       model_dir, progress, start)
+    except BaseException:  # failed or interrupted (a diverged head is refused): no half-written model or logs
+        import shutil
+
+        for folder in new_folders:
+            shutil.rmtree(folder, ignore_errors=True)
+        raise
+    info["curves"] = curves
+    return info
+
+
+def _new_folders(*paths) -> list[Path]:
+    """The topmost folders of `paths` that do not exist yet (what a failed run should remove)."""
+    out = []
+    for path in paths:
+        path = Path(path).resolve()
+        while not path.parent.exists():
+            path = path.parent
+        if not path.exists() and path not in out:
+            out.append(path)
+    return out
+
+
+def _train_and_save(x, y, labels, sets, hyper, logdir, model_dir, progress, start):
+    """Train the final layer with TensorBoard logs in `logdir` and save it to `model_dir`: (curves, info)."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    steps, learning_rate, batch_size, seed = hyper
     writers = {s: SummaryWriter(str(logdir / s)) for s in ("train", "validation")}
     try:
         layer, curves = train_final_layer(x, y, len(labels), steps, learning_rate, batch_size, seed, writers,
@@ -197,5 +227,4 @@ def retrain(image_dir, steps: int = STEPS, learning_rate: float = LEARNING_RATE,
             "model": str(model_dir), "logdir": str(logdir)}
     info["seconds"] = round(time.perf_counter() - start, 3)
     save_model(model_dir, layer, labels, info)
-    info["curves"] = curves
-    return info
+    return curves, info
