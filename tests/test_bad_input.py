@@ -667,6 +667,21 @@ def _diverged_retrain_leaves_nothing(tmp) -> bool:
     return status == 2 and not (Path(tmp) / "new").exists() and not _partials(Path(tmp))
 
 
+def _parser_builds_without_torch() -> bool:
+    """`hw2 --help` and every command's start-up build the parser without importing torch (heavy imports
+    happen in `run`), and hw2 retrain's written-out defaults are the library's."""
+    from hw2lib.cli import retrain as retrain_cli
+    from hw2lib.transfer import retrain
+
+    code = "import sys; from hw2lib.cli import build_parser; build_parser(); print('torch' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(REPO_ROOT)})
+    cli_defaults = (retrain_cli.STEPS, retrain_cli.LEARNING_RATE, retrain_cli.TRAIN_BATCH_SIZE,
+                    retrain_cli.default_model_dir())
+    same = cli_defaults == (retrain.STEPS, retrain.LEARNING_RATE, retrain.TRAIN_BATCH_SIZE, retrain.DEFAULT_MODEL_DIR)
+    return done.stdout.strip() == "False" and same
+
+
 def _save_nan_head(tmp):
     """save_model of a head with a NaN weight (a diverged training): refused, nothing written."""
     import torch
@@ -870,6 +885,7 @@ ROWS = [
     call(_retrain_a_valid_head, ("{tmp}",), ok=bool, creates=["m/head.pt", "m/labels.txt"]),
     call(_save_nan_head, ("{tmp}",), ModelError, ["NaN", "smaller --learning_rate"]),
     call(_diverged_retrain_leaves_nothing, ("{tmp}",), ok=bool),
+    call(_parser_builds_without_torch, ok=bool),
     # hw2 classify / detect: heads validated on load (W (1280, n), b (n,), n unique labels, finite)
     cli("classify --test_image_dir {imgs} --model {head_nan}", 2, ["head.pt", "NaN"]),
     cli("classify --test_image_dir {imgs} --model {head_extra}", 2, ["W has shape (1280, 2)", "3 labels"]),

@@ -5,9 +5,19 @@ from pathlib import Path
 HELP = "retrain the final layer of EfficientNet-Lite0 on an image folder of <label>/ subfolders (Problem 4)"
 
 
-def add_arguments(parser):
-    from hw2lib.transfer.retrain import DEFAULT_MODEL_DIR, LEARNING_RATE, STEPS, TRAIN_BATCH_SIZE
+# The defaults of hw2lib.transfer.retrain (TF retrain.py's), written out so that building the parser does
+# not import torch (a Ctrl-C at start-up is then already a clean one; tests/test_bad_input.py checks they agree).
+STEPS, LEARNING_RATE, TRAIN_BATCH_SIZE = 1000, 0.01, 100
 
+
+def default_model_dir() -> Path:
+    from hw2lib.paths import GENERATED_DIR
+
+    return GENERATED_DIR / "retrain" / "model"
+
+
+def add_arguments(parser):
+    DEFAULT_MODEL_DIR = default_model_dir()
     parser.add_argument("--image_dir", required=True, type=Path, help="folder of <label>/ subfolders of images")
     parser.add_argument("--steps", type=int, default=STEPS, help="training steps")
     parser.add_argument("--learning_rate", type=float, default=LEARNING_RATE, help="gradient-descent step size")
