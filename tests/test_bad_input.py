@@ -624,6 +624,64 @@ def _damaged_cache_entry_is_recomputed(tmp) -> bool:
     return value.shape == (1, 1280) and np.all(np.isfinite(value)) and np.array_equal(again, value[0])
 
 
+def _retrain_a_valid_head(tmp) -> bool:
+    """The good neighbour: `hw2 retrain --model {tmp}/m --steps 20` saves a head that loads (the
+    record of the last model, data/generated/retrain/last_model.txt, is put back afterwards)."""
+    from hw2lib.transfer.classifier import load_classifier
+    from hw2lib.transfer.retrain import LAST_MODEL
+
+    before = LAST_MODEL.read_bytes() if LAST_MODEL.exists() else None
+    try:
+        status = main(["retrain", "--image_dir", str(FIXTURES["imgs"](Path(tmp))), "--model", f"{tmp}/m",
+                       "--steps", "20", "--json"])
+        labels = load_classifier(Path(tmp) / "m").labels
+    finally:
+        if before is None:
+            LAST_MODEL.unlink(missing_ok=True)
+        else:
+            LAST_MODEL.write_bytes(before)
+    return status == 0 and labels == ["neg", "stop_sign"]
+
+
+def _diverged_retrain_leaves_nothing(tmp) -> bool:
+    """A training that diverges (the final layer's weights made NaN after training): `hw2 retrain` says so
+    in one line, exit 2, and removes the model folder and the logs it created."""
+    import torch
+
+    from hw2lib.transfer import retrain
+
+    real = retrain.train_final_layer
+
+    def diverged(*args, **kwargs):
+        layer, curves = real(*args, **kwargs)
+        with torch.no_grad():
+            layer.W.fill_(float("nan"))
+        return layer, curves
+
+    retrain.train_final_layer = diverged
+    try:
+        status = main(["retrain", "--image_dir", str(FIXTURES["imgs"](Path(tmp))), "--model", f"{tmp}/new/m",
+                       "--steps", "5"])
+    finally:
+        retrain.train_final_layer = real
+    return status == 2 and not (Path(tmp) / "new").exists() and not _partials(Path(tmp))
+
+
+def _parser_builds_without_torch() -> bool:
+    """`hw2 --help` and every command's start-up build the parser without importing torch (heavy imports
+    happen in `run`), and hw2 retrain's written-out defaults are the library's."""
+    from hw2lib.cli import retrain as retrain_cli
+    from hw2lib.transfer import retrain
+
+    code = "import sys; from hw2lib.cli import build_parser; build_parser(); print('torch' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(REPO_ROOT)})
+    cli_defaults = (retrain_cli.STEPS, retrain_cli.LEARNING_RATE, retrain_cli.TRAIN_BATCH_SIZE,
+                    retrain_cli.default_model_dir())
+    same = cli_defaults == (retrain.STEPS, retrain.LEARNING_RATE, retrain.TRAIN_BATCH_SIZE, retrain.DEFAULT_MODEL_DIR)
+    return done.stdout.strip() == "False" and same
+
+
 def _save_nan_head(tmp):
     """save_model of a head with a NaN weight (a diverged training): refused, nothing written."""
     import torch
@@ -824,9 +882,10 @@ ROWS = [
     cli("retrain --image_dir {imgs} --model {tmp}/m --logdir {afile}/sub", 2, ["--logdir", "is a file"]),
     cli("retrain --image_dir {imgs} --model {imgs}/model", 2, ["--model", "inside --image_dir"]),
     cli("retrain --image_dir {imgs} --model {tmp}/m --logdir {imgs}/neg/logs", 2, ["--logdir", "inside --image_dir"]),
-    cli("retrain --image_dir {imgs} --model {tmp}/m --steps 20 --json", 0, creates=["m/head.pt", "m/labels.txt"],
-        json=True),
+    call(_retrain_a_valid_head, ("{tmp}",), ok=bool, creates=["m/head.pt", "m/labels.txt"]),
     call(_save_nan_head, ("{tmp}",), ModelError, ["NaN", "smaller --learning_rate"]),
+    call(_diverged_retrain_leaves_nothing, ("{tmp}",), ok=bool),
+    call(_parser_builds_without_torch, ok=bool),
     # hw2 classify / detect: heads validated on load (W (1280, n), b (n,), n unique labels, finite)
     cli("classify --test_image_dir {imgs} --model {head_nan}", 2, ["head.pt", "NaN"]),
     cli("classify --test_image_dir {imgs} --model {head_extra}", 2, ["W has shape (1280, 2)", "3 labels"]),
