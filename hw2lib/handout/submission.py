@@ -45,6 +45,14 @@ class Taken:
     files: dict[str, str] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
 
+    def add(self, rel: str, data: bytes) -> int:
+        """Take the file ``rel`` if it is UTF-8 text (else a note); return its size."""
+        try:
+            self.files[rel] = data.decode("utf-8")
+        except UnicodeDecodeError:
+            self.note(f"{rel}: not UTF-8 text; skipped")
+        return len(data)
+
     def note(self, line: str) -> None:
         line = "".join(c if c.isprintable() else "?" for c in line)[:300]   # names from a zip are anyone's
         if len(self.notes) < MAX_NOTES:
@@ -66,14 +74,6 @@ def _safe_name(name: str) -> str | None:
     if not parts or any(p in ("..", "") for p in parts):
         return None
     return PurePosixPath(*parts).as_posix()
-
-
-def _decode(data: bytes, name: str, taken: Taken) -> str | None:
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        taken.note(f"{name}: not UTF-8 text; skipped")
-        return None
 
 
 def _strip_top(names: list[str]) -> str:
@@ -129,10 +129,7 @@ def read_zip(path: Path, wanted: set[str]) -> Taken:
             if len(data) > MAX_MEMBER:
                 taken.note(f"{rel}: larger than its header says; skipped")
                 continue
-            total += len(data)
-            text = _decode(data, rel, taken)
-            if text is not None:
-                taken.files[rel] = text
+            total += taken.add(rel, data)
     return taken
 
 
@@ -157,12 +154,12 @@ def read_folder(path: Path, wanted: set[str]) -> Taken:
             info = os.lstat(full)
         except OSError:
             continue
+        if stat.S_ISLNK(info.st_mode) or not stat.S_ISREG(info.st_mode):
+            taken.note(f"{rel}: not a regular file (a link?); skipped")
+            continue
         linked = any(os.path.islink(root / Path(rel).parents[k]) for k in range(len(Path(rel).parents) - 1))
         if linked or not os.path.realpath(full).startswith(str(root) + os.sep):
             taken.note(f"{rel}: inside a linked folder; skipped")
-            continue
-        if stat.S_ISLNK(info.st_mode) or not stat.S_ISREG(info.st_mode):
-            taken.note(f"{rel}: not a regular file (a link?); skipped")
             continue
         if info.st_size > MAX_MEMBER or total + info.st_size > MAX_TOTAL:
             taken.note(f"{rel}: {info.st_size} bytes is out of bounds; skipped")
@@ -173,10 +170,7 @@ def read_folder(path: Path, wanted: set[str]) -> Taken:
         except OSError as err:
             taken.note(f"{rel}: does not read ({err.strerror}); skipped")
             continue
-        total += len(data)
-        text = _decode(data, rel, taken)
-        if text is not None:
-            taken.files[rel] = text
+        total += taken.add(rel, data)
     return taken
 
 
