@@ -65,10 +65,10 @@ def set_limits() -> None:
 
 def _dirs_above(path: Path) -> list[str]:
     """``--dir`` for every folder above ``path`` (mode 0755, whatever the real folder's mode: the
-    interpreter may live in root's 0700 home)."""
+    interpreter may live in root's 0700 home), /tmp itself excepted (the sandbox's own)."""
     args = []
     for parent in reversed(path.parents):
-        if str(parent) != "/":
+        if str(parent) not in ("/", "/tmp"):
             args += ["--perms", "0755", "--dir", str(parent)]
     return args
 
@@ -83,7 +83,8 @@ def command(tree: Path, argv: list[str], *, hide: list[Path] = ()) -> list[str]:
     """The bwrap command running ``argv`` over the spliced ``tree`` (mounted at :data:`MOUNT`).
     ``hide`` are folders inside the bound ones to cover with an empty tmpfs (an installed hw2lib)."""
     bwrap = shutil.which("bwrap")
-    cmd = [bwrap, "--ro-bind", "/usr", "/usr"]
+    # /tmp first: the interpreter or the virtual environment may live below it, bound on top
+    cmd = [bwrap, "--perms", "1777", "--size", str(TMP_SIZE), "--tmpfs", "/tmp", "--ro-bind", "/usr", "/usr"]
     for link in ("lib", "lib64", "bin", "sbin"):
         target = os.readlink(f"/{link}") if os.path.islink(f"/{link}") else None
         if target:
@@ -98,7 +99,6 @@ def command(tree: Path, argv: list[str], *, hide: list[Path] = ()) -> list[str]:
         if os.path.exists(etc):
             cmd += ["--ro-bind", etc, etc]
     cmd += ["--ro-bind", str(tree), MOUNT, "--proc", "/proc", "--dev", "/dev",
-            "--perms", "1777", "--size", str(TMP_SIZE), "--tmpfs", "/tmp",
             "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts",
             "--unshare-cgroup-try", "--die-with-parent", "--new-session", "--chdir", MOUNT,
             "--setenv", "HOME", "/tmp", "--setenv", "TMPDIR", "/tmp"]
