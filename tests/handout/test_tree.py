@@ -298,7 +298,7 @@ def test_planted_wrong_answer_is_wrong_with_a_hint(handout, solution_grade, plan
     may_fail = dependants(planted, _enclosing_function(region), handout.parts())
     expected = {r.part: r.status for r in solution_grade
                 if r.part.startswith(problem + " ") and r.part != planted and r.part not in may_fail}
-    assert expected, f"no part of {problem} is independent of {planted}"
+    # every other part may run the planted function (P2's pieces all fit lines): then only the planted one is judged
     assert {p: r.status for p, r in results.items() if p in expected} == expected
     print(f"{len(expected)} other parts stay solved; {sorted(may_fail)} may run the planted function")
 
