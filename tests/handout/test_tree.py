@@ -310,7 +310,7 @@ def _stubs(handout, problem: str) -> list[str]:
     found = []
     for r in handout.regions:
         if r.kind == "solution" and r.part.startswith(problem + " "):
-            found.append(r.stub[0].strip()[len('raise NotImplementedError("'):-2].replace('\\"', '"'))
+            found.append(r.stub[1].strip()[len('raise NotImplementedError("'):-2].replace('\\"', '"'))   # between markers
     return found
 
 
