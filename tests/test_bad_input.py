@@ -533,21 +533,21 @@ def _svm_default_folder_survives_an_interrupt(tmp) -> bool:
     def interrupted(*args, **kwargs):
         raise Interrupted(signal.SIGTERM)
 
-    saved = svm.CHECKPOINTS_DIR, svm._descend
+    saved = svm.CHECKPOINTS_DIR, svm.GRADIENTS["autograd"]
     svm.CHECKPOINTS_DIR = Path(tmp) / "checkpoints"
     previous = svm.CHECKPOINTS_DIR / "toy" / "model.pt"
     previous.parent.mkdir(parents=True)
     previous.write_bytes(b"the previous model")
     try:
-        svm._descend = interrupted
+        svm.GRADIENTS["autograd"] = interrupted
         status = main(["svm", "--type", "toy", "--steps", "50", "--plot", f"{tmp}/toy.png"])
         kept = status == 128 + signal.SIGTERM and previous.read_bytes() == b"the previous model"
         kept = kept and not _partials(Path(tmp)) and not (Path(tmp) / "toy.png").exists()
-        svm._descend = saved[1]
+        svm.GRADIENTS["autograd"] = saved[1]
         status = main(["svm", "--type", "toy", "--steps", "50", "--plot", f"{tmp}/toy.png"])
         replaced = status == 0 and set(torch.load(previous, weights_only=False)) >= {"W", "b"}
     finally:
-        svm.CHECKPOINTS_DIR, svm._descend = saved
+        svm.CHECKPOINTS_DIR, svm.GRADIENTS["autograd"] = saved
     return kept and replaced and not _partials(Path(tmp))
 
 

@@ -34,7 +34,7 @@ IMPORT_TIMEOUT = 420.0   # s: the judge stops each check module's import after 6
 SUBMISSION_SECONDS = 900.0   # s: one submission's whole grade; parts not reached by then are wrong
 JUDGE_MARGIN = 60.0   # s: the judge stops a part's worker at its limit; this is for the judge itself
 PROBLEMS = ("P0", "P1", "P2", "P3", "P4", "P5")
-STATUSES = ("solved", "wrong", "not yet", "blocked", "missing", "to mark", "marked")
+STATUSES = ("solved", "not yet", "wrong", "blocked", "missing", "to mark", "marked")
 BLOCKED_BY = re.compile(r"^blocked by (P[0-5] \((?:[ivx]+|[a-z])\))")
 ROMAN = ["i", "ii", "iii", "iv", "v", "vi", "vii", "viii", "ix", "x", "xi", "xii"]
 
@@ -240,6 +240,13 @@ def registered_parts(tree: Path, *, hidden: bool = False) -> tuple[list[str], li
     return [p["part"] for p in event["parts"]], event["errors"]
 
 
+def _over_budget(done: dict, limits: dict, budget: float) -> dict:
+    for part in limits:
+        done.setdefault(part, Result(part, "wrong", f"not run: the submission's time budget of {budget:.0f} s was "
+                                                    "spent on earlier parts"))
+    return done
+
+
 def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = False, sandboxed: bool = False,
                hide=(), timeout: float | None = None, budget: float | None = None):
     """Results of the registered code parts and the check modules' import errors. With ``budget``
@@ -252,10 +259,7 @@ def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = 
         if _CANCELLED.is_set():
             raise KeyboardInterrupt
         if spent_by is not None and time.monotonic() > spent_by:
-            for part in limits:
-                done.setdefault(part, Result(part, "wrong", f"not run: the submission's time budget of {budget:.0f} s "
-                                                            "was spent on earlier parts"))
-            return done, errors, limits
+            return _over_budget(done, limits, budget), errors, limits
         run = _Run(judge, worker_tree, problems, done, hidden=hidden, sandboxed=sandboxed, hide=hide,
                    timeout=timeout)
         current, finished, before, over = None, False, len(done), False

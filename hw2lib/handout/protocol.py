@@ -246,18 +246,26 @@ class Decoder:
         if tag == "__tuple__" and isinstance(body, list):
             return tuple(self.value(x, depth + 1) for x in body)
         if tag == "__dict__" and isinstance(body, list):
-            out = {}
-            for pair in body:
-                if not (isinstance(pair, list) and len(pair) == 2):
-                    raise ProtocolError("a dict entry is not a pair")
-                key = self.value(pair[0], depth + 1)
-                try:
-                    out[key] = self.value(pair[1], depth + 1)
-                except TypeError:
-                    raise ProtocolError("an unhashable dict key") from None
-            return out
+            return self.mapping(body, depth)
         if tag == "__path__" and isinstance(body, str):
             return Path(body)
+        return self.named(tag, body, rest[0][1] if rest else None, depth)
+
+    def mapping(self, body: list, depth: int) -> dict:
+        out = {}
+        for pair in body:
+            if not (isinstance(pair, list) and len(pair) == 2):
+                raise ProtocolError("a dict entry is not a pair")
+            key = self.value(pair[0], depth + 1)
+            try:
+                out[key] = self.value(pair[1], depth + 1)
+            except TypeError:
+                raise ProtocolError("an unhashable dict key") from None
+        return out
+
+    def named(self, tag: str, body, second, depth: int):
+        """The tagged values that name a class or a stand-in (``second`` is the tag's second field)."""
+        rest = [(None, second)] if second is not None else []
         if tag == "__enum__" and rest:
             cls = self.cls(body, kinds=(enum.Enum,))
             if not issubclass(cls, enum.Enum) or rest[0][1] not in cls.__members__:

@@ -53,13 +53,16 @@ def student_targets(tree: Path) -> list[str]:
     """``module:Qual.name`` of every function or method of ``tree/hw2lib`` holding a solution region."""
     targets = []
     for path in sorted((Path(tree) / "hw2lib").rglob("*.py")):
-        text = path.read_text(encoding="utf-8")
-        if "### BEGIN SOLUTION" not in text:
-            continue
+        try:
+            text = path.read_text(encoding="utf-8")
+            if "### BEGIN SOLUTION" not in text:
+                continue
+            tree_ast = ast.parse(text)
+        except (OSError, UnicodeDecodeError, SyntaxError, ValueError):
+            continue   # it does not import either: its parts are wrong with the import error
         lines = text.splitlines()
         begins = [i + 1 for i, line in enumerate(lines) if markers.SOLUTION_BEGIN.match(line)]
         module = ".".join(path.relative_to(tree).with_suffix("").parts)
-        tree_ast = ast.parse(text)
         for lineno in begins:
             qual = _enclosing(tree_ast, lineno)
             if qual and f"{module}:{qual}" not in targets:

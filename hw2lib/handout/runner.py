@@ -136,7 +136,7 @@ def run_part(reg, checks, worker=None, timeout: float | None = None, part: str =
     return "solved", "", "; ".join(verified)
 
 
-def main() -> None:
+def parse_args():
     parser = argparse.ArgumentParser()
     parser.add_argument("--judge", required=True, help="the tree whose checks judge")
     parser.add_argument("--worker-tree", required=True, help="the tree the student's functions run from")
@@ -147,7 +147,11 @@ def main() -> None:
     parser.add_argument("--skip", default="[]")
     parser.add_argument("--timeout", type=float, default=None)
     parser.add_argument("--list", action="store_true", help="report the parts and stop")
-    args = parser.parse_args()
+    return parser.parse_args()
+
+
+def main() -> None:
+    args = parse_args()
     here = os.path.dirname(os.path.abspath(__file__))
     sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != here]
     sys.path.insert(0, os.path.abspath(args.judge))

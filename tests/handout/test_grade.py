@@ -119,7 +119,7 @@ def _hw2(args, cwd):
 def test_cli_grades_the_tree_of_the_current_folder(toy_handout):
     # The hw2 that runs is this repository's; the code graded is the folder's own (the toy parts).
     result = _hw2(["grade", "P2", "--json"], cwd=toy_handout.out / "notebooks")
-    assert result.returncode == 0, result.stderr
+    assert result.returncode == 1, result.stderr   # graded; not every code part solved
     parts = json.loads(result.stdout)["parts"]
     assert [(p["part"], p["status"]) for p in parts] == [("P2 (i) square", "not yet"), ("P2 (ii) essay", "not yet")]
     assert set(parts[0]) >= {"part", "status", "hint"}
@@ -146,5 +146,5 @@ def test_cli_handout_then_grade(toy_tree, tmp_path):
     assert info["code_parts"] == ["P1 (i) double", "P1 (ii) triple", "P2 (i) square", "P1 (iv) inline"]
     assert info["written_parts"] == WRITTEN and info["hidden_regions"] == 1
     graded = _hw2(["grade", "--json", "--tree", str(out)], cwd=tmp_path)
-    assert graded.returncode == 0, graded.stderr
+    assert graded.returncode == 1, graded.stderr   # graded; nothing solved yet
     assert {p["status"] for p in json.loads(graded.stdout)["parts"]} == {"not yet"}

@@ -310,7 +310,8 @@ def _stubs(handout, problem: str) -> list[str]:
     found = []
     for r in handout.regions:
         if r.kind == "solution" and r.part.startswith(problem + " "):
-            found.append(r.stub[1].strip()[len('raise NotImplementedError("'):-2].replace('\\"', '"'))   # between markers
+            stub = r.stub[1].strip()   # the line between the markers
+            found.append(stub[len('raise NotImplementedError("'):-2].replace('\\"', '"'))
     return found
 
 
