@@ -28,3 +28,36 @@ def svm_loss_gradients(y_est, y, W, lam: float):
     d_y, d_W = torch.autograd.grad(loss, [y_est, W], allow_unused=True)
     zero_y, zero_W = np.zeros(tuple(y_est.shape), np.float32), np.zeros(tuple(W.shape), np.float32)
     return (loss_value, hinge_value, zero_y if d_y is None else d_y.numpy(), zero_W if d_W is None else d_W.numpy())
+
+
+def unicycle_step(pose, V: float, om: float, dt: float) -> np.ndarray:
+    """The unicycle x' = V cos th, y' = V sin th, th' = om over ``dt`` with (V, om) held: exact arcs."""
+    x, y, th = (float(v) for v in pose)
+    if abs(om) < 1e-9:
+        return np.array([x + V * dt * np.cos(th), y + V * dt * np.sin(th), th])
+    th2 = th + om * dt
+    return np.array([x + V / om * (np.sin(th2) - np.sin(th)), y - V / om * (np.cos(th2) - np.cos(th)), th2])
+
+
+def unicycle_rollout(start, goal, dt: float, steps: int, rho_stop: float) -> tuple[np.ndarray, np.ndarray]:
+    """(poses (K, 3), commands (K, 2)): the unicycle driven by the student's ``get_ctrl_output`` from
+    ``start``, one command per control period, until a pose within ``rho_stop`` of the goal (its
+    command the last row) or ``steps`` commands."""
+    from hw2lib.robot import pose_controller as pc
+
+    pose, poses, commands = np.array(start, float), [], []
+    for _ in range(steps):
+        V, om = (float(v) for v in pc.get_ctrl_output(tuple(float(v) for v in pose), goal))
+        poses.append(pose)
+        commands.append((V, om))
+        if np.hypot(pose[0] - goal[0], pose[1] - goal[1]) < rho_stop or not (np.isfinite(V) and np.isfinite(om)):
+            break
+        pose = unicycle_step(pose, V, om, dt)
+    return np.array(poses), np.array(commands)
+
+
+def commands_at(poses, goal) -> np.ndarray:
+    """The student's ``get_ctrl_output`` at each pose (K, 3): commands (K, 2)."""
+    from hw2lib.robot import pose_controller as pc
+
+    return np.array([[float(v) for v in pc.get_ctrl_output(tuple(float(v) for v in pose), goal)] for pose in poses])

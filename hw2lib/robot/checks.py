@@ -9,8 +9,9 @@ Problem 5's ground truth comes from the workbook's camera model (`hw2lib.camera`
 camera, points projected by `camera.project`), and its FSM is checked by its behaviour on a scripted
 graph, so any correct solution passes.
 
-Under `hw2 grade` the loops run in the judge and call the student's code in the grader's worker at
-each step: the unicycle asks get_ctrl_output for every command; the supervisor, driven here on a
+Under `hw2 grade` the unicycle is driven in the grader's worker (one call per start) and judged
+here from its poses and commands alone (each pose the exact step of the one before, each command
+the student's at its pose); the supervisor, driven here on a
 scripted graph, asks for transition_table and stop_sign_close. The controller's subscription is
 made by its setup in the worker on a recording graph and replayed here on the judge's own graph
 (callbacks by name), then driven here. The detector's methods run on a copy whose attributes come
@@ -42,31 +43,44 @@ def _command(pose, goal):
     return V, om
 
 
-def _step(pose, V, om):
-    """The unicycle over one control period with (V, om) held: exact arcs."""
-    x, y, th = pose
-    if abs(om) < 1e-9:
-        return np.array([x + V * DT * np.cos(th), y + V * DT * np.sin(th), th])
-    th2 = th + om * DT
-    return np.array([x + V / om * (np.sin(th2) - np.sin(th)), y - V / om * (np.cos(th2) - np.cos(th)), th2])
-
-
 def _drive(start):
-    pose, steps = np.array(start, float), int(T_MAX / DT)
-    for k in range(steps):
-        V, om = _command(pose, GOAL)
+    """The closed loop from ``start``: driven in the worker (probes.unicycle_rollout, one call), then
+    judged here from the poses and commands alone: each pose follows from the one before by the exact
+    unicycle step, each command is the student's at its pose (probes.commands_at), saturated, and the
+    robot stops once within RHO_STOP."""
+    from hw2lib.handout import probes
+
+    steps = int(T_MAX / DT)
+    try:
+        poses, commands = (np.asarray(a, float) for a in probes.unicycle_rollout(start, GOAL, DT, steps, pc.RHO_STOP))
+    except (TypeError, ValueError):
+        raise CheckFailed("get_ctrl_output should return (V, om), two numbers") from None
+    if poses.ndim != 2 or poses.shape[1:] != (3,) or commands.shape != (len(poses), 2) or not len(poses):
+        raise CheckFailed("get_ctrl_output should return (V, om), two numbers")
+    sample = slice(None, None, max(1, len(poses) // 40))   # asked again at some 40 poses: the same commands
+    again = np.asarray(probes.commands_at(poses[sample], GOAL), float)
+    if not (np.allclose(poses[0], start) and again.shape == commands[sample].shape
+            and np.allclose(again, commands[sample], atol=1e-12, equal_nan=True)):
+        raise CheckFailed("get_ctrl_output should give one command per pose, the same each time it is asked")
+    for k, ((V, om), pose) in enumerate(zip(commands, poses, strict=True)):
+        if not (np.isfinite(V) and np.isfinite(om)):
+            raise CheckFailed(f"get_ctrl_output gave V = {V}, om = {om} at pose {np.round(pose, 3).tolist()}: not "
+                              "finite (sin(alpha) / alpha at alpha = 0 is 1)")
         if abs(V) > pc.V_MAX + 1e-9 or abs(om) > pc.OM_MAX + 1e-9:
             raise CheckFailed(f"from start {start}: command V = {V:.3f}, om = {om:.3f}; expected |V| <= {pc.V_MAX} "
                               f"m/s and |om| <= {pc.OM_MAX} rad/s (saturate)")
+        if k + 1 < len(poses) and not np.allclose(poses[k + 1], probes.unicycle_step(pose, V, om, DT), atol=1e-9):
+            raise CheckFailed("the unicycle's poses do not follow its commands")
         if np.hypot(*pose[:2]) < pc.RHO_STOP:
+            if k + 1 != len(poses):
+                raise CheckFailed("the unicycle's poses do not follow its commands")
             if V != 0.0 or om != 0.0:
                 raise CheckFailed(f"within {pc.RHO_STOP} m of the goal the law should stop (V = om = 0); got "
                                   f"V = {V:.3g}, om = {om:.3g}")
             return k * DT
-        pose = _step(pose, V, om)
-    raise CheckFailed(f"from start {start} the unicycle driven by get_ctrl_output is still {np.hypot(*pose[:2]):.2f} m "
-                      f"from the goal after {T_MAX:.0f} s; expected within {pc.RHO_STOP} m (check the signs of "
-                      "alpha and delta, and wrap them to (-pi, pi])")
+    raise CheckFailed(f"from start {start} the unicycle driven by get_ctrl_output is still "
+                      f"{np.hypot(*poses[-1][:2]):.2f} m from the goal after {T_MAX:.0f} s; expected within "
+                      f"{pc.RHO_STOP} m (check the signs of alpha and delta, and wrap them to (-pi, pi])")
 
 
 @check("P0 (v) get_ctrl_output", timeout=60)
