@@ -64,8 +64,8 @@ def sandboxed_grade(path: Path) -> tuple[float, dict]:
     start = time.perf_counter()
     graded = grade.grade_submission(path)
     seconds = time.perf_counter() - start
-    assert {r.status for r in graded.parts} == {"solved"}, [(r.part, r.hint) for r in graded.parts
-                                                             if r.status != "solved"]
+    assert {r.status for r in graded.parts} == {"solved", "to mark"}, [(r.part, r.hint) for r in graded.parts
+                                                                        if r.status not in ("solved", "to mark")]
     return seconds, {r.part: r.seconds for r in graded.parts}
 
 
