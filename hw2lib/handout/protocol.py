@@ -84,7 +84,7 @@ class Encoder:
         self.blobs.append(buf.getvalue())
         return {"__nd__": len(self.blobs) - 1}
 
-    def value(self, v, depth: int = 0, *, lenient: bool = False):
+    def value(self, v, depth: int = 0):
         if depth > MAX_DEPTH:
             raise Unencodable("nested too deeply")
         if v is None or isinstance(v, bool | str):
@@ -120,7 +120,7 @@ class Encoder:
             return {"__ns__": self.state(v, depth)}
         if torch is not None and isinstance(v, torch.nn.Module):
             return self.module(v, depth)
-        if _is_graph(v):
+        if is_graph(v):
             return {"__graph__": {"time": self.value(getattr(v, "time", 0.0), depth + 1)}}
         methods = getattr(type(v), "__hw2_judge_side__", None)
         if methods and self.handles is not None:   # it stays in the judge; the worker calls back
@@ -170,7 +170,7 @@ class Encoder:
                 "attrs": attrs}
 
 
-def _is_graph(v) -> bool:
+def is_graph(v) -> bool:
     cls = type(v)
     return cls.__name__ == "Graph" and cls.__module__ == "hw2lib.robot.graph"
 
@@ -351,9 +351,9 @@ class Decoder:
         self.restore(m, v.get("attrs", {}), depth)
 
 
-def encode(value, *, lenient: bool = False) -> tuple[object, list[bytes]]:
+def encode(value) -> tuple[object, list[bytes]]:
     enc = Encoder()
-    return enc.value(value, lenient=lenient), enc.blobs
+    return enc.value(value), enc.blobs
 
 
 def write_frame(fd: int, header: dict, blobs: list[bytes] = (), write=os.write) -> None:

@@ -351,7 +351,7 @@ def _copy_back(dec: protocol.Decoder, obj, state) -> None:
         raise protocol.ProtocolError("an object's state is not a mapping")
     for k, raw in state.items():
         k = str(k)
-        if k.startswith("_") or _is_graph(getattr(obj, k, None)) or callable(getattr(type(obj), k, None)):
+        if k.startswith("_") or protocol.is_graph(getattr(obj, k, None)) or callable(getattr(type(obj), k, None)):
             continue
         if _plain_kind(getattr(obj, k, None)) is False:
             continue   # never over an object of the judge's (a module, a stand-in)
@@ -388,14 +388,10 @@ def _plain_kind(v) -> bool | None:
     return None if v is None or _plain(v) else False
 
 
-def _is_graph(v) -> bool:
-    return type(v).__name__ == "Graph" and type(v).__module__ == "hw2lib.robot.graph"
-
-
 def _replay_graphs(objects, graphs) -> None:
     """Advertise and subscribe on the judge's graphs what the worker's call did (callbacks are the
     judge's own bound methods of the same name)."""
-    owners = [(o, v) for o in objects for v in vars(o).values() if _is_graph(v)]
+    owners = [(o, v) for o in objects for v in vars(o).values() if protocol.is_graph(v)]
     if len(graphs) > len(owners):
         graphs = graphs[:len(owners)]
     for (owner, graph), calls in zip(owners, graphs, strict=False):

@@ -36,13 +36,6 @@ TMP_SIZE = 256 << 20
 UID = 65534
 MOUNT = "/submission"
 
-LIMITS = {"CPU time": CPU_SECONDS, "address space": ADDRESS_SPACE, "processes": PROCESSES, "file size": FILE_SIZE}
-
-
-def describe_limits() -> str:
-    return (f"CPU {CPU_SECONDS} s, memory {ADDRESS_SPACE >> 30} GB of address space, {PROCESSES} processes, "
-            f"files of {FILE_SIZE >> 20} MB, /tmp {TMP_SIZE >> 20} MB")
-
 
 def die_with_parent() -> None:
     """Run in a child before exec: it is killed when the process that started it dies (Linux)."""
