@@ -34,7 +34,7 @@ def measure(backend: str) -> dict:
     """All figures for one backend, in this process (HW2_RENDERER already set by the caller)."""
     import numpy as np
 
-    from hw2lib.robot.run import run_to_goal
+    from hw2lib.robot.lab.run import run_to_goal
     from hw2lib.sim.simulator import TurtleBotSim
 
     sim = TurtleBotSim()
@@ -88,7 +88,7 @@ def measure(backend: str) -> dict:
 
 def p5_demo(detector: str, detector_rate=None, seconds: float = 40.0, options=None) -> dict:
     """Problem 5's demo for `seconds` of robot time (it does not stop at the goal: a fixed amount of work)."""
-    from hw2lib.robot.mission import build_mission, summarise
+    from hw2lib.robot.stop_sign.mission import build_mission, summarise
 
     mission = build_mission((1.5, -4.0, 0.0), detector=detector, detector_rate=detector_rate, camera_hz=10,
                             lidar_hz=5, detector_options=options)
@@ -102,7 +102,7 @@ def p5_demo(detector: str, detector_rate=None, seconds: float = 40.0, options=No
 
 def measure_cnn(cnn_hz: float, n_scenarios: int, model=None) -> dict:
     """The CNN detector: the demo at cnn_hz and the scenario suite's pass count (first n scenarios)."""
-    from hw2lib.robot.scenarios import run_scenario, scenario_suite
+    from scenarios import run_scenario, scenario_suite
 
     options = {"model": model} if model else {}
     demo = p5_demo("cnn", detector_rate=cnn_hz, options=options)

@@ -586,7 +586,7 @@ def _handout_interrupted_leaves_nothing(tmp) -> bool:
 def _crashed_sim_keeps_the_old_video(tmp) -> bool:
     """A run whose detector crashes after two frames: the older cam.mp4 at --video is left as it was,
     the bag of the failed run is deleted and no partial file is left (an interrupt keeps both)."""
-    from hw2lib.robot.mission import run_mission
+    from hw2lib.robot.stop_sign.mission import run_mission
 
     tmp = Path(tmp)
     video = FIXTURES["old_mp4"](tmp)

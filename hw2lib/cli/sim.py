@@ -25,8 +25,8 @@ def check_rate(value: float, option: str) -> float | None:
 
 def cnn_classifier(model):
     """Problem 4's classifier for --detector cnn, loaded and checked before the run (it must know stop_sign)."""
-    from hw2lib.robot.cnn import load_problem4_classifier
     from hw2lib.robot.detector import STOP_SIGN
+    from hw2lib.robot.stop_sign.cnn import load_problem4_classifier
 
     try:
         clf = load_problem4_classifier(model)
@@ -97,19 +97,19 @@ def run(args) -> dict:
     if args.model and args.detector != "cnn":
         raise CommandError(f"--model is the classifier of --detector cnn, not of --detector {args.detector}")
     options = {"classifier": cnn_classifier(args.model)} if args.detector == "cnn" else {}
+    from hw2lib.robot.lab.run import RunSettings
+
+    settings = RunSettings(seed=args.seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=args.renderer,
+                           sim_param=not args.odom, video=args.video, bag=args.bag, bag_storage=args.bag_storage)
     try:
         if args.detector == "none":
-            from hw2lib.robot.run import run_to_goal
+            from hw2lib.robot.lab.run import run_to_goal
 
-            summary, _ = run_to_goal(goal, args.seconds, start=start, video=args.video, bag=args.bag,
-                                     seed=args.seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=args.renderer,
-                                     sim_param=not args.odom, bag_storage=args.bag_storage)
+            summary, _ = run_to_goal(goal, args.seconds, start=start, settings=settings)
         else:
-            from hw2lib.robot.mission import run_mission
+            from hw2lib.robot.stop_sign.mission import run_mission
 
-            summary, _ = run_mission(goal, args.seconds, video=args.video, start=start, bag=args.bag, seed=args.seed,
-                                     camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=args.renderer,
-                                     sim_param=not args.odom, bag_storage=args.bag_storage, detector=args.detector,
+            summary, _ = run_mission(goal, args.seconds, start=start, settings=settings, detector=args.detector,
                                      detector_rate=detector_hz, detector_options=options)
     except (ValueError, FileNotFoundError) as err:  # a renderer that cannot be had here, a missing model, ...
         raise CommandError(str(err)) from None

@@ -31,7 +31,7 @@ def _read_keys(timeout: float) -> str:
 
 
 def run(args) -> dict:
-    from hw2lib.robot import teleop as T
+    from hw2lib.robot.lab import teleop as T
 
     start = parse_pose(args.start, "--start")
     if args.keys is not None:
@@ -44,7 +44,7 @@ def run(args) -> dict:
                            "or script it, e.g. `hw2 teleop --keys wwwwwwwwww..........s`")
     if args.seconds is not None and not (args.seconds > 0 and args.seconds != float("inf")):
         raise CommandError(f"--seconds {args.seconds}: expected a positive, finite number")
-    from hw2lib.robot.run import Robot
+    from hw2lib.robot.lab.run import Robot
 
     robot = Robot(camera_hz=None, lidar_hz=5.0, start=start)
     teleop = robot.add(T.Teleop(args.keys or ""))
@@ -83,7 +83,7 @@ def _run_terminal(robot, teleop, seconds):
     import termios
     import tty
 
-    from hw2lib.robot.teleop import HELP as KEY_HELP
+    from hw2lib.robot.lab.teleop import HELP as KEY_HELP
 
     print(f"TurtleBot teleop in the signs world. {KEY_HELP}", file=sys.stderr)
     fd = sys.stdin.fileno()

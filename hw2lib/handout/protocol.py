@@ -12,7 +12,7 @@ that form; :func:`decode` turns them back. What can cross:
 * objects, as their class's name and their encodable attributes (``__obj__``); torch modules as
   their parameters, buffers, submodules and plain attributes (``__torch__``); a message of
   rosbags' typestore as its fields (``__ns__``, a ``SimpleNamespace`` on the other side); a
-  :class:`hw2lib.robot.graph.Graph` as ``__graph__`` (the worker records what is done to it); an
+  :class:`hw2lib.ros.graph.Graph` as ``__graph__`` (the worker records what is done to it); an
   object whose class lists ``__hw2_judge_side__`` methods as ``__judge__``: it stays in the judge,
   and the worker's stand-in calls those methods back across the pipe (so the judge counts them).
 
@@ -172,7 +172,7 @@ class Encoder:
 
 def is_graph(v) -> bool:
     cls = type(v)
-    return cls.__name__ == "Graph" and cls.__module__ == "hw2lib.robot.graph"
+    return cls.__name__ == "Graph" and cls.__module__ == "hw2lib.ros.graph"
 
 
 class Decoder:

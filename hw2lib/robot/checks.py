@@ -21,8 +21,8 @@ back.
 import numpy as np
 
 from hw2lib.handout import CheckFailed, check
-from hw2lib.robot import messages as M
 from hw2lib.robot import pose_controller as pc
+from hw2lib.ros import messages as M
 
 STARTS = [(-1.0, 0.0, 0.0), (2.0, 1.0, np.pi), (0.5, -1.5, 1.0), (-2.0, -2.0, -2.5), (0.0, 2.5, -np.pi / 2),
           (1.0, 0.3, 2.0), (-0.6, 0.8, -1.2), (2.5, -2.5, 0.5)]
@@ -112,8 +112,8 @@ class _Clock:
 
 @check("P5 (ii) controller subscription", timeout=10)
 def check_controller_subscription() -> str:
-    from hw2lib.robot.graph import Graph
     from hw2lib.robot.pose_controller import SupervisedPoseController
+    from hw2lib.ros.graph import Graph
 
     graph = Graph()
     controller = SupervisedPoseController()
@@ -135,7 +135,7 @@ def check_controller_subscription() -> str:
 
 def _detector():
     from hw2lib.robot.detector import Detector
-    from hw2lib.robot.graph import Graph
+    from hw2lib.ros.graph import Graph
 
     det = Detector()
     det.connect(Graph())
@@ -207,8 +207,8 @@ def check_stop_sign_close() -> str:
 
 
 def _scripted_supervisor():
-    from hw2lib.robot.graph import Scheduler
     from hw2lib.robot.supervisor import Supervisor
+    from hw2lib.ros.graph import Scheduler
 
     sched = Scheduler(_Clock())
     sup = sched.add(Supervisor())

@@ -18,17 +18,18 @@ Methods (`METHODS`, chosen with `Detector(method=...)` or `hw2 sim --detector`):
   shape test the original did not have: each connected red region is kept only if it has white
   letters inside it (holes), so a plain red box is not called a stop sign. The largest such region
   wins.
-- "cnn": Problem 4's retrained classifier with the convolutional scheme (`hw2lib.robot.cnn`).
+- "cnn": Problem 4's retrained classifier with the convolutional scheme (`hw2lib.robot.stop_sign.cnn`).
 """
 
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from hw2lib.angles import wrap_angle
-from hw2lib.robot import messages as M
-from hw2lib.robot.graph import Node
+from hw2lib.ros import messages as M
+from hw2lib.ros.graph import Node
 
 STOP_SIGN = "stop_sign"
 COLOR_SCORE = 0.99
@@ -107,9 +108,10 @@ def color_detector(rgb: np.ndarray, require_letters: bool = True) -> Detection |
 
 
 def cnn_method(**options) -> DetectFn:
-    from hw2lib.robot.cnn import cnn_detector
-
-    return cnn_detector(**options)
+    """Problem 5's CNN method (`hw2lib.robot.stop_sign.cnn`, which builds on this module's `Detection`),
+    imported when first asked for: it pulls in torch and Problem 4."""
+    cnn = importlib.import_module("hw2lib.robot.stop_sign.cnn")
+    return cnn.cnn_detector(**options)
 
 
 METHODS: dict[str, Callable[..., DetectFn]] = {"color": lambda **_: color_detector, "cnn": cnn_method}

@@ -19,8 +19,8 @@ goal comes.
 import numpy as np
 
 from hw2lib.angles import wrap_angle
-from hw2lib.robot import messages as M
-from hw2lib.robot.graph import Node
+from hw2lib.ros import messages as M
+from hw2lib.ros.graph import Node
 
 K1, K2, K3 = 0.4, 0.8, 0.8
 V_MAX, OM_MAX = 0.2, 1.0

@@ -29,8 +29,8 @@ from typing import NamedTuple
 import numpy as np
 
 from hw2lib.angles import wrap_angle
-from hw2lib.robot import messages as M
-from hw2lib.robot.graph import Node
+from hw2lib.ros import messages as M
+from hw2lib.ros.graph import Node
 
 POS_EPS = 0.1  # m
 THETA_EPS = 0.3  # rad

@@ -65,7 +65,7 @@ def test_unwritable_video_folder_is_rejected(tmp_path, capsys):
 
 
 def test_run_to_goal_checks_the_video_path_first(tmp_path):
-    from hw2lib.robot.run import run_to_goal
+    from hw2lib.robot.lab.run import run_to_goal
 
     with pytest.raises(ValueError, match="does not exist"):
         run_to_goal((0.5, 0, 0), seconds=30, video=tmp_path / "missing" / "cam.mp4")
@@ -81,7 +81,7 @@ def test_sim_json_with_video_and_bag(tmp_path):
                             "renderer"}
     assert summary["reached_goal"] is True and len(summary["final_pose"]) == 3
     assert video.stat().st_size > 10_000 and video.read_bytes()[4:8] == b"ftyp"
-    from hw2lib.robot.bag import bag_topics
+    from hw2lib.ros.bag import bag_topics
 
     assert bag_topics(bag)["/camera/image_raw"][1] >= 10
     again = run_cli("sim", "--goal", "0.6,-0.4,-0.5", "--seconds", "1", "--bag", str(bag))

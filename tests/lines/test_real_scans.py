@@ -166,9 +166,9 @@ def test_without_the_gap_cut_real_scans_have_many_unsupported_segments():
 
 
 def test_laserscan_bag_round_trip(tmp_path):
-    from hw2lib.robot import messages as M
-    from hw2lib.robot.bag import BagRecorder
-    from hw2lib.robot.graph import Graph
+    from hw2lib.ros import messages as M
+    from hw2lib.ros.bag import BagRecorder
+    from hw2lib.ros.graph import Graph
 
     graph = Graph({})
     bag = BagRecorder(tmp_path / "run", graph)

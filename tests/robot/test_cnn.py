@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hw2lib.robot.cnn import cnn_detector, grid_box
+from hw2lib.robot.stop_sign.cnn import cnn_detector, grid_box
 
 
 def test_grid_box_is_the_best_cell_or_its_cluster_in_pixels():

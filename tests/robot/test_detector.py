@@ -4,9 +4,9 @@ distance, the colour method on rendered frames (boxes against the projected sign
 import numpy as np
 import pytest
 
-from hw2lib.robot import messages as M
 from hw2lib.robot.detector import Detector, color_detector, estimate_distance, red_mask
-from hw2lib.robot.graph import Graph
+from hw2lib.ros import messages as M
+from hw2lib.ros.graph import Graph
 
 
 def connected_detector(**kw):
@@ -108,7 +108,7 @@ def test_a_red_box_is_not_a_sign_but_the_courses_plain_threshold_says_it_is():
 
 
 def test_detector_node_distance_and_nan_without_lidar():
-    from hw2lib.robot.run import Robot
+    from hw2lib.robot.lab.run import Robot
     from hw2lib.sim.worlds import STOP_SIGN_POSE
 
     got = []

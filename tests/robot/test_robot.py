@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from hw2lib.robot import messages as M
-from hw2lib.robot.bag import bag_topics, read_bag
-from hw2lib.robot.graph import Graph, Node, Scheduler
+from hw2lib.robot.lab.run import POS_EPS, THETA_EPS, Robot, goal_errors, run_to_goal
+from hw2lib.robot.lab.teleop import Teleop, apply_key, check_script, hold
 from hw2lib.robot.pose_controller import OM_MAX, RHO_STOP, V_MAX, PoseController, get_ctrl_output
-from hw2lib.robot.run import POS_EPS, THETA_EPS, Robot, goal_errors, run_to_goal
-from hw2lib.robot.teleop import Teleop, apply_key, check_script, hold
+from hw2lib.ros import messages as M
+from hw2lib.ros.bag import bag_topics, read_bag
+from hw2lib.ros.graph import Graph, Node, Scheduler
 
 
 def test_messages_round_trip_through_cdr():
@@ -210,7 +210,7 @@ def test_teleop_script_turns_the_robot_in_place():
 
 
 def test_teleop_hold_turns_as_documented():
-    from hw2lib.robot import teleop as T
+    from hw2lib.robot.lab import teleop as T
 
     assert "about 2.65 rad" in T.__doc__
     robot = Robot(camera_hz=None, lidar_hz=None)

@@ -6,8 +6,8 @@ at this size; the stop happens at 0.5 m) to keep the suite to a couple of minute
 
 import numpy as np
 import pytest
+from scenarios import Scenario, judge, run_scenario, scenario_suite, signs_met
 
-from hw2lib.robot.scenarios import Scenario, judge, run_scenario, scenario_suite, signs_met
 from hw2lib.robot.supervisor import STOP_MIN_DIST
 
 SUITE_CAMERA = 96

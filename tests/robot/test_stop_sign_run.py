@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from hw2lib.robot.mission import run_mission
+from hw2lib.robot.stop_sign.mission import run_mission
 from hw2lib.robot.supervisor import POS_EPS, STOP_MIN_DIST, STOP_TIME
 from hw2lib.sim.worlds import STOP_SIGN_POSE
 
@@ -36,7 +36,7 @@ def test_demo_stops_once_at_the_sign_then_reaches_the_goal(demo):
 
 
 def test_bag_has_detections_and_the_mode_timeline(demo):
-    from hw2lib.robot.bag import bag_topics, read_bag
+    from hw2lib.ros.bag import bag_topics, read_bag
 
     summary, mission, bag = demo
     topics = bag_topics(bag)
@@ -71,7 +71,7 @@ def test_hw2_sim_json_has_the_stop_and_says_when_it_ends_early():
 
 
 def test_hw2_sim_cnn_without_a_classifier_is_one_clear_line():
-    from hw2lib.robot import cnn
+    from hw2lib.robot.stop_sign import cnn
 
     try:
         cnn.load_problem4_classifier()

@@ -3,8 +3,6 @@
 import numpy as np
 import pytest
 
-from hw2lib.robot import messages as M
-from hw2lib.robot.graph import Scheduler
 from hw2lib.robot.supervisor import (
     CROSSING_TIME,
     STOP_MIN_DIST,
@@ -16,6 +14,8 @@ from hw2lib.robot.supervisor import (
     table_lookup,
     transition_table,
 )
+from hw2lib.ros import messages as M
+from hw2lib.ros.graph import Scheduler
 
 
 class Clock:

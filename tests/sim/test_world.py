@@ -85,7 +85,7 @@ def k_projection_errors(backend) -> list[float]:
     from scipy import ndimage
     from scipy.optimize import linear_sum_assignment
 
-    from hw2lib.robot.messages import camera_info
+    from hw2lib.ros.messages import camera_info
 
     # Points ahead of the robot at (0, 0, 0), from the image centre out to ~20 px from its corners.
     sim = TurtleBotSim(world_with_markers(K_MARKERS), renderer=backend)

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from hw2lib.robot import messages as M
-from hw2lib.robot.graph import Node
+from hw2lib.ros import messages as M
+from hw2lib.ros.graph import Node
 
 
 class SimNode(Node):

@@ -10,12 +10,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hw2lib.robot import messages as M
 from hw2lib.robot.detector import Detector
-from hw2lib.robot.graph import Node
+from hw2lib.robot.lab.run import Robot, RunSettings, at_goal, goal_errors, run_settings, warn_outside
 from hw2lib.robot.pose_controller import PoseController, SupervisedPoseController
-from hw2lib.robot.run import Robot, at_goal, goal_errors
 from hw2lib.robot.supervisor import Mode, Supervisor
+from hw2lib.ros import messages as M
+from hw2lib.ros.graph import Node
 
 
 class ModeRecorder(Node):
@@ -60,19 +60,16 @@ class Mission:
                 and abs(v) < 0.01 and abs(om) < 0.02)
 
 
-def build_mission(goal, world=None, start=None, detector="color", detector_rate=None, drop_rate: float = 0.0,
-                  seed: int = 0, camera_hz=10.0, lidar_hz=5.0, camera_size=None, camera_noise: float = 0.0,
-                  renderer=None, keep_frames: bool = False, bag=None, bag_storage: str = "sqlite3",
-                  sim_param: bool = True, detector_options: dict | None = None, video=None) -> Mission:
-    """The Problem 5 graph: drivers, detector, pose controller, supervisor; the goal sent on /nav_pose."""
-    from hw2lib.sim.worlds import signs_world
+def build_mission(goal, world=None, start=None, settings: RunSettings | None = None, detector="color",
+                  detector_rate=None, drop_rate: float = 0.0, detector_options: dict | None = None,
+                  **changes) -> Mission:
+    """The Problem 5 graph: drivers, detector, pose controller, supervisor; the goal sent on /nav_pose.
 
-    world = world or signs_world()
-    robot = Robot(world, seed=seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=renderer,
-                  params={"sim": sim_param}, keep_frames=keep_frames, bag=bag, start=start,
-                  bag_storage=bag_storage, camera_size=camera_size, camera_noise=camera_noise, video=video)
+    `settings` (or the `RunSettings` fields in `changes`: seed, camera_hz, camera_size, keep_frames,
+    video, bag, ...) set the run up; the detector's frame drops are seeded with the run's seed + 3."""
+    robot = Robot(world, start=start, settings=run_settings(settings, **changes))
     try:
-        det = robot.add(Detector(detector, rate=detector_rate, drop_rate=drop_rate, seed=seed + 3,
+        det = robot.add(Detector(detector, rate=detector_rate, drop_rate=drop_rate, seed=robot.settings.seed + 3,
                                  **(detector_options or {})))
         controller = robot.add(SupervisedPoseController())
         supervisor = robot.add(Supervisor())
@@ -122,35 +119,32 @@ def summarise(mission: Mission, sim_seconds: float) -> dict:
     }
 
 
-def run_mission(goal=None, seconds: float = 40.0, video=None, close: bool = True, **options) -> tuple[dict, Mission]:
+def run_mission(goal=None, seconds: float = 40.0, close: bool = True, **options) -> tuple[dict, Mission]:
     """Run Problem 5 to `goal` (default: the signs world's (1.5, -4, 0)); returns (summary, mission).
 
-    `options` are those of `build_mission` (world, start, detector, detector_rate, drop_rate, seed,
-    camera_hz, lidar_hz, camera_size, camera_noise, renderer, keep_frames, bag, ...). `video` writes
-    the camera stream as an MP4. With `close=False` the simulator stays open (for more runs or plots).
+    `options` are those of `build_mission` (world, start, settings, detector, detector_rate,
+    drop_rate, detector_options) and the `RunSettings` fields (seed, camera_hz, lidar_hz, camera_size,
+    camera_noise, renderer, keep_frames, video, bag, ...); `video` streams the camera into an MP4 as
+    it runs. With `close=False` the simulator stays open (for more runs or plots).
     """
-    from hw2lib.robot.run import warn_outside
-    from hw2lib.sim.video import check_video_path
     from hw2lib.sim.worlds import SIGNS_GOAL
 
-    if video is not None:
-        check_video_path(video)  # before the run; the frames stream into the MP4 as they come (Robot(video=))
     goal = SIGNS_GOAL if goal is None else goal
-    mission = build_mission(goal, video=video, **options)
-    warn_outside(mission.robot.world, goal, options.get("start"))
+    mission = build_mission(goal, **options)
+    robot = mission.robot
+    warn_outside(robot.world, goal, options.get("start"))
     try:
-        sim_seconds = mission.robot.run(seconds, until=mission.done)
+        sim_seconds = robot.run(seconds, until=mission.done)
         mission.summary = summarise(mission, sim_seconds)
-        if video is not None:
-            mission.summary["video"] = str(video)
     except BaseException as err:  # failed: the recordings are deleted (an older video stays); interrupted: kept
-        mission.robot.close(failed=not isinstance(err, KeyboardInterrupt))
+        robot.close(failed=not isinstance(err, KeyboardInterrupt))
         raise
     if close:
-        mission.robot.close()  # finishes the MP4 and the bag
-    elif mission.robot.video is not None:  # the simulator stays open; the MP4 is finished
-        mission.robot.video.close()
-        mission.robot.video = None
-    if options.get("bag") is not None:
-        mission.summary["bag"] = str(options["bag"])
+        robot.close()  # finishes the MP4 and the bag
+    elif robot.video is not None:  # the simulator stays open; the MP4 is finished
+        robot.video.close()
+        robot.video = None
+    for key in ("video", "bag"):
+        if getattr(robot.settings, key) is not None:
+            mission.summary[key] = str(getattr(robot.settings, key))
     return mission.summary, mission

@@ -6,18 +6,45 @@ and optionally a ROS 2 bag of every topic.
 """
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 import yaml
 
-from hw2lib.robot import messages as M
-from hw2lib.robot.graph import Graph, Node, Scheduler
 from hw2lib.robot.pose_controller import PoseController, wrap_angle
-from hw2lib.robot.sim_nodes import CameraNode, LidarNode, TurtleBotBase
+from hw2lib.robot.supervisor import POS_EPS, THETA_EPS
+from hw2lib.ros import messages as M
+from hw2lib.ros.graph import Graph, Node, Scheduler
+from hw2lib.ros.sim_nodes import CameraNode, LidarNode, TurtleBotBase
 
-POS_EPS = 0.1  # m, the supervisor's "at the goal"
-THETA_EPS = 0.3  # rad
+
+@dataclass(frozen=True)
+class RunSettings:
+    """How a simulated run is set up: the seed, the sensors, the camera's renderer and the recordings.
+
+    `seed` seeds the simulator (odometry drift), the camera noise (seed + 2) and Problem 5's detector
+    (seed + 3); `camera_hz` / `lidar_hz` None (or 0) turn a sensor off; `camera_size` None is the
+    TurtleBot's camera size; `sim_param` is the graph parameter `sim` (True: the controller reads the
+    ground-truth pose, False: wheel odometry); `video` an .mp4 path, `bag` a new folder.
+    """
+
+    seed: int = 0
+    camera_hz: float | None = 10.0
+    lidar_hz: float | None = 5.0
+    renderer: str | None = None
+    camera_size: int | None = None
+    camera_noise: float = 0.0
+    sim_param: bool = True
+    keep_frames: bool = False
+    video: str | Path | None = None
+    bag: str | Path | None = None
+    bag_storage: str = "sqlite3"
+
+
+def run_settings(settings: RunSettings | None = None, **changes) -> RunSettings:
+    """`settings` (default `RunSettings()`) with the fields in `changes` replaced; an unknown name is a TypeError."""
+    return replace(settings or RunSettings(), **changes)
 
 
 @dataclass
@@ -106,38 +133,46 @@ class Robot:
     which `run_to_goal` calls in a `finally` (also on SIGTERM / Ctrl-C in `hw2 sim`).
     """
 
-    def __init__(self, world=None, seed: int = 0, camera_hz: float | None = 10.0, lidar_hz: float | None = 5.0,
-                 renderer: str | None = None, params: dict | None = None, keep_frames: bool = False,
-                 bag=None, start=None, bag_storage: str = "sqlite3", camera_size: int | None = None,
-                 camera_noise: float = 0.0, video=None):
+    def __init__(self, world=None, start=None, params: dict | None = None, settings: RunSettings | None = None,
+                 **changes):
+        """`settings` (or the `RunSettings` fields in `changes`, e.g. camera_hz=None, keep_frames=True)
+        set the run up; `params` are more graph parameters (they override `sim`)."""
         from hw2lib.sim.simulator import TurtleBotSim
         from hw2lib.sim.turtlebot import CAMERA_SIZE
+        from hw2lib.sim.video import check_video_path
 
-        self.sim = TurtleBotSim(world, seed=seed, renderer=renderer, camera_size=camera_size or CAMERA_SIZE)
+        self.settings = s = run_settings(settings, **changes)
+        if s.video is not None:
+            check_video_path(s.video)  # before the world is built, not after the run
+            if not s.camera_hz:
+                raise ValueError("a video needs the camera: give camera_hz > 0")
+        self.sim = TurtleBotSim(world, seed=s.seed, renderer=s.renderer, camera_size=s.camera_size or CAMERA_SIZE)
         self.bag = self.video = None
         try:
             self.sim.reset(start)
-            self.graph = Graph({"sim": True, **(params or {})})
+            self.graph = Graph({"sim": s.sim_param, **(params or {})})
             self.scheduler = Scheduler(self.sim, self.graph)
-            self.recorder = Recorder(self.sim, keep_frames)
-            self.add(TurtleBotBase(self.sim))
-            if lidar_hz:
-                self.add(LidarNode(self.sim, rate=lidar_hz))
-            if camera_hz:
-                self.add(CameraNode(self.sim, rate=camera_hz, noise_std=camera_noise, seed=seed + 2))
-            self.add(self.recorder)
-            if video is not None:
-                if not camera_hz:
-                    raise ValueError("a video needs the camera: give camera_hz > 0")
-                self.video = self.add(VideoRecorder(video, camera_hz))
-            if bag is not None:
-                from hw2lib.robot.bag import BagRecorder
+            self.recorder = Recorder(self.sim, s.keep_frames)
+            self._add_drivers(s)
+            if s.bag is not None:
+                from hw2lib.ros.bag import BagRecorder
 
-                self.bag = BagRecorder(bag, self.graph, storage=bag_storage)
+                self.bag = BagRecorder(s.bag, self.graph, storage=s.bag_storage)
         except BaseException as err:
             self.close(failed=not isinstance(err, KeyboardInterrupt))
             raise
         self.wall_seconds = 0.0
+
+    def _add_drivers(self, s: RunSettings) -> None:
+        """The base, the sensors that are on, the recorder and the video encoder, in the scheduler's order."""
+        self.add(TurtleBotBase(self.sim))
+        if s.lidar_hz:
+            self.add(LidarNode(self.sim, rate=s.lidar_hz))
+        if s.camera_hz:
+            self.add(CameraNode(self.sim, rate=s.camera_hz, noise_std=s.camera_noise, seed=s.seed + 2))
+        self.add(self.recorder)
+        if s.video is not None:
+            self.video = self.add(VideoRecorder(s.video, s.camera_hz))
 
     @property
     def world(self):
@@ -231,32 +266,22 @@ def parked(robot: Robot, controller: PoseController) -> bool:
     return controller.parked and abs(robot.sim.velocity()[1]) < 1e-2
 
 
-def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, video=None, bag=None, seed: int = 0,
-                camera_hz: float | None = 10.0, lidar_hz: float | None = 5.0, renderer: str | None = None,
-                stop_when_parked: bool = True, sim_param: bool = True,
-                bag_storage: str = "sqlite3", align_heading: bool = True) -> tuple[dict, Robot]:
+def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, settings: RunSettings | None = None,
+                stop_when_parked: bool = True, align_heading: bool = True, **changes) -> tuple[dict, Robot]:
     """Run the pose controller to `goal` in the signs world (default); returns (summary dict, robot).
 
-    The summary is what `hw2 sim --json` prints: reached_goal (within POS_EPS, THETA_EPS),
-    final_pose, sim_seconds, wall_seconds, real_time_factor, renderer. `align_heading=False` runs the
-    pure HW1 law (no turn in place at the goal; see `PoseController`).
+    `settings` (or the `RunSettings` fields in `changes`: seed, camera_hz, lidar_hz, renderer, video,
+    bag, sim_param, ...) set the run up. The summary is what `hw2 sim --json` prints: reached_goal
+    (within POS_EPS, THETA_EPS), final_pose, sim_seconds, wall_seconds, real_time_factor, renderer.
+    `align_heading=False` runs the pure HW1 law (no turn in place at the goal; see `PoseController`).
     """
-    from hw2lib.sim.video import check_video_path
-    from hw2lib.sim.worlds import signs_world
-
-    if video is not None:
-        check_video_path(video)  # before the run, not after it
-        if not camera_hz:
-            raise ValueError("a video needs the camera: give camera_hz > 0")
-    world = world or signs_world()
-    warn_outside(world, goal, start)
-    robot = Robot(world, seed=seed, camera_hz=camera_hz, lidar_hz=lidar_hz, renderer=renderer,
-                  params={"sim": sim_param}, bag=bag, start=start, bag_storage=bag_storage, video=video)
+    robot = Robot(world, start=start, settings=run_settings(settings, **changes))
+    warn_outside(robot.world, goal, start)
     with robot.closing():
         controller = robot.add(PoseController(align_heading=align_heading))
         robot.publish("/cmd_pose", M.pose2d(*goal))
         sim_seconds = robot.run(seconds, until=(lambda: parked(robot, controller)) if stop_when_parked else None)
-        renderer_name = robot.sim.camera.backend if camera_hz or video else "none"
+        renderer_name = robot.sim.camera.backend if robot.settings.camera_hz else "none"
     final = robot.pose()
     position_error, heading_error = goal_errors(final, goal)
     summary = {
@@ -270,8 +295,7 @@ def run_to_goal(goal, seconds: float = 40.0, world=None, start=None, video=None,
         "real_time_factor": round(sim_seconds / max(robot.wall_seconds, 1e-9), 2),
         "renderer": renderer_name,
     }
-    if video is not None:
-        summary["video"] = str(video)
-    if bag is not None:
-        summary["bag"] = str(bag)
+    for key in ("video", "bag"):
+        if getattr(robot.settings, key) is not None:
+            summary[key] = str(getattr(robot.settings, key))
     return summary, robot

@@ -53,7 +53,7 @@ class Scenario:
 
 def nominal_route(start, goal, yard) -> np.ndarray:
     """(n, 3) ground-truth poses of the pose controller alone from start to goal, in an empty yard."""
-    from hw2lib.robot.run import run_to_goal
+    from hw2lib.robot.lab.run import run_to_goal
     from hw2lib.sim.worlds import signs_world
 
     world = signs_world(start, goal=goal, stop_signs=[], yard=yard)
@@ -206,7 +206,7 @@ def judge(scenario: Scenario, summary: dict, mission) -> list[str]:
 
 def run_scenario(scenario: Scenario, **overrides) -> tuple[dict, list[str]]:
     """Run one scenario (overrides: e.g. camera_size=120, detector="cnn") and judge it."""
-    from hw2lib.robot.mission import run_mission
+    from hw2lib.robot.stop_sign.mission import run_mission
 
     options = scenario.options() | overrides
     summary, mission = run_mission(seconds=options.pop("seconds", 60.0), **options)

@@ -10,7 +10,7 @@ from pathlib import Path
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer, WriterError
 
 from hw2lib import safe_io
-from hw2lib.robot import messages as M
+from hw2lib.ros import messages as M
 
 
 class BagRecorder:

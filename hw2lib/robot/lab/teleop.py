@@ -15,8 +15,8 @@ from collections import deque
 
 import numpy as np
 
-from hw2lib.robot import messages as M
-from hw2lib.robot.graph import Node
+from hw2lib.ros import messages as M
+from hw2lib.ros.graph import Node
 
 LIN_STEP, ANG_STEP = 0.01, 0.1
 MAX_LIN, MAX_ANG = 0.22, 2.84
