@@ -145,6 +145,110 @@ def test_imports_run_downward():
     assert not bad, bad
 
 
+def _module_names() -> set[str]:
+    return {module for _, module in _hw2lib_modules()}
+
+
+def _resolve(module: str, is_package: bool, node: ast.ImportFrom) -> str:
+    """The absolute module name of `from ... import` in `module` (level 0: as written)."""
+    if not node.level:
+        return node.module or ""
+    package = module.split(".") if is_package else module.split(".")[:-1]
+    base = package[:len(package) - node.level + 1]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def _ancestors(name: str) -> list[str]:
+    parts = name.split(".")
+    return [".".join(parts[:i]) for i in range(1, len(parts))]
+
+
+def _import_edges(path, module: str, known: set[str]) -> set[str]:
+    """The hw2lib modules that importing `module` (or calling any of its functions) imports: every
+    `import` and `from ... import` at any depth, relative ones resolved, `from p import m` counted as
+    the module p.m where that is one, and the package `__init__`s an import runs on the way (except
+    the importer's own packages, which run before it)."""
+    is_package = path.name == "__init__.py"
+    targets = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            targets |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            source = _resolve(module, is_package, node)
+            for alias in node.names:
+                targets.add(f"{source}.{alias.name}" if f"{source}.{alias.name}" in known else source)
+    own = set(_ancestors(module))
+    edges = set()
+    for target in targets:
+        edges |= {t for t in [*_ancestors(target), target] if t in known and t not in own} | (
+            {target} if target in own else set())  # an explicit import of its own package counts
+    return edges - {module}
+
+
+def _import_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One cycle of the directed graph (its modules in order, the first repeated at the end), or None."""
+    colour, stack = {}, []
+
+    def visit(node):
+        colour[node] = "grey"
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if colour.get(nxt) == "grey":
+                return stack[stack.index(nxt):] + [nxt]
+            if nxt not in colour and (found := visit(nxt)):
+                return found
+        colour[node] = "black"
+        stack.pop()
+        return None
+
+    for start in sorted(graph):
+        if start not in colour and (found := visit(start)):
+            return found
+    return None
+
+
+def test_import_cycle_finder_finds_a_cycle_and_resolves_relative_imports():
+    assert _import_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert _import_cycle({"a": {"b"}, "b": {"c"}, "c": set()}) is None
+    node = ast.parse("from ..ros import graph").body[0]
+    assert _resolve("hw2lib.robot.detector", False, node) == "hw2lib.ros"
+    assert _resolve("hw2lib.robot", True, ast.parse("from . import detector").body[0]) == "hw2lib.robot"
+
+
+def test_hw2lib_has_no_import_cycle():
+    """No module of hw2lib imports, directly or through others, itself: function-level imports count
+    (a lazy import that must stay lazy goes through importlib or a module `__getattr__`)."""
+    known = _module_names()
+    graph = {module: _import_edges(path, module, known) for path, module in _hw2lib_modules()}
+    cycle = _import_cycle(graph)
+    assert cycle is None, "import cycle: " + " -> ".join(cycle)
+
+
+MAX_PARAMETERS = 10
+
+
+def _parameter_count(node) -> int:
+    """Parameters of a def: positional, keyword-only, and *args and **kwargs one each; a method's
+    self or cls not counted."""
+    a = node.args
+    names = [p.arg for p in a.posonlyargs + a.args]
+    count = len(names) + len(a.kwonlyargs) + (a.vararg is not None) + (a.kwarg is not None)
+    return count - (bool(names) and names[0] in ("self", "cls"))
+
+
+def test_parameter_count_counts_what_a_caller_can_pass():
+    defs = ast.parse("def f(a, /, b, *c, d, **e): pass\nclass K:\n    def m(self, x): pass").body
+    assert _parameter_count(defs[0]) == 5
+    assert _parameter_count(defs[1].body[0]) == 1
+
+
+def test_no_function_takes_more_than_10_parameters():
+    many = [f"{p.relative_to(REPO_ROOT)}:{node.lineno} {node.name} ({_parameter_count(node)})"
+            for p in sorted(HW2LIB.rglob("*.py")) for node in ast.walk(ast.parse(p.read_text()))
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and _parameter_count(node) > MAX_PARAMETERS]
+    assert not many, f"functions with more than {MAX_PARAMETERS} parameters (group them): " + "; ".join(many)
+
+
 BEGIN = re.compile(r"^(\s*)### BEGIN SOLUTION \[(P[0-5] \([ivx]+\) [^\]]+)\] (\S.*)$")
 
 

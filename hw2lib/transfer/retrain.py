@@ -147,14 +147,15 @@ def save_model(model_dir, layer: FinalLayer, labels: list[str], info: dict) -> P
     A head that is not (1280, n) / (n,) over n unique labels, or not finite (a diverged training), is
     refused (ModelError) and nothing is written; every file is written atomically, head.pt (what a
     loader looks for) after the others."""
+    import importlib
     import io
 
     from hw2lib import safe_io
-    from hw2lib.transfer.classifier import check_head
 
+    classifier = importlib.import_module("hw2lib.transfer.classifier")  # it imports this module's paths
     model_dir = Path(model_dir)
     W, b = layer.W.detach().clone(), layer.b.detach().clone()
-    check_head(W, b, list(labels), f"{model_dir}: the trained head")
+    classifier.check_head(W, b, list(labels), f"{model_dir}: the trained head")
     buffer = io.BytesIO()
     torch.save({"W": W, "b": b, "labels": list(labels), "model_key": bn.model_key(), "info": info}, buffer)
     model_dir.mkdir(parents=True, exist_ok=True)
