@@ -99,16 +99,30 @@ def _checked_corners(corners, n_corners, n_cols, n_rows, view_names=None) -> lis
     return out
 
 
+@dataclass(frozen=True)
+class OutlierRule:
+    """When a view is an outlier: its refined RMS exceeds max(factor x median, median + floor_px) of
+    the views' RMS; at most `max_fraction` of the views are dropped (and at least 3 are kept)."""
+
+    factor: float = 5.0
+    floor_px: float = 1.0
+    max_fraction: float = 0.25
+
+    def limit(self, median: float) -> float:
+        return max(self.factor * median, median + self.floor_px)
+
+
+OUTLIERS = OutlierRule()
+
+
 def calibrate(corners, n_cols: int, n_rows: int, square: float, image_size, dist_k=None,
-              zero_skew: bool = True, reject_outliers: bool = True, outlier_factor: float = 5.0,
-              outlier_floor_px: float = 1.0, max_outlier_fraction: float = 0.25,
-              view_names=None) -> Calibration:
+              zero_skew: bool = True, outliers: OutlierRule | None = OUTLIERS, view_names=None) -> Calibration:
     """Calibrate from detected corners: a list of (n_rows * n_cols, 2) arrays, one per view.
 
     Closed form (App. A-C, k by Sec. 3.3 unless `dist_k` is given), then maximum likelihood (Sec. 3.4).
-    A view whose refined RMS exceeds max(outlier_factor x median, median + outlier_floor_px) is an
-    outlier (a misdetected board): the worst one is dropped and the calibration redone, until none is
-    left (at most `max_outlier_fraction` of the views). Outliers are reported, never silently used.
+    A view that `outliers` calls an outlier (a misdetected board; `OutlierRule`) is dropped, the worst
+    one first, and the calibration redone, until none is left; `outliers=None` keeps every view.
+    Outliers are reported, never silently used.
     `view_names` (e.g. file names) name the views in errors; by default "view 1", "view 2", ...
     """
     validate.positive("calibrate", "square", square)
@@ -117,7 +131,7 @@ def calibrate(corners, n_cols: int, n_rows: int, square: float, image_size, dist
     u_all = np.array([c[:, 0] for c in corners])
     v_all = np.array([c[:, 1] for c in corners])
     used = list(range(len(corners)))
-    outliers = []
+    rule, outliers = outliers, []
     while True:
         u, v = u_all[used], v_all[used]
         check_views(u, X, Y)
@@ -129,10 +143,10 @@ def calibrate(corners, n_cols: int, n_rows: int, square: float, image_size, dist
         errors = reprojection_errors(u, v, X, Y, ref.A, ref.dist_k, ref.R_list, ref.t_list)
         per_view = np.sqrt(np.mean(np.sum(errors ** 2, axis=2), axis=1))
         median = float(np.median(per_view))
-        limit = max(outlier_factor * median, median + outlier_floor_px)
         worst = int(np.argmax(per_view))
-        can_drop = len(outliers) + 1 <= max_outlier_fraction * len(corners) and len(used) > 3
-        if not reject_outliers or per_view[worst] <= limit or not can_drop:
+        if rule is None or per_view[worst] <= (limit := rule.limit(median)):
+            break
+        if not (len(outliers) + 1 <= rule.max_fraction * len(corners) and len(used) > 3):
             break
         outliers.append({"index": used[worst], "rms_px": float(per_view[worst]),
                          "reason": f"outlier: reprojection RMS {per_view[worst]:.2f} px > {limit:.2f} px "

@@ -8,6 +8,8 @@ here nothing is flipped, so the plots look like the images.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import matplotlib.pyplot as plt
 import numpy as np
 
@@ -66,13 +68,26 @@ def _residual_panel(ax, um, vm, pu, pv, image, arrow_scale, colour, label):
     return rms
 
 
-def plotBoardPixImages(u_meas, v_meas, X, Y, R_list, t_list, A, dist_k, images=None, titles=None,
-                       given=None, arrow_scale: float | None = None):
+@dataclass(frozen=True)
+class BoardFigureOptions:
+    """What Figure 2 draws beside the handout's arguments: each row's photo and title, a second fit
+    `given` = (A, k, R_list, t_list) (k held at the handout's value), and the arrows' magnification
+    (None: per column, so that its longest arrow is 80% of the corner spacing)."""
+
+    images: list | None = None
+    titles: list | None = None
+    given: tuple | None = None
+    arrow_scale: float | None = None
+
+
+def plotBoardPixImages(u_meas, v_meas, X, Y, R_list, t_list, A, dist_k, **options):
     """Figure 2: measured corners against the model's projection, one row per board: without k (the
     pinhole, eq. 1), with the estimated k (eq. 11-12) and, with `given` = (A, k, R_list, t_list) of a
     fit holding k at the handout's value, with that k (part (vi)). The misfits are a pixel or less,
-    so they are drawn as arrows from measured to projected, magnified (`arrow_scale`, by default per
-    column so that its longest arrow is 80% of the corner spacing: arrows do not reach each other)."""
+    so they are drawn as arrows from measured to projected, magnified. `options` are the fields of
+    `BoardFigureOptions` (images, titles, given, arrow_scale); an unknown name is a TypeError."""
+    opts = BoardFigureOptions(**options)
+    images, titles, given, arrow_scale = opts.images, opts.titles, opts.given, opts.arrow_scale
     n = len(u_meas)
     cases = [("no k (pinhole)", "tab:blue"), (f"estimated k = [{dist_k[0]:.3f}, {dist_k[1]:.3f}]", "tab:red")]
     if given is not None:

@@ -294,21 +294,20 @@ class Refinement:
     success: bool
 
 
-def refine_calibration(u_meas, v_meas, X, Y, A, dist_k, R_list, t_list, fix_k=False, zero_skew=True,
-                       max_iterations: int = 100) -> Refinement:
+def refine_calibration(u_meas, v_meas, X, Y, A, dist_k, R_list, t_list, fix_k=False, zero_skew=True) -> Refinement:
     """Maximum-likelihood estimate of A, k and every board's R, t (Zhang Sec. 3.3-3.4, eq. 14):
 
         minimise sum_i sum_j || m_ij - m_br(A, k1, k2, R_i, t_i, M_j) ||^2
 
-    by Levenberg-Marquardt with the Schur complement of the pose blocks (`lm_schur`), with an
-    analytic Jacobian, batched over boards. `zero_skew` holds gamma at 0 (as OpenCV and ROS do);
+    by Levenberg-Marquardt with the Schur complement of the pose blocks (`lm_schur`, at most its 100
+    iterations), with an analytic Jacobian, batched over boards. `zero_skew` holds gamma at 0 (as OpenCV and ROS do);
     `fix_k` holds k at the given value (the handout's [0.15, 0.01]).
     """
     model = CameraModel(zero_skew=zero_skew, fix_k=fix_k, dist_k_fixed=tuple(np.ravel(dist_k)[:2]))
     m = np.stack([np.asarray(u_meas, float), np.asarray(v_meas, float)], axis=-1)  # (nb, n, 2)
     XY = np.column_stack([np.ravel(X), np.ravel(Y)]).astype(float)
     sol = lm_schur(model, model.pack(np.asarray(A, float), dist_k), np.array(R_list, float),
-                   np.array(t_list, float).reshape(-1, 3), XY, m, max_iterations=max_iterations)
+                   np.array(t_list, float).reshape(-1, 3), XY, m)
     A_, k_ = model.unpack(sol.c)
     return Refinement(A_, np.array(k_, float), list(sol.R), list(sol.t), sol.n_evaluations, sol.cost,
                       sol.converged)

@@ -219,7 +219,7 @@ def train(x_train, y_train, params: SVMParams | None = None, x_eval=None, y_eval
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # batches of 32: thread hand-offs cost more than they save (10x on a busy machine)
     try:
-        GRADIENTS[gradient](model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir)
+        GRADIENTS[gradient](model, _Descent(x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir))
     finally:
         torch.set_num_threads(threads)
     seconds = time.perf_counter() - t0
@@ -240,27 +240,38 @@ def check_differentiable(model, x, y, lam) -> None:
                                     "trained by autograd), got one without a gradient")
 
 
-def _descend_autograd(model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir):
+@dataclass
+class _Descent:
+    """What an SGD loop of `train` works on: the training rows, the batches, the parameters, and where
+    the summaries (`history`, TensorBoard `writer`) and checkpoints go."""
+
+    x: torch.Tensor
+    y: torch.Tensor
+    idx: torch.Tensor  # (steps, batch_size) row indices
+    steps: object  # the step numbers 1..p.steps (a range, or its progress bar)
+    p: SVMParams
+    history: dict
+    x_eval: object
+    y_eval: object
+    writer: object
+    checkpoint_dir: Path | None
+
+
+def _descend_autograd(model, run: _Descent):
     """The SGD loop of `train`: W <- W - lr dL/dW, b <- b - lr dL/db, the gradients of svm_loss by autograd."""
-    W, b = model.W, model.b
-    for step in steps:
-        rows = idx[step - 1]
-        xb, yb = x.index_select(0, rows), y.index_select(0, rows)
+    W, b, p = model.W, model.b, run.p
+    for step in run.steps:
+        rows = run.idx[step - 1]
+        xb, yb = run.x.index_select(0, rows), run.y.index_select(0, rows)
         y_est = model(xb)
         loss, hinge = svm_loss(y_est, yb, W, p.lam)
         gW, gb = torch.autograd.grad(loss, (W, b), allow_unused=True, materialize_grads=True)
         with torch.no_grad():
             W.sub_(gW, alpha=p.lr)
             b.sub_(gb, alpha=p.lr)
-        _after_step(step, loss, hinge, y_est.detach(), yb, model, x_eval, y_eval, p, writer, history,
-                    checkpoint_dir)
-
-
-def _after_step(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer, history, checkpoint_dir):
-    """Summaries every p.summary_every steps and checkpoints every p.checkpoint_every (and at the end)."""
-    if step % p.summary_every == 0 or step == p.steps:
-        history[step] = _summary(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer)
-    _checkpoint(step, model, p, checkpoint_dir)
+        if step % p.summary_every == 0 or step == p.steps:
+            run.history[step] = _summary(step, (loss, hinge), y_est.detach(), yb, model, run)
+        _checkpoint(step, model, p, run.checkpoint_dir)
 
 
 def _checkpoint(step, model, p, checkpoint_dir):
@@ -269,7 +280,7 @@ def _checkpoint(step, model, p, checkpoint_dir):
                    checkpoint_dir / ("model.pt" if step == p.steps else f"ckpt-{step}.pt"))
 
 
-def _descend_hand_written(model, x, y, idx, steps, p, history, x_eval, y_eval, writer, checkpoint_dir):
+def _descend_hand_written(model, run: _Descent):
     """The SGD loop of `train`, with the loss's (sub)gradient written out, as autograd would give it:
 
         dL/dy_est_i = -y_i [1 - y_i y_est_i >= 0] / n,  dL/dW = x^T dL/dy_est + 2 lambda W,  dL/db = -sum_i dL/dy_est_i
@@ -278,12 +289,12 @@ def _descend_hand_written(model, x, y, idx, steps, p, history, x_eval, y_eval, w
     the model's forward; svm_loss is evaluated for the summaries only, so a wrong loss goes unnoticed
     here: `train(gradient="hand-written")` only, tests/pedestrians/test_svm.py holds it equal to autograd.
     """
-    W, b = model.W, model.b
-    n = idx.shape[1]
+    W, b, p = model.W, model.b, run.p
+    n = run.idx.shape[1]
     with torch.no_grad():
-        for step in steps:
-            rows = idx[step - 1]
-            xb, yb = x.index_select(0, rows), y.index_select(0, rows)
+        for step in run.steps:
+            rows = run.idx[step - 1]
+            xb, yb = run.x.index_select(0, rows), run.y.index_select(0, rows)
             y_est = model(xb)
             summary = step % p.summary_every == 0 or step == p.steps
             if summary:  # the loss at the W, b the step starts from
@@ -293,14 +304,16 @@ def _descend_hand_written(model, x, y, idx, steps, p, history, x_eval, y_eval, w
             W.sub_(gW, alpha=p.lr)
             b.add_(d_y_est.sum(), alpha=p.lr)
             if summary:
-                history[step] = _summary(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer)
-            _checkpoint(step, model, p, checkpoint_dir)
+                run.history[step] = _summary(step, (loss, hinge), y_est, yb, model, run)
+            _checkpoint(step, model, p, run.checkpoint_dir)
 
 
 GRADIENTS = {"autograd": _descend_autograd, "hand-written": _descend_hand_written}
 
 
-def _summary(step, loss, hinge, y_est, yb, model, x_eval, y_eval, p, writer) -> tuple:
+def _summary(step, losses, y_est, yb, model, run: _Descent) -> tuple:
+    """(loss, hinge, batch accuracy, margin 2 / ||W||, eval accuracy or None) of a step, also logged."""
+    (loss, hinge), p, x_eval, y_eval, writer = losses, run.p, run.x_eval, run.y_eval, run.writer
     with torch.no_grad():
         accuracy = float((predict_labels(y_est) == yb).float().mean())
         margin = float(2.0 / model.W.norm())

@@ -58,7 +58,7 @@ def test_misdetected_board_is_flagged_and_left_out(truth, detections):
     assert "outlier" in c.outliers[0]["reason"]
     assert c.per_image_rms[bad] > 5 * np.median(c.per_image_rms)
     assert abs(c.A[0, 0] / truth["K"][0, 0] - 1) < 0.005
-    kept = cal.calibrate(corners, N_COLS, N_ROWS, SQUARE, detections.image_size, reject_outliers=False)
+    kept = cal.calibrate(corners, N_COLS, N_ROWS, SQUARE, detections.image_size, outliers=None)
     assert kept.rms_px > 3 * c.rms_px  # what using it silently would have cost
 
 
