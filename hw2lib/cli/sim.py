@@ -44,9 +44,15 @@ def check_output_file(path: str, option: str, suffixes=None) -> None:
 
 
 def select_renderer(name: str | None) -> None:
-    """Ask for an OpenGL platform before MuJoCo is imported (it reads MUJOCO_GL once, at import)."""
-    if name in ("egl", "osmesa") and "mujoco" not in sys.modules:
+    """Ask for an OpenGL platform before MuJoCo is imported (it reads MUJOCO_GL once, at import). For
+    the ray-cast camera, unless MUJOCO_GL is set: no OpenGL at all, so no platform is probed (a Python
+    subprocess) and MuJoCo loads none (GLFW's loader starts one more)."""
+    if "mujoco" in sys.modules:
+        return
+    if name in ("egl", "osmesa"):
         os.environ["MUJOCO_GL"] = name
+    elif name == "raycast" and not os.environ.get("MUJOCO_GL", "").strip():
+        os.environ["MUJOCO_GL"] = "disable"
 
 
 def add_arguments(parser):

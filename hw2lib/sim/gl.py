@@ -2,8 +2,9 @@
 
 Order:
 1. MUJOCO_GL, if you set it (egl, osmesa, glfw, ...): respected as it is, and reported with the
-   camera renderer; if no context can be made on it, the camera falls back to ray casting (MuJoCo
-   reads MUJOCO_GL once, at import, so nothing else can be tried in that process).
+   camera renderer (disable: no OpenGL at all, the ray-cast camera); if no context can be made on it,
+   the camera falls back to ray casting (MuJoCo reads MUJOCO_GL once, at import, so nothing else can
+   be tried in that process).
 2. HW2_RENDERER (egl | osmesa | raycast): that backend or a clear error when the camera is made
    ("libEGL not found", "cannot create an EGL context: ...").
 3. Otherwise automatic: EGL, else OSMesa, else none (the pure ray-cast camera of
@@ -29,6 +30,7 @@ _LABELS = {"egl": "EGL", "osmesa": "OSMesa", "glfw": "GLFW"}
 # makes `import mujoco` raise, so it is refused here with one line first.
 MUJOCO_GL_VALUES = ("egl", "osmesa", "glfw", "glx", "enable", "enabled", "on", "true", "1",
                     "disable", "disabled", "off", "false", "0")
+GL_OFF = ("disable", "disabled", "off", "false", "0")  # MuJoCo then loads no OpenGL library at all
 AUTO_ENV = "HW2_GL_AUTO"  # set alongside MUJOCO_GL when this module chose it (so children trust it)
 
 REASONS: dict[str, str] = {}  # platform -> why it cannot be used, filled by choose_gl_platform
@@ -105,6 +107,9 @@ def choose_gl_platform(environ=None, probe_fn=None, library_fn=None) -> str | No
     if user_gl and user_gl not in MUJOCO_GL_VALUES:
         raise InputError(f"MUJOCO_GL={user_gl!r} is not a platform MuJoCo knows: use egl or osmesa, or unset "
                          "it to let hw2lib choose (HW2_RENDERER=raycast needs no OpenGL)")
+    if user_gl in GL_OFF:  # no OpenGL in this process: the ray-cast camera only
+        SOURCE = f"MUJOCO_GL={user_gl}: no OpenGL"
+        return None
     if user_gl:
         if environ.get(AUTO_ENV) == user_gl:
             SOURCE = "automatic, chosen by the parent process"

@@ -348,6 +348,8 @@ class RayCastCamera:
         self.textured = self._textured_geoms(texture_maps)
         n = len(self.rays_cam)
         self.geom_id = np.zeros(n, np.int32)  # per pixel, -1: no hit
+        # per pixel, filled (with stride 2) only on the pixels shaded from a hit: a ray's own, or a
+        # detailed texture's interpolated one (`_interpolate_hits`)
         self.dist = np.zeros(n, np.float32)
         self.normal = np.zeros((n, 3), np.float32)
         self.rays_cam32 = self.rays_cam.astype(np.float32)
@@ -441,8 +443,9 @@ class RayCastCamera:
         s_row = same(gc[:, :-1], gc[:, 1:], nc[:, :-1], nc[:, 1:])
         s_col = same(gc[:-1], gc[1:], nc[:-1], nc[1:])
         s_mid = s_row[:-1] & s_row[1:] & s_col[:, :-1] & s_col[:, 1:]
-        for A, a in ((G, gc), (D, dc), (N, nc)):
-            _upsample(A, a, ro, co)
+        _upsample(G, gc, ro, co)
+        D[::2, ::2], N[::2, ::2] = dc, nc
+        self._coarse_hits = dc, nc
         cast = self._always_cast.copy()
         cast[::2, co] |= ~s_row
         cast[ro, ::2] |= ~s_col
@@ -451,6 +454,19 @@ class RayCastCamera:
         gid, dist, normal = self._cast(data, origin, self.rays_cam[idx] @ R_T)
         self.geom_id[idx], self.dist[idx], self.normal[idx] = gid, dist, normal
         return idx
+
+    def _interpolate_hits(self, pixels) -> None:
+        """Fill dist and normal of `pixels` (between rays, on one flat face) from the rays around them:
+        the mean of the two (or four) neighbours, in `_upsample`'s order of operations (so the same
+        numbers as a full upsampling, computed for these pixels only)."""
+        w = self.shape[1]
+        r, c = np.divmod(pixels, w)
+        i0, j0 = r // 2, c // 2
+        i1, j1 = i0 + (r & 1), j0 + (c & 1)
+        for full, coarse in zip((self.dist, self.normal), self._coarse_hits, strict=True):
+            top = (coarse[i0, j0] + coarse[i0, j1]) * 0.5
+            bottom = (coarse[i1, j0] + coarse[i1, j1]) * 0.5
+            full[pixels] = (top + bottom) * 0.5
 
     def _texture(self, data, origin, idx, rays32, base):
         """Replace the base colour of the pixels `idx` that hit a textured geom by its texel."""
@@ -538,6 +554,7 @@ class RayCastCamera:
         shaded = np.zeros(h * w, bool)
         shaded[self._coarse_idx] = shaded[idx] = True
         detail = np.flatnonzero(self._detail[self.geom_id] & ~shaded)  # interpolated hits, shaded one by one
+        self._interpolate_hits(detail)
         colour = self._shade(data, origin, R_T, np.concatenate([self._coarse_idx, idx, detail]))
         n_c = len(self._coarse_idx)
         _upsample(image, colour[:n_c].reshape((h + 1) // 2, (w + 1) // 2, 3), *self._between)

@@ -10,6 +10,8 @@ import numpy as np
 
 from hw2lib import safe_io
 
+ENCODER_PRESET = "veryfast"  # x264's: about 3x less encoding time than its default (medium), same quality setting
+
 
 def check_video_path(path) -> Path:
     """`path` as a Path if it names an .mp4 (not a folder) in an existing, writable folder; else a
@@ -46,7 +48,8 @@ class VideoWriter:
                 self.size = (w, h)
                 self._writer = imageio_ffmpeg.write_frames(
                     str(self._tmp), (w, h), fps=self.fps, codec="libx264", pix_fmt_out="yuv420p",
-                    macro_block_size=2, quality=7, ffmpeg_log_level="error")
+                    macro_block_size=2, quality=7, ffmpeg_log_level="error",
+                    output_params=["-preset", ENCODER_PRESET])
                 self._writer.send(None)
             elif frame.shape[1::-1] != self.size:
                 raise ValueError(f"{self.path}: frame {self.n_frames} is {frame.shape[1]}x{frame.shape[0]}, "
