@@ -5,7 +5,10 @@
 
 Targets (2-core CPU): physics alone >= 100x real time; the closed loop (pose controller, camera
 300x300 at 10 Hz, lidar at 5 Hz) >= 8x real time, and >= 5x while keeping the frames for --video
-(MP4 encoding after the run counted too). The ray-cast camera also runs with one ray per pixel
+(MP4 encoding after the run counted too). Beside that steady state, the user's path: the command
+`hw2 sim --detector none --renderer raycast --goal 1.5,-4,0` (and with --video) timed end to end in
+its own process (start-up, world building, first frames, encoding, exit), its simulated seconds over
+its wall time, the best of --repeats runs, with the same targets. The ray-cast camera also runs with one ray per pixel
 (HW2_RAY_STRIDE=1, the renderer before rays were shared by 2 x 2 pixels) in the same process, as a
 reference for the speed-up on a machine whose load changes. Each renderer backend runs in its own
 process, because MuJoCo fixes its OpenGL platform (MUJOCO_GL) at import.
@@ -25,6 +28,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 TARGET_PHYSICS, TARGET_LOOP, TARGET_VIDEO = 100.0, 8.0, 5.0
 TARGET_P5 = 5.0  # Problem 5's demo with EGL
@@ -102,7 +106,8 @@ def p5_demo(detector: str, detector_rate=None, seconds: float = 40.0, options=No
 
 def measure_cnn(cnn_hz: float, n_scenarios: int, model=None) -> dict:
     """The CNN detector: the demo at cnn_hz and the scenario suite's pass count (first n scenarios)."""
-    from scenarios import run_scenario, scenario_suite
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "robot"))
+    from scenarios import run_scenario, scenario_suite  # the robustness suite's harness, kept with its tests
 
     options = {"model": model} if model else {}
     demo = p5_demo("cnn", detector_rate=cnn_hz, options=options)
@@ -115,6 +120,44 @@ def measure_cnn(cnn_hz: float, n_scenarios: int, model=None) -> dict:
     return {"cnn_hz": cnn_hz, "demo_x_real_time": demo["real_time_factor"], "demo_wall_s": demo["wall_seconds"],
             "demo_stops": demo["stops"], "scenarios_passed": len(suite) - len(failures), "scenarios": len(suite),
             "failures": failures}
+
+
+USER_COMMAND = ["sim", "--detector", "none", "--renderer", "raycast", "--goal", "1.5,-4,0", "--json"]
+
+
+def user_path(repeats: int, video: bool) -> dict:
+    """The ray-cast command as a user runs it, timed end to end in a fresh process: the best (lowest
+    wall time) of `repeats` runs, its sim seconds / wall seconds, and its CPU seconds (children too)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "HW2_RENDERER", "HW2_GL_AUTO")}
+    runs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        command = [sys.executable, "-m", "hw2lib.cli", *USER_COMMAND, *(["--video", f"{tmp}/run.mp4"] if video else [])]
+        for _ in range(repeats):
+            before, start = os.times(), time.perf_counter()
+            proc = subprocess.run(command, capture_output=True, text=True, env=env, timeout=3600)
+            wall, after = time.perf_counter() - start, os.times()
+            if proc.returncode != 0:
+                return {"error": (proc.stderr.strip().splitlines() or ["failed"])[-1]}
+            summary = json.loads(proc.stdout)
+            cpu = (after.children_user + after.children_system) - (before.children_user + before.children_system)
+            runs.append({"wall_s": round(wall, 2), "cpu_s": round(cpu, 2), "sim_s": summary["sim_seconds"],
+                         "loop_wall_s": summary["wall_seconds"], "load": round(os.getloadavg()[0], 1)})
+    best = min(runs, key=lambda r: r["wall_s"])
+    return {"x_real_time": round(best["sim_s"] / best["wall_s"], 2), "best": best, "runs": runs,
+            "target": TARGET_VIDEO if video else TARGET_LOOP}
+
+
+def print_user_path(user: dict) -> None:
+    for name, r in user.items():
+        if "error" in r:
+            print(f"user path {name}: failed: {r['error']}")
+            continue
+        b = r["best"]
+        print(f"user path {name:8s} `hw2 {' '.join(USER_COMMAND[:-1])}{' --video' if name == 'video' else ''}`: "
+              f"{r['x_real_time']:.1f}x real time end to end ({b['sim_s']:.1f} s simulated in {b['wall_s']:.2f} s "
+              "wall, "
+              f"{b['cpu_s']:.2f} s CPU, of which the loop {b['loop_wall_s']:.2f} s; load {b['load']}; best of "
+              f"{len(r['runs'])}), target {r['target']:.0f}x: {'ok' if r['x_real_time'] >= r['target'] else 'LOW'}")
 
 
 def available_backends() -> list[str]:
@@ -139,12 +182,14 @@ def main() -> int:
     parser.add_argument("--cnn-hz", type=float, default=2.0, help="rate of the CNN detector (Hz)")
     parser.add_argument("--cnn-scenarios", type=int, default=53, help="scenarios run with the CNN (0: none)")
     parser.add_argument("--model", help="Problem 4's retrained model folder (default: the last `hw2 retrain`)")
+    parser.add_argument("--repeats", type=int, default=3, help="runs of the user's command (the best is kept)")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     parser.add_argument("--cnn", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         print(json.dumps(measure_cnn(args.cnn_hz, args.cnn_scenarios, args.model) if args.cnn else measure(args.child)))
         return 0
+    user = {"no video": user_path(args.repeats, video=False), "video": user_path(args.repeats, video=True)}
     rows = [run_child(b) for b in available_backends()]
     for r in rows:
         if "error" not in r:
@@ -154,7 +199,7 @@ def main() -> int:
     cnn = run_child(gl, "--cnn", "--cnn-hz", str(args.cnn_hz), "--cnn-scenarios", str(args.cnn_scenarios),
                     *(["--model", args.model] if args.model else []))
     if args.json:
-        print(json.dumps({"backends": rows, "p5_cnn": cnn,
+        print(json.dumps({"backends": rows, "p5_cnn": cnn, "user_path_raycast": user,
                           "targets": {"physics": TARGET_PHYSICS, "closed_loop": TARGET_LOOP,
                                       "closed_loop_video": TARGET_VIDEO, "p5_demo_egl": TARGET_P5},
                           "load_average": os.getloadavg()}))
@@ -186,6 +231,7 @@ def main() -> int:
             short = TARGET_LOOP - r["closed_loop_x_real_time"]
             print(f"SHORTFALL: {r['backend']} closed loop {r['closed_loop_x_real_time']:.1f}x real time, target "
                   f"{TARGET_LOOP:.0f}x: {short:.1f}x ({short / TARGET_LOOP:.0%}) short")
+    print_user_path(user)
     print_p5(rows, cnn, gl)
     return 0
 
