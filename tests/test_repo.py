@@ -114,28 +114,31 @@ def test_no_problem_package_imports_a_sibling():
 
 def test_algorithms_do_not_import_plotting():
     """Only the plots modules, viz, the CLI and the notebook builder draw; algorithms never import them."""
-    drawing = re.compile(r"^hw2lib\.(viz|\w+\.plots|cli(\..*)?|build)$")
+    drawing = re.compile(r"^hw2lib\.(viz|(\w+\.)+plots|cli(\..*)?|build)$")
     bad = []
     for path, module in _hw2lib_modules():
         if drawing.match(module):
             continue
         bad += [f"{module} imports {name}" for name in _imports(path)
-                if name.split(".")[0] == "matplotlib" or name == "hw2lib.viz" or re.match(r"hw2lib\.\w+\.plots", name)]
+                if name.split(".")[0] == "matplotlib" or name == "hw2lib.viz" or re.match(r"hw2lib\.(\w+\.)+plots", name)]
     assert not bad, bad
 
 
 def test_imports_run_downward():
-    """sim and the shared base (camera, room, angles, paths) import no problem package and no robot code;
-    problem packages import no robot, sim, CLI or handout code."""
+    """sim and the shared base (camera, room, angles, paths) import no problem package and no robot or ROS
+    code; ros imports no problem package, robot or CLI code; problem packages import no robot, ROS, sim,
+    CLI or handout code."""
     base = {"hw2lib.camera", "hw2lib.room", "hw2lib.angles", "hw2lib.paths"}
-    upper = {f"hw2lib.{p}" for p in PROBLEM_PACKAGES} | {"hw2lib.robot", "hw2lib.cli", "hw2lib.build"}
+    upper = {f"hw2lib.{p}" for p in PROBLEM_PACKAGES} | {"hw2lib.robot", "hw2lib.ros", "hw2lib.cli", "hw2lib.build"}
     bad = []
     for path, module in _hw2lib_modules():
         top = ".".join(module.split(".")[:2])
         if top in base or top == "hw2lib.sim":
             forbidden = upper
+        elif top == "hw2lib.ros":  # the infrastructure under the robot's nodes knows none of them
+            forbidden = upper - {"hw2lib.ros"}
         elif top.split(".")[-1] in PROBLEM_PACKAGES:
-            forbidden = {"hw2lib.robot", "hw2lib.sim", "hw2lib.cli", "hw2lib.build"}
+            forbidden = {"hw2lib.robot", "hw2lib.ros", "hw2lib.sim", "hw2lib.cli", "hw2lib.build"}
             if not module.endswith(".checks"):   # a problem's checks register with the handout's registry
                 forbidden.add("hw2lib.handout")
         else:
