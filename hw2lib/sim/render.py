@@ -322,8 +322,8 @@ class RayCastCamera:
     geom with the same normal (a flat face: the interpolated hit lies on it to second order in the
     pixel spacing), and gets a ray of its own otherwise (silhouettes, box edges, curved surfaces),
     so edges stay exact to the pixel (only an object thinner than two pixels that falls between two
-    rays on one face is missed). The rays are cast in two halves on two threads (mj_multiRay
-    releases the GIL). `ray_stride` 1 casts one ray per pixel.
+    rays on one face is missed). The rays are cast, and the pixels shaded, in two halves on two
+    threads (mj_multiRay and numpy's loops release the GIL). `ray_stride` 1 casts one ray per pixel.
 
     Shading, per pixel, in float32: colour * (ambient + sum of diffuse * max(0, n . -light_dir))
     with the world's directional lights and a headlight. Textured: planes and boxes with a 2-D
@@ -411,15 +411,30 @@ class RayCastCamera:
                 mujoco.mj_multiRay(m, data, origin, rays[a:b].ravel(), self.geomgroup, 1, -1, gid[a:b],
                                    dist[a:b], normal[a:b].reshape(-1), b - a, 100.0)
 
-        if self._threads == 1 or n < 2000:
+        if self._threads == 1 or n < self.SPLIT_MIN:
             cast((0, n))
         else:
-            if self._pool is None:
-                from concurrent.futures import ThreadPoolExecutor
-
-                self._pool = ThreadPoolExecutor(self._threads)
-            list(self._pool.map(cast, [(0, n // 2), (n // 2, n)]))
+            list(self._thread_pool().map(cast, [(0, n // 2), (n // 2, n)]))
         return gid, dist, normal
+
+    SPLIT_MIN = 2000  # rays or pixels: fewer are not worth a second thread
+
+    def _thread_pool(self):
+        if self._pool is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(self._threads)
+        return self._pool
+
+    def _shade_split(self, data, origin, R_T, idx):
+        """`_shade` of the pixels `idx` in two halves on two threads (numpy releases the GIL in its
+        loops); each pixel's colour is computed from its own hit alone, so the halves give the same
+        numbers as one call."""
+        if self._threads == 1 or len(idx) < self.SPLIT_MIN:
+            return self._shade(data, origin, R_T, idx)
+        halves = np.array_split(idx, 2)
+        return np.concatenate(list(self._thread_pool().map(lambda part: self._shade(data, origin, R_T, part),
+                                                           halves)))
 
     def _hits(self, data, origin, R_T):
         """Fill geom_id, dist, normal of every pixel; return the flat indices of the pixels that got
@@ -548,14 +563,14 @@ class RayCastCamera:
         h, w = self.shape
         if self.stride == 1:
             self.n_rays = len(idx)
-            return (self._shade(data, origin, R_T, idx) * 255).astype(np.uint8).reshape(h, w, 3)
+            return (self._shade_split(data, origin, R_T, idx) * 255).astype(np.uint8).reshape(h, w, 3)
         self.n_rays = len(self._coarse_idx) + len(idx)
         image = self._image
         shaded = np.zeros(h * w, bool)
         shaded[self._coarse_idx] = shaded[idx] = True
         detail = np.flatnonzero(self._detail[self.geom_id] & ~shaded)  # interpolated hits, shaded one by one
         self._interpolate_hits(detail)
-        colour = self._shade(data, origin, R_T, np.concatenate([self._coarse_idx, idx, detail]))
+        colour = self._shade_split(data, origin, R_T, np.concatenate([self._coarse_idx, idx, detail]))
         n_c = len(self._coarse_idx)
         _upsample(image, colour[:n_c].reshape((h + 1) // 2, (w + 1) // 2, 3), *self._between)
         image.reshape(-1, 3)[np.concatenate([idx, detail])] = colour[n_c:]
