@@ -120,7 +120,8 @@ def test_algorithms_do_not_import_plotting():
         if drawing.match(module):
             continue
         bad += [f"{module} imports {name}" for name in _imports(path)
-                if name.split(".")[0] == "matplotlib" or name == "hw2lib.viz" or re.match(r"hw2lib\.(\w+\.)+plots", name)]
+                if name.split(".")[0] == "matplotlib" or name == "hw2lib.viz"
+                or re.match(r"hw2lib\.(\w+\.)+plots", name)]
     assert not bad, bad
 
 

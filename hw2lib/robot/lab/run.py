@@ -141,38 +141,40 @@ class Robot:
         from hw2lib.sim.turtlebot import CAMERA_SIZE
         from hw2lib.sim.video import check_video_path
 
-        self.settings = s = run_settings(settings, **changes)
-        if s.video is not None:
-            check_video_path(s.video)  # before the world is built, not after the run
-            if not s.camera_hz:
+        self.settings = settings = run_settings(settings, **changes)
+        if settings.video is not None:
+            check_video_path(settings.video)  # before the world is built, not after the run
+            if not settings.camera_hz:
                 raise ValueError("a video needs the camera: give camera_hz > 0")
-        self.sim = TurtleBotSim(world, seed=s.seed, renderer=s.renderer, camera_size=s.camera_size or CAMERA_SIZE)
+        self.sim = TurtleBotSim(world, seed=settings.seed, renderer=settings.renderer,
+                                camera_size=settings.camera_size or CAMERA_SIZE)
         self.bag = self.video = None
         try:
             self.sim.reset(start)
-            self.graph = Graph({"sim": s.sim_param, **(params or {})})
+            self.graph = Graph({"sim": settings.sim_param, **(params or {})})
             self.scheduler = Scheduler(self.sim, self.graph)
-            self.recorder = Recorder(self.sim, s.keep_frames)
-            self._add_drivers(s)
-            if s.bag is not None:
+            self.recorder = Recorder(self.sim, settings.keep_frames)
+            self._add_drivers(settings)
+            if settings.bag is not None:
                 from hw2lib.ros.bag import BagRecorder
 
-                self.bag = BagRecorder(s.bag, self.graph, storage=s.bag_storage)
+                self.bag = BagRecorder(settings.bag, self.graph, storage=settings.bag_storage)
         except BaseException as err:
             self.close(failed=not isinstance(err, KeyboardInterrupt))
             raise
         self.wall_seconds = 0.0
 
-    def _add_drivers(self, s: RunSettings) -> None:
+    def _add_drivers(self, settings: RunSettings) -> None:
         """The base, the sensors that are on, the recorder and the video encoder, in the scheduler's order."""
         self.add(TurtleBotBase(self.sim))
-        if s.lidar_hz:
-            self.add(LidarNode(self.sim, rate=s.lidar_hz))
-        if s.camera_hz:
-            self.add(CameraNode(self.sim, rate=s.camera_hz, noise_std=s.camera_noise, seed=s.seed + 2))
+        if settings.lidar_hz:
+            self.add(LidarNode(self.sim, rate=settings.lidar_hz))
+        if settings.camera_hz:
+            self.add(CameraNode(self.sim, rate=settings.camera_hz, noise_std=settings.camera_noise,
+                                seed=settings.seed + 2))
         self.add(self.recorder)
-        if s.video is not None:
-            self.video = self.add(VideoRecorder(s.video, s.camera_hz))
+        if settings.video is not None:
+            self.video = self.add(VideoRecorder(settings.video, settings.camera_hz))
 
     @property
     def world(self):
