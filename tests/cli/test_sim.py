@@ -88,6 +88,25 @@ def test_sim_json_with_video_and_bag(tmp_path):
     assert again.returncode == 2 and "already exists" in again.stderr
 
 
+def test_raycast_run_loads_no_opengl_and_probes_none():
+    """`--renderer raycast` needs no OpenGL: no platform probed (a subprocess each), no GL binding loaded
+    (GLFW's loader starts a subprocess of its own), and the run still drives to the goal."""
+    import os
+
+    code = ("import json, sys; from hw2lib.cli import main; "
+            "status = main(['sim', '--detector', 'none', '--renderer', 'raycast', '--goal', '0.3,0,0', "
+            "'--seconds', '8', '--json']); from hw2lib.sim import gl; "
+            "print(json.dumps({'status': status, 'probed': sorted(gl._PROBED), 'gl_modules': sorted("
+            "m for m in ('glfw', 'OpenGL', 'mujoco.egl', 'mujoco.osmesa', 'mujoco.glfw') if m in sys.modules)}))")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "HW2_RENDERER", "HW2_GL_AUTO")}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-500:]
+    *run, last = proc.stdout.strip().splitlines()
+    summary, loaded = json.loads("\n".join(run)), json.loads(last)
+    assert loaded == {"status": 0, "probed": [], "gl_modules": []}, loaded
+    assert summary["renderer"] == "raycast" and summary["reached_goal"] is True, summary
+
+
 def test_sim_gives_up_honestly_when_time_runs_out():
     summary = json.loads(run_cli("sim", "--detector", "none", "--seconds", "3", "--camera-hz", "0", "--json").stdout)
     assert summary["reached_goal"] is False and summary["sim_seconds"] == 3.0
