@@ -71,7 +71,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=20, help="timing repeats (best of)")
     args = parser.parse_args()
-    compare("synthetic (data/chessboards)", CHESSBOARDS_DIR, args.repeat, cb.load_ground_truth(CHESSBOARDS_DIR))
+    compare("synthetic (hw2lib/data/chessboards)", CHESSBOARDS_DIR, args.repeat, cb.load_ground_truth(CHESSBOARDS_DIR))
     astra = shared_path("astra_23")
     if astra is None:
         print("\n== Astra set not found (set HW2_SHARED_DATA); skipped")

@@ -49,7 +49,7 @@ def test_ruff_clean():
 
 
 def test_committed_data_is_small():
-    files = subprocess.run(["git", "ls-files", "data"], cwd=REPO_ROOT, capture_output=True,
+    files = subprocess.run(["git", "ls-files", "data", "hw2lib/data"], cwd=REPO_ROOT, capture_output=True,
                            text=True).stdout.split()
     total = sum((REPO_ROOT / f).stat().st_size for f in files if (REPO_ROOT / f).exists())
     assert total < 8 * 2**20, f"committed data is {total / 2**20:.1f} MB; keep it to a few MB"

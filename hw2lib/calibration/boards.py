@@ -30,7 +30,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from hw2lib import camera, safe_io, validate
-from hw2lib.paths import CHESSBOARDS_DIR
+from hw2lib.paths import CHESSBOARDS_DIR, regenerated_dir
 
 N_COLS, N_ROWS = 7, 9  # inner corners as OpenCV counts them: n_cols per row, n_rows rows
 
@@ -259,14 +259,15 @@ def _check_dataset_args(seed, n_views, n_cols, n_rows, square) -> None:
 def write_dataset(seed: int = 0, out_dir: str | Path | None = None, n_views: int = N_VIEWS,
                   n_cols: int = N_COLS, n_rows: int = N_ROWS, square: float = SQUARE) -> dict:
     """Render the synthetic chessboard set and its ground truth (`ground_truth.json`) into out_dir
-    (default data/chessboards). Any board size works; the committed set is 7 x 9, 20.5 mm.
+    (default: hw2lib/data/chessboards in a checkout, the user data folder in an installed copy).
+    Any board size works; the committed set is 7 x 9, 20.5 mm.
 
     Same seed, same bytes. Arguments are checked first; the set is rendered into a temporary folder
     and swapped in whole with its `manifest.json` (hw2lib.safe_io), so an interrupted run leaves the
     old set as it was. Returns {"files": images written, "dir": where, "megabytes": size}.
     """
     _check_dataset_args(seed, n_views, n_cols, n_rows, square)
-    out = Path(out_dir) if out_dir is not None else CHESSBOARDS_DIR
+    out = Path(out_dir) if out_dir is not None else regenerated_dir("chessboards")
     params = {"n_views": int(n_views), "n_cols": int(n_cols), "n_rows": int(n_rows), "square": float(square)}
     with safe_io.atomic_dir(out, owned=OWNED) as tmp:
         n = _render_dataset(tmp, seed, n_views, n_cols, n_rows, square)

@@ -18,7 +18,7 @@ HELP = "extract line segments from range scans by split-and-merge (Problem 2)"
 
 def add_arguments(parser):
     parser.add_argument("scans", nargs="*", type=Path,
-                        help="scan CSV files in the course format (default: the three scans in data/scans/)")
+                        help="scan CSV files in the course format (default: the three scans in hw2lib/data/scans/)")
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--carmen", type=Path, default=None, metavar="LOG",
                         help="a CARMEN log (.log or .log.gz): its FLASER scans, no-returns dropped")

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from hw2lib import safe_io, validate
-from hw2lib.paths import SCANS_DIR
+from hw2lib.paths import SCANS_DIR, regenerated_dir
 from hw2lib.room import ROOM, Room, cast_scan
 
 # The original course's scans: (x_r, y_r, number of beams).
@@ -169,7 +169,8 @@ GENERATOR_VERSION = 1  # bump when the simulated scans change: sets made by anot
 
 
 def write_course_scans(seed: int = 0, out_dir=None, sigma: float = COURSE_SIGMA) -> dict:
-    """Generate the three scans of the original course into `out_dir` (default data/scans/).
+    """Generate the three scans of the original course into `out_dir` (default: the committed
+    folder hw2lib/data/scans/ in a checkout, the user data folder in an installed copy).
 
     Scan i uses seed `seed + i`, so the same seed gives the same bytes. Arguments are checked
     first; the folder is written whole or not at all, with its manifest.json (hw2lib.safe_io).
@@ -177,7 +178,7 @@ def write_course_scans(seed: int = 0, out_dir=None, sigma: float = COURSE_SIGMA)
     validate.seed("write_course_scans", seed)
     if not (isinstance(sigma, (int, float)) and 0 <= sigma <= 1):
         raise validate.InputError(f"write_course_scans: sigma must be a range noise in metres in [0, 1], got {sigma!r}")
-    out_dir = Path(out_dir) if out_dir is not None else SCANS_DIR
+    out_dir = Path(out_dir) if out_dir is not None else regenerated_dir("scans")
     names = [course_scan_name(*s) for s in COURSE_SCANS]
     with safe_io.atomic_dir(out_dir, owned=names) as tmp:
         for i, ((x_r, y_r, n_beams), name) in enumerate(zip(COURSE_SCANS, names, strict=True)):
