@@ -1,7 +1,8 @@
 """The student version of the workbook, built from the one solution source (`hw2 handout OUTDIR`).
 
 The student tree is the solution tree's committed files (``git ls-files``) less the instructor's
-material (:data:`INSTRUCTOR_ONLY`), with every marked region (:mod:`hw2lib.handout.markers`) of the
+material (:data:`INSTRUCTOR_ONLY`; the README and Makefile are the student's own, from
+:mod:`hw2lib.handout.student_docs`), with every marked region (:mod:`hw2lib.handout.markers`) of the
 ``.py`` files and notebooks replaced by its stub, hidden tests removed and notebook outputs
 stripped, and :data:`MANIFEST` beside them (the handout's version and its student files). Students
 hand in with `hw2 submit` (:mod:`hw2lib.handout.submit`). :func:`reinsert_tree` is the inverse (the
@@ -20,7 +21,7 @@ import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hw2lib.handout import markers
+from hw2lib.handout import markers, student_docs
 from hw2lib.handout.markers import MarkerError, Region
 
 # Not shipped to students: tests and benchmarks compare against the solutions, CI runs them.
@@ -67,8 +68,10 @@ def tracked_files(src: Path) -> list[str]:
 
 
 def shipped_files(src: Path) -> list[str]:
-    """The solution tree's committed files (working-tree content) that a student receives."""
-    return [n for n in tracked_files(src) if not n.startswith(INSTRUCTOR_ONLY + NEVER)]
+    """The solution tree's committed files (working-tree content) that a student receives as they are
+    or with their regions stubbed (the README and Makefile are written for the student instead)."""
+    return [n for n in tracked_files(src)
+            if not n.startswith(INSTRUCTOR_ONLY + NEVER) and n not in student_docs.STUDENT_FILES]
 
 
 def _lines(text: str) -> list[str]:
@@ -194,12 +197,15 @@ def build(src: Path, out: Path, *, known_parts: set[str] | None = None, key: Pat
         texts[name] = data
     _check_parts(regions, known_parts)
     handout = Handout(out, files, regions)
+    written = student_docs.student_files(regions, files)
     with safe_io.atomic_dir(out) as tmp:
         for name, data in texts.items():
             (tmp / name).parent.mkdir(parents=True, exist_ok=True)
             (tmp / name).write_bytes(data)
             shutil.copymode(src / name, tmp / name)
-        write_manifest(tmp, texts, regions)
+        for name, data in written.items():
+            (tmp / name).write_bytes(data)
+        write_manifest(tmp, texts | written, regions)
         if key is not None:
             write_key(handout, key)
     return handout
@@ -237,8 +243,8 @@ def reinsert_file(text: str, path: str, regions: list[Region]) -> str:
 
 def reinsert_tree(student: Path, regions: list[Region], out: Path) -> list[str]:
     """Copy the student tree ``student`` into ``out`` with every region put back; return the files
-    (the manifest, bytecode and a hand-in zip, artefacts, are left out). Committed notebooks have no
-    outputs, so the result is the solution's shipped files byte for byte."""
+    (the manifest, the student's README and Makefile, bytecode and a hand-in zip are left out).
+    Committed notebooks have no outputs, so the result is the solution's shipped files byte for byte."""
     student, out = Path(student), Path(out)
     by_path: dict[str, list[Region]] = {}
     for r in regions:
@@ -246,7 +252,7 @@ def reinsert_tree(student: Path, regions: list[Region], out: Path) -> list[str]:
     written = []
     for path in sorted(p for p in student.rglob("*") if p.is_file()):
         name = path.relative_to(student).as_posix()
-        if name == MANIFEST or "__pycache__" in path.parts or name == "hw2_submission.zip":
+        if name in (MANIFEST, "hw2_submission.zip", *student_docs.STUDENT_FILES) or "__pycache__" in path.parts:
             continue
         target = out / name
         target.parent.mkdir(parents=True, exist_ok=True)

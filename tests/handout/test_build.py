@@ -36,9 +36,9 @@ def test_hidden_tests_removed_and_answer_boxes_empty(toy_handout):
 
 def test_tree_is_the_committed_files_less_the_instructors(toy_handout):
     files = sorted(p.relative_to(toy_handout.out).as_posix() for p in toy_handout.out.rglob("*") if p.is_file())
-    assert "data/scan.csv" in files and "README.md" in files and ".gitignore" in files
+    assert "data/scan.csv" in files and "docs/notes.md" in files and ".gitignore" in files
     assert not [f for f in files if f.startswith(("tests/", ".git/", "build/", "data/generated/"))]
-    assert (toy_handout.out / "README.md").read_bytes() == b"Toy workbook.\r\nWith a CRLF line.\r\n"
+    assert (toy_handout.out / "docs/notes.md").read_bytes() == b"Toy notes.\r\nWith a CRLF line.\r\n"
 
 
 def test_no_zips_of_stubs_ship(toy_handout):

@@ -135,7 +135,8 @@ def write_tree(root: Path) -> Path:
         "tests/test_toy.py": "def test_nothing():\n    pass\n",
         "data/scan.csv": "0,0\n0.1,1.0\n",
         ".gitignore": "data/generated/\nbuild/\n",
-        "README.md": "Toy workbook.\r\nWith a CRLF line.\r\n",
+        "README.md": "Toy workbook.\n",
+        "docs/notes.md": "Toy notes.\r\nWith a CRLF line.\r\n",
     }
     for name, text in files.items():
         (root / name).parent.mkdir(parents=True, exist_ok=True)
