@@ -6,7 +6,7 @@ Reads the five logs of ../shared/data/lidar_real_dev (HW2_REAL_LIDAR), takes --p
 over each log, and judges the segments against the scan's own valid returns:
     on: the share of the valid returns within 5 cm of a segment (median over the scans);
     unsupported: the share of segments with a stretch farther than 15 cm from every return.
-Bars (issue 12): on >= 75%, unsupported <= 5%, over all scans. Sets: the handout's algorithm; the
+Bars: on >= 75%, unsupported <= 5%, over all scans. Sets: the handout's algorithm; the
 default (noise-adaptive threshold, gap test, segments cut at gaps over 0.3 m); the default without
 that cut (MAX_GAP_DIST None). Also prints the course scans' figures against the true room with each
 set. Not a test.

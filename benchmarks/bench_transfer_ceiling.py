@@ -1,4 +1,4 @@
-"""Problem 4: how far a linear head on the 1280-d bottleneck goes on the rendered sign set (issue target 0.95).
+"""Problem 4: how far a linear head on the 1280-d bottleneck goes on the rendered sign set (target 0.95).
 
     python benchmarks/bench_transfer_ceiling.py [--seeds 0 1]
 

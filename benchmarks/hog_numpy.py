@@ -1,6 +1,6 @@
 """A small batched numpy HOG for the rendered-to-real study (hw2lib.pedestrians.hog replaces it).
 
-Original variant (DESIGN.md, Problem 3): [-1, 0, 1] gradients (zero outside the window), per pixel the
+Original variant (the original course's Problem 3): [-1, 0, 1] gradients (zero outside the window), per pixel the
 colour channel of largest magnitude, unsigned orientation (mod pi) into 9 bins with linear
 interpolation between bin centres, 8 x 8-pixel cells, L2 per cell: 16 x 8 x 9 = 1152 for 128 x 64.
 Dalal-Triggs: 2 x 2-cell blocks at a stride of one cell, L2-Hys (clip 0.2): 15 x 7 x 36 = 3780.

@@ -1,5 +1,5 @@
 """Bad input and its good neighbours, one table: what a careless user or student does, and what must
-happen (issue 13). Every row also checks that nothing under data/ changed, that no partial file
+happen. Every row also checks that nothing under data/ changed, that no partial file
 (`.NAME.partial-*`, `.NAME.old-*`) was left anywhere, that a failed command wrote nothing, and that
 no traceback was printed.
 
@@ -230,7 +230,7 @@ FIXTURES = {
 }
 
 
-# --- Problems 3-5 and the handout builder (issue 22): tiny generated inputs under {tmp}/in/
+# --- Problems 3-5 and the handout builder: tiny generated inputs under {tmp}/in/
 
 def _in(tmp: Path) -> Path:
     folder = tmp / "in"
@@ -465,7 +465,8 @@ def _lines_match(path_clean, path_degraded) -> bool:
     """The lines of a scan with invalid returns match those of the same scan without them, judged
     against the true room (hw2lib.lines.quality): every segment on a boundary, no more bridging,
     coverage of the boundary the scan hits within 10 points, and about as many lines (+-25%): no wall
-    split by dropped returns (the issue: 0 lines with every third range NaN, 30 instead of 16 with 8%).
+    split by dropped returns (a split-and-merge that does not skip them finds 0 lines with every third
+    range NaN, and 30 instead of 16 with 8%).
     (10 points: where a wall's returns are 0.15-0.3 m apart a dropped one leaves a gap the 0.3 m gap
     cut does not bridge; measured 78.5% -> 71.2% with 8% of the ranges NaN.)"""
     from hw2lib.lines.quality import assess_lines
@@ -520,7 +521,7 @@ def _scattered_invalid_keep_the_wall(tmp: Path) -> bool:
     return _wall_lines(drop).n_lines == 1
 
 
-# --- Problems 3-5 and the handout builder (issue 22)
+# --- Problems 3-5 and the handout builder
 
 def _svm_default_folder_survives_an_interrupt(tmp) -> bool:
     """SIGTERM in the middle of `hw2 svm --type toy` with the default log folder: the previous model is
@@ -841,7 +842,7 @@ ROWS = [
     cli("sim --detector bogus", 2, ["--detector", "invalid choice"]),
     cli("sim --detector cnn --model {tmp}/nomodel --seconds 1", 2, ["--detector cnn", "no retrained model"]),
 
-    # --- Issue 22: P3-P5 and the handout builder, one line and exit 2 before any work; nothing lost
+    # --- P3-P5 and the handout builder: one line and exit 2 before any work; nothing lost
     # hw2 svm: numbers, seed, output paths checked first; the default log folder swapped in on success
     cli("svm --type hog --data {zero_npz}", 2, ["--data", "not a readable npz", "empty file"]),
     cli("svm --type hog --data {text_npz}", 2, ["--data", "not a readable npz", "not a zip"]),

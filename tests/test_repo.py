@@ -64,7 +64,7 @@ def test_notebook_draws_inline(path):
 
 
 # ------------------------------------------------------------------------------------------------
-# Layout rules (issue 7): short functions, imports run downward, student parts well marked
+# Layout rules: short functions, imports run downward, student parts well marked
 # ------------------------------------------------------------------------------------------------
 
 HW2LIB = REPO_ROOT / "hw2lib"

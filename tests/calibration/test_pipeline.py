@@ -90,7 +90,7 @@ def test_astra_set_matches_opencv(shared_data):
     assert ours.rms_px <= 1.01 * rms_cv
     for (i, j) in [(0, 0), (1, 1), (0, 2), (1, 2)]:
         assert abs(ours.A[i, j] / K_cv[i, j] - 1) < 0.01
-    # the course's figures for this camera (DESIGN.md): fx ~ 502, fy ~ 468, cx ~ 311, cy ~ 243
+    # the original course's calibration of this camera: fx ~ 502, fy ~ 468, cx ~ 311, cy ~ 243
     assert abs(ours.A[0, 0] - 502) < 5 and abs(ours.A[1, 1] - 468) < 5
     # the handout's sanity checks on the closed form (the refined A has zero skew by construction)
     assert abs(ours.A_closed[0, 1]) < 0.02 * ours.A_closed[0, 0]

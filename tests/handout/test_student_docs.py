@@ -20,10 +20,12 @@ INSTRUCTOR_ONLY = re.compile(r"\bkey\b|--key|hidden|bench|handout_key|autograder
 
 @pytest.fixture(scope="module")
 def student(tmp_path_factory):
-    """The real workbook's student tree."""
+    """The real workbook's student tree and the parts with registered checks."""
     parts, errors = grade.registered_parts(REPO_ROOT)
     assert not errors, errors
-    return build.build(REPO_ROOT, tmp_path_factory.mktemp("student") / "hw2", known_parts=set(parts))
+    handout = build.build(REPO_ROOT, tmp_path_factory.mktemp("student") / "hw2", known_parts=set(parts))
+    handout.registered = parts
+    return handout
 
 
 def _table_rows(readme: str) -> list[list[str]]:
@@ -37,7 +39,8 @@ def test_toy_readme_names_each_part_with_its_file(toy_handout):
     assert where == {("P1 (i)", "`hw2lib/toy/student.py`"), ("P1 (ii)", "`hw2lib/toy/student.py`"),
                      ("P2 (i)", "`hw2lib/toy/student.py`"),
                      ("P1 (iii)", "`notebooks/P1_toy.ipynb`, its answer box"),
-                     ("P1 (iv)", "`notebooks/P1_toy.ipynb`, its code cell")}
+                     ("P1 (iv)", "`notebooks/P1_toy.ipynb`, its code cell"),
+                     ("P2 (ii)", "`notebooks/P1_toy.ipynb`, its answer box")}
     assert dict((r[0], r[1]) for r in rows)["P1 (ii)"] == '`triple`: multiply the array by "three"'
 
 
@@ -49,8 +52,7 @@ def test_readme_and_makefile_replace_the_instructors(toy_tree, toy_handout):
 
 def test_readme_table_lists_every_registered_part(student):
     rows = _table_rows((student.out / "README.md").read_text())
-    registered, _ = grade.registered_parts(REPO_ROOT)
-    assert {label_of(p) for p in registered} <= {r[0] for r in rows}
+    assert {label_of(p) for p in student.registered} <= {r[0] for r in rows}
     for label, _, where in rows:
         path = re.match(r"`([^`]+)`", where).group(1)
         assert (student.out / path).is_file(), f"{label}: the README sends the student to {path}, not in the tree"

@@ -1,4 +1,4 @@
-"""The figures of the issue on the full rendered set: rendered test accuracy, both/ hit rates, real photos.
+"""Problem 4's headline figures on the full rendered set: rendered test accuracy, both/ hit rates, real photos.
 
 The full set is rendered (cached in data/generated/signs) and a final layer retrained with `hw2 retrain`'s
 defaults; nothing here is tuned on the real photos (they are only measured). The real-photo check
