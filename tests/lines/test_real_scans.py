@@ -128,7 +128,7 @@ def test_carmen_format_errors_name_the_file_and_line(tmp_path):
 
 @functools.lru_cache(maxsize=1)
 def real_scans():
-    """25 scans spread over each of the five logs (benchmarks/bench_lines_real.py judges the same bars over more scans; ~8 s)."""
+    """25 scans spread over each of the five logs (~8 s; benchmarks/bench_lines_real.py judges the bars on more)."""
     per_log = 25
     scans = []
     for name in LOGS:
