@@ -33,7 +33,8 @@ $(STAMP): requirements.txt requirements-dev.txt pyproject.toml
 
 # The rendered datasets of Problems 3 and 4 (the scans and chessboards come with the workbook).
 data: venv
-\t$(HW2) data all --seed $(SEED)
+\t$(HW2) data pedestrians --seed $(SEED)
+\t$(HW2) data signs --seed $(SEED)
 
 lab: venv
 \t$(PY) -m jupyter lab notebooks/

@@ -83,7 +83,9 @@ def test_make_dry_run_of_each_target_is_sane(student, target):
         assert (student.out / folder).is_dir(), f"make {target} runs on {folder}, not in the student tree"
     for req in re.findall(r"-r (\S+)", commands):
         assert (student.out / req).is_file(), f"make {target} installs {req}, not in the student tree"
-    expected = {"test": ["-m pytest notebooks/", "-m hw2lib.cli grade"], "notebooks": ["-m pytest notebooks/"],
-                "grade": ["-m hw2lib.cli grade"], "submit": ["-m hw2lib.cli submit"], "data": ["-m hw2lib.cli data"],
+    data = ["-m hw2lib.cli data pedestrians", "-m hw2lib.cli data signs"]
+    expected = {"test": [*data, "-m pytest notebooks/", "-m hw2lib.cli grade"],
+                "notebooks": [*data, "-m pytest notebooks/"],
+                "grade": ["-m hw2lib.cli grade"], "submit": ["-m hw2lib.cli submit"], "data": data,
                 "lab": ["-m jupyter lab notebooks/"], "venv": ["pip install"], "clean": ["rm -rf"]}[target]
     assert all(e in commands for e in expected), commands
