@@ -5,7 +5,7 @@ split of render seed 1; `hw2 svm` trains on the rendered windows only, through t
 loss, and chooses lambda and its decision threshold on seed 1's split alone (no real window is used
 for any choice). Scored on every real Penn-Fudan window (all three splits: the model has seen none of
 them), it must clear 0.92 balanced accuracy with both HOG variants. Measured (seed 0): 0.945
-original, see README for the Dalal-Triggs figure and the real test split alone.
+original and 0.950 Dalal-Triggs (on the real test split alone, 128 windows: 0.919 and 0.923).
 """
 
 import json
