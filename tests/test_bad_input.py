@@ -1,5 +1,5 @@
 """Bad input and its good neighbours, one table: what a careless user or student does, and what must
-happen. Every row also checks that nothing under data/ changed, that no partial file
+happen. Every row also checks that nothing under data/ or hw2lib/data/ changed, that no partial file
 (`.NAME.partial-*`, `.NAME.old-*`) was left anywhere, that a failed command wrote nothing, and that
 no traceback was printed.
 
@@ -35,7 +35,7 @@ import pytest
 from hw2lib import calibration as cal
 from hw2lib import lines
 from hw2lib.cli import main
-from hw2lib.paths import CHESSBOARDS_DIR, DATA_DIR, GENERATED_DIR, REPO_ROOT, SCANS_DIR
+from hw2lib.paths import CHESSBOARDS_DIR, DATA_DIR, GENERATED_DIR, PACKAGE_DATA, REPO_ROOT, SCANS_DIR
 from hw2lib.transfer.classifier import ModelError
 from hw2lib.validate import InputError
 
@@ -1150,7 +1150,8 @@ def _run_call(row: Row, tmp: Path):
 
 @pytest.fixture(scope="module")
 def data_before():
-    return _snapshot(DATA_DIR)
+    """The data folder and the committed inputs shipped in the package, before any row runs."""
+    return _snapshot(DATA_DIR), _snapshot(PACKAGE_DATA)
 
 
 @pytest.mark.parametrize("row", [pytest.param(r, id=r.id, marks=[pytest.mark.xfail(reason=r.xfail, strict=True)]
@@ -1183,8 +1184,9 @@ def test_row(row, tmp_path, capsys, data_before):
     if row.status not in (0, 1, None) and not row.creates:  # a failed command writes nothing new
         left = [p for p in tmp.rglob("*") if p.is_file() and not _is_fixture_file(p, tmp)]
         assert not left, f"a failed command left {left}"
-    assert not _partials(tmp, DATA_DIR), _partials(tmp, DATA_DIR)
-    assert _snapshot(DATA_DIR) == data_before, "something under data/ changed"
+    assert not _partials(tmp, DATA_DIR, PACKAGE_DATA), _partials(tmp, DATA_DIR, PACKAGE_DATA)
+    assert _snapshot(DATA_DIR) == data_before[0], "something under data/ changed"
+    assert _snapshot(PACKAGE_DATA) == data_before[1], "a committed input under hw2lib/data/ changed"
     if row.max_seconds is not None:
         assert seconds < row.max_seconds, f"{row.what}: {seconds:.1f} s (limit {row.max_seconds} s)"
 
