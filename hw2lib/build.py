@@ -3,9 +3,8 @@
     python -m hw2lib.build [--out build] [--only P2]
 
 Each notebook records its key figures with `hw2lib.report.key_figures`; they are collected into
-build/summary.json and printed as one table. The HTML pages typeset their equations with a MathJax
-copied into build/mathjax/ from the pinned `jupyter-server-mathjax` package, so they show equations
-without a network.
+build/summary.json and printed as one table. The HTML pages (hw2lib.html_export) work without a
+network: MathJax is copied into build/mathjax/ and widgets are drawn from their saved state.
 """
 
 import argparse
@@ -16,32 +15,15 @@ import time
 from pathlib import Path
 
 from hw2lib import safe_io
+from hw2lib.html_export import bundle_mathjax, export_html
 from hw2lib.paths import REPO_ROOT
 
 NOTEBOOK_DIR = REPO_ROOT / "notebooks"
 
 
-MATHJAX_CONFIG = "TeX-AMS-MML_HTMLorMML-full,Safe"
-
-
-def bundle_mathjax(out_dir: Path) -> str:
-    """Copy MathJax (2.7, from the jupyter-server-mathjax package) into out_dir/mathjax once; returns
-    the URL the HTML pages load it from, relative to out_dir."""
-    import shutil
-
-    import jupyter_server_mathjax
-
-    source = Path(jupyter_server_mathjax.__file__).parent / "static"
-    target = out_dir / "mathjax"
-    if not (target / "MathJax.js").exists():
-        shutil.copytree(source, target, dirs_exist_ok=True)
-    return f"mathjax/MathJax.js?config={MATHJAX_CONFIG}"
-
-
 def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800, mathjax_url: str | None = None) -> dict:
     import nbformat
     from nbclient import NotebookClient
-    from nbconvert import HTMLExporter
 
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(nb, timeout=timeout, kernel_name="python3",
@@ -57,9 +39,7 @@ def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800, mathjax_url
             error = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
     seconds = time.perf_counter() - start
     safe_io.write_text(out_dir / path.name, nbformat.writes(nb).rstrip("\n") + "\n")  # as nbformat.write
-    exporter = HTMLExporter(embed_images=True)
-    exporter.mathjax_url = mathjax_url or bundle_mathjax(out_dir)
-    html, _ = exporter.from_notebook_node(nb)
+    html = export_html(nb, mathjax_url or bundle_mathjax(out_dir))
     safe_io.write_text(out_dir / path.with_suffix(".html").name, html)
     return {"notebook": path.name, "seconds": round(seconds, 1), "ok": error is None, "error": error}
 
