@@ -9,7 +9,8 @@
   notebook saved, as static HTML: a slider shows its description and value, an Output widget its
   saved outputs (the explorer's figure). nbconvert's own page loads a widget manager from a CDN and
   shows nothing offline.
-- No require.js from a CDN: nothing on the page needs it once the widgets are static.
+- No script from a CDN: no require.js (nothing needs it once the widgets are static) and no mermaid
+  loader (the notebooks draw no mermaid diagrams; one would show as its text).
 """
 
 import base64
@@ -34,6 +35,7 @@ PAGE_TEMPLATE = """{%- extends 'lab/index.html.j2' -%}
 """ + MATHJAX_FONTS + """
 {{ super() }}
 {%- endblock html_head_js_mathjax -%}
+{%- block html_head_js_mermaidjs -%}{%- endblock html_head_js_mermaidjs -%}
 {% block jupyter_widgets %}{% endblock jupyter_widgets %}
 """
 
@@ -96,10 +98,20 @@ def output_html(output: dict) -> str:
     return ""
 
 
+def readout(value, spec: str) -> str:
+    """`value` as the widget's readout shows it (its `readout_format`, a format spec such as '.3f')."""
+    try:
+        return format(value, spec)
+    except (TypeError, ValueError):
+        return str(value)
+
+
 def _slider(state: dict) -> str:
     value = state.get("value")
     low = value[0] if isinstance(value, list) else value
-    shown = "–".join(map(str, value)) if isinstance(value, list) else str(value)
+    default_spec = "d" if state.get("_model_name", "").startswith("Int") else ".2f"
+    spec = state.get("readout_format", default_spec)
+    shown = "–".join(readout(v, spec) for v in value) if isinstance(value, list) else readout(value, spec)
     control = (f'<input type="range" disabled min="{state.get("min", 0)}" max="{state.get("max", 100)}" '
                f'step="{state.get("step", 1)}" value="{low}"><span class="hw2-value">{html.escape(shown)}</span>')
     return _labelled(state, control)
