@@ -74,7 +74,8 @@ def _ref(value) -> str | None:
 
 def _labelled(state: dict, control: str) -> str:
     description = html.escape(str(state.get("description", "")))
-    return f'<span class="hw2-row"><label>{description}</label>{control}</span>'
+    label = f"<label>{description}</label>" if description else ""
+    return f'<span class="hw2-row">{label}{control}</span>'
 
 
 def output_html(output: dict) -> str:
@@ -143,7 +144,7 @@ LEAF_RENDERERS = {
     "BoundedIntTextModel": _text, "BoundedFloatTextModel": _text,
     "FloatProgressModel": _progress, "IntProgressModel": _progress,
     "ButtonModel": lambda s: f"<button disabled>{html.escape(str(s.get('description', '')))}</button>",
-    "CheckboxModel": lambda s: _labelled(s, f"<input type=\"checkbox\" disabled{' checked' if s.get('value') else ''}>"),
+    "CheckboxModel": lambda s: _labelled(s, f'<input type="checkbox" disabled{" checked" if s.get("value") else ""}>'),
     "LabelModel": lambda s: f"<span>{html.escape(str(s.get('value', '')))}</span>",
     "HTMLModel": lambda s: f"<span>{s.get('value', '')}</span>",
     "HTMLMathModel": lambda s: f"<span>{s.get('value', '')}</span>",
@@ -173,7 +174,7 @@ def widget_html(model_id: str, models: dict, seen: frozenset = frozenset()) -> s
 def static_widget_html(model_id: str, models: dict) -> str:
     """A widget view's saved state, framed and captioned as a still."""
     return (f'<div class="{STATIC_CLASS}" data-model-id="{html.escape(model_id)}">{widget_html(model_id, models)}'
-            '<div class="hw2-caption">saved widget state; interactive when the notebook runs in JupyterLab</div>'
+            '<div class="hw2-caption">saved widget state (live when the notebook runs in JupyterLab)</div>'
             "</div>")
 
 

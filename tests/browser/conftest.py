@@ -161,6 +161,11 @@ JS_IMAGES = """() => [...window.jupyterapp.shell.currentWidget.node.querySelecto
                 shown: img.getBoundingClientRect().width > 0}))"""
 
 
+# The kernel's CPU time so far (itself and the processes it waited for), printed by a cell run last.
+KERNEL_CPU_SECONDS = """import resource as _r
+print(sum(u.ru_utime + u.ru_stime for u in map(_r.getrusage, (_r.RUSAGE_SELF, _r.RUSAGE_CHILDREN))))"""
+
+
 class LabNotebook:
     """One notebook open in JupyterLab in its own browser page."""
 
@@ -221,6 +226,8 @@ def notebooks_run(browser, lab):
             notebook.save()  # with its widget state (jupyterlab-manager's saveState), for the HTML page test
             runs[name] = {"notebook": notebook, "result": result, "seconds": seconds, "cells": notebook.cells(),
                           "images": notebook.images(), "path": lab["root"] / name}
+            usage = notebook.append_and_run(KERNEL_CPU_SECONDS)
+            runs[name]["kernel_cpu_seconds"] = float(usage[0]["text"]) if usage else None
             if not keep_open:
                 notebook.close()
                 runs[name]["notebook"] = None

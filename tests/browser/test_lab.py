@@ -57,7 +57,8 @@ def test_notebook_runs_clean_in_jupyterlab(notebooks_run, name):
     images = run["images"]
     assert len(images) >= figures, (len(images), figures)  # every figure output is in the page
     assert all(img["loaded"] and img["shown"] for img in images), [img for img in images if not img["loaded"]]
-    print(f"{name}: {len(code)} code cells, {figures} figures, {run['seconds']:.0f} s in JupyterLab")
+    print(f"{name}: {len(code)} code cells, {figures} figures, {run['seconds']:.0f} s in JupyterLab "
+          f"(kernel CPU {run['kernel_cpu_seconds']:.0f} s)")
 
 
 def test_p2_explorer_slider_redraws_the_plot(notebooks_run):
