@@ -22,6 +22,7 @@ from hw2lib.paths import REPO_ROOT
 
 NOTEBOOKS = REPO_ROOT / "notebooks"
 LAB_START_SECONDS = 120
+INTERACTIVE = {"P0_turtlebot_lab.ipynb", "P2_line_extraction.ipynb"}  # clicked and slid after their run
 # User settings for the test server: every cell in the DOM (no windowing, so every output is
 # rendered), no autosave, widget state saved with the notebook, no news or update pop-ups.
 LAB_SETTINGS = {
@@ -213,11 +214,11 @@ def open_notebook(browser, lab: dict, name: str) -> LabNotebook:
 
 @pytest.fixture(scope="session")
 def notebooks_run(browser, lab):
-    """Each notebook run once in JupyterLab (all cells) and saved, on first request. The page (and
-    kernel) stays open when `keep_open` (for the tests that interact with it), else it is closed."""
+    """Each notebook run once in JupyterLab (all cells) and saved, on first request. The pages of
+    INTERACTIVE notebooks (and their kernels) stay open for the tests that use them; others are closed."""
     runs = {}
 
-    def run(name: str, keep_open: bool = False) -> dict:
+    def run(name: str) -> dict:
         if name not in runs:
             notebook = open_notebook(browser, lab, name)
             start = time.perf_counter()
@@ -228,7 +229,7 @@ def notebooks_run(browser, lab):
                           "images": notebook.images(), "path": lab["root"] / name}
             usage = notebook.append_and_run(KERNEL_CPU_SECONDS)
             runs[name]["kernel_cpu_seconds"] = float(usage[0]["text"]) if usage else None
-            if not keep_open:
+            if name not in INTERACTIVE:
                 notebook.close()
                 runs[name]["notebook"] = None
         return runs[name]

@@ -11,7 +11,6 @@ import pytest
 from hw2lib.paths import REPO_ROOT
 
 NOTEBOOK_NAMES = sorted(p.name for p in (REPO_ROOT / "notebooks").glob("P*.ipynb"))
-INTERACTIVE = {"P0_turtlebot_lab.ipynb", "P2_line_extraction.ipynb"}  # kept open for the tests below
 P0 = "P0_turtlebot_lab.ipynb"
 P2 = "P2_line_extraction.ipynb"
 
@@ -45,7 +44,7 @@ def printed(outputs: list[dict]) -> dict:
 
 @pytest.mark.parametrize("name", NOTEBOOK_NAMES)
 def test_notebook_runs_clean_in_jupyterlab(notebooks_run, name):
-    run = notebooks_run(name, keep_open=name in INTERACTIVE)
+    run = notebooks_run(name)
     cells = run["cells"]
     errors = [f"cell {i}: {out['ename']}: {out['evalue']}" for i, cell in enumerate(cells)
               for out in cell["outputs"] if out.get("output_type") == "error"]
@@ -62,7 +61,7 @@ def test_notebook_runs_clean_in_jupyterlab(notebooks_run, name):
 
 
 def test_p2_explorer_slider_redraws_the_plot(notebooks_run):
-    notebook = notebooks_run(P2, keep_open=True)["notebook"]
+    notebook = notebooks_run(P2)["notebook"]
     page = notebook.page
     explorer = page.locator(".widget-interact").first
     plot = explorer.locator(".widget-output img").first
@@ -79,7 +78,7 @@ def test_p2_explorer_slider_redraws_the_plot(notebooks_run):
 
 
 def test_p0_click_on_the_map_sends_the_robot_to_the_goal(notebooks_run):
-    notebook = notebooks_run(P0, keep_open=True)["notebook"]
+    notebook = notebooks_run(P0)["notebook"]
     page = notebook.page
     where = printed(notebook.append_and_run(NAV_GOAL_SETUP))
     canvas = page.locator(".jupyter-matplotlib-canvas-div").last
