@@ -110,8 +110,7 @@ def readout(value, spec: str) -> str:
 def _slider(state: dict) -> str:
     value = state.get("value")
     low = value[0] if isinstance(value, list) else value
-    default_spec = "d" if state.get("_model_name", "").startswith("Int") else ".2f"
-    spec = state.get("readout_format", default_spec)
+    spec = state.get("readout_format", ".2f")
     shown = "–".join(readout(v, spec) for v in value) if isinstance(value, list) else readout(value, spec)
     control = (f'<input type="range" disabled min="{state.get("min", 0)}" max="{state.get("max", 100)}" '
                f'step="{state.get("step", 1)}" value="{low}"><span class="hw2-value">{html.escape(shown)}</span>')
@@ -149,6 +148,15 @@ LEAF_RENDERERS = {
     "HTMLModel": lambda s: f"<span>{s.get('value', '')}</span>",
     "HTMLMathModel": lambda s: f"<span>{s.get('value', '')}</span>",
 }
+# ipywidgets' defaults: a saved state (JupyterLab's) leaves out attributes at their default value.
+INT_SLIDER = {"value": 0, "min": 0, "max": 100, "step": 1, "readout_format": "d"}
+FLOAT_SLIDER = {"value": 0.0, "min": 0.0, "max": 100.0, "step": 0.1, "readout_format": ".2f"}
+DEFAULTS = {
+    "IntSliderModel": INT_SLIDER, "IntRangeSliderModel": {**INT_SLIDER, "value": [0, 1]},
+    "FloatSliderModel": FLOAT_SLIDER, "FloatRangeSliderModel": {**FLOAT_SLIDER, "value": [0.0, 1.0]},
+    "FloatLogSliderModel": {**FLOAT_SLIDER, "value": 1.0, "readout_format": ".3g"},
+    "FloatProgressModel": {"value": 0.0, "max": 100.0}, "IntProgressModel": {"value": 0, "max": 100},
+}
 ROW_BOXES = {"HBoxModel", "GridBoxModel", "BoxModel"}
 COLUMN_BOXES = {"VBoxModel", "AccordionModel", "TabModel", "StackModel"}
 
@@ -158,7 +166,8 @@ def widget_html(model_id: str, models: dict, seen: frozenset = frozenset()) -> s
     model = models.get(model_id)
     if model is None or model_id in seen:
         return '<span class="hw2-caption">(widget not saved)</span>'
-    name, state = model.get("model_name", ""), model.get("state", {})
+    name = model.get("model_name", "")
+    state = {**DEFAULTS.get(name, {}), **model.get("state", {})}
     seen = seen | {model_id}
     if name in ROW_BOXES or name in COLUMN_BOXES:
         children = "".join(widget_html(child, models, seen)

@@ -21,13 +21,16 @@ def png_bytes() -> bytes:
 
 
 def explorer_notebook(png: bytes):
-    """A notebook as an executed ipywidgets.interactive leaves it: a VBox of a slider and an Output
-    holding the figure, the view in the cell and the models in the metadata."""
+    """A notebook as an executed ipywidgets.interactive leaves it: a VBox of two sliders (one left at
+    its defaults, which a saved state omits) and an Output holding the figure; the view in the cell,
+    the models in the metadata."""
     models = {
-        "box": {"model_name": "VBoxModel", "state": {"children": ["IPY_MODEL_slider", "IPY_MODEL_out"]}},
+        "box": {"model_name": "VBoxModel",
+                "state": {"children": ["IPY_MODEL_slider", "IPY_MODEL_points", "IPY_MODEL_out"]}},
         "slider": {"model_name": "FloatSliderModel",
-                   "state": {"_model_name": "FloatSliderModel", "description": "threshold", "value": 0.02,
-                             "min": 0.005, "max": 0.2, "step": 0.005, "readout_format": ".3f"}},
+                   "state": {"description": "threshold", "value": 0.02, "min": 0.005, "max": 0.2, "step": 0.005,
+                             "readout_format": ".3f"}},
+        "points": {"model_name": "IntSliderModel", "state": {"description": "min_points"}},  # at its defaults
         "out": {"model_name": "OutputModel", "state": {"outputs": [
             {"output_type": "display_data", "metadata": {},
              "data": {"image/png": base64.b64encode(png).decode(), "text/plain": "<Figure>"}}]}},
@@ -50,6 +53,7 @@ def test_widget_views_become_their_saved_state():
     assert WIDGET_VIEW in nb.cells[1].outputs[0]["data"], "the notebook itself is left as it was"
     html = data["text/html"]
     assert "threshold" in html and ">0.020<" in html  # the slider's description and readout
+    assert re.search(r"min_points</label><input[^>]*max=\"100\"[^>]*value=\"0\"><span[^>]*>0<", html), html
     assert base64.b64encode(png).decode() in html  # the Output widget's saved figure
 
 
