@@ -22,6 +22,7 @@ from hw2lib.paths import REPO_ROOT
 
 NOTEBOOKS = REPO_ROOT / "notebooks"
 LAB_START_SECONDS = 120
+RUN_ALL_TIMEOUT_S = 1800  # a hung notebook's limit, not the budget (measured: about a minute each, P3 longest)
 INTERACTIVE = {"P0_turtlebot_lab.ipynb", "P2_line_extraction.ipynb"}  # clicked and slid after their run
 # User settings for the test server: every cell in the DOM (no windowing, so every output is
 # rendered), no autosave, widget state saved with the notebook, no news or update pop-ups.
@@ -222,7 +223,11 @@ def notebooks_run(browser, lab):
         if name not in runs:
             notebook = open_notebook(browser, lab, name)
             start = time.perf_counter()
-            result = notebook.run_all()
+            try:
+                result = notebook.run_all(RUN_ALL_TIMEOUT_S)
+            except Exception:
+                notebook.close()  # its kernel stops with it
+                raise
             seconds = time.perf_counter() - start
             notebook.save()  # with its widget state (jupyterlab-manager's saveState), for the HTML page test
             runs[name] = {"notebook": notebook, "result": result, "seconds": seconds, "cells": notebook.cells(),
