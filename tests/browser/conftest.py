@@ -22,7 +22,7 @@ from hw2lib.paths import REPO_ROOT
 
 NOTEBOOKS = REPO_ROOT / "notebooks"
 LAB_START_SECONDS = 120
-RUN_ALL_TIMEOUT_S = 1800  # a hung notebook's limit, not the budget (measured: about a minute each, P3 longest)
+RUN_ALL_TIMEOUT_S = 1800  # a hung notebook's limit, not the time budget
 INTERACTIVE = {"P0_turtlebot_lab.ipynb", "P2_line_extraction.ipynb"}  # clicked and slid after their run
 # User settings for the test server: every cell in the DOM (no windowing, so every output is
 # rendered), no autosave, widget state saved with the notebook, no news or update pop-ups.
