@@ -170,31 +170,50 @@ _ACTIVE: set = set()                # the judges running now (a class grades sev
 _CANCELLED = threading.Event()      # set on Ctrl-C: no judge starts any more
 
 
+def _judge_words(judge: Path, worker_tree: Path, problems, skip, *, hidden: bool, sandboxed: bool, hide=(),
+                 timeout: float | None = None, list_only: bool = False) -> list[str]:
+    """The judge's command-line words (:mod:`hw2lib.handout.runner`) for one submission."""
+    words = ["--judge", str(judge), "--worker-tree", str(worker_tree), "--problems", ",".join(problems or []),
+             "--skip", json.dumps(sorted(skip)), "--hide", json.dumps([str(h) for h in hide])]
+    words += (["--hidden"] if hidden else []) + (["--sandbox"] if sandboxed else [])
+    return words + (["--timeout", repr(float(timeout))] if timeout else []) + (["--list"] if list_only else [])
+
+
+def _judge_env(judge: Path) -> dict[str, str]:
+    env = dict(os.environ, PYTHONPATH=str(judge), MPLBACKEND="Agg", TQDM_DISABLE="1",
+               PYTHONDONTWRITEBYTECODE="1")   # grading writes nothing into the graded tree
+    env.setdefault("OMP_NUM_THREADS", "1")
+    return env
+
+
+def _parse_event(line):
+    if line is None:
+        return None
+    try:
+        event = json.loads(line)
+    except ValueError:
+        return None
+    return event if isinstance(event, dict) else None
+
+
+def _read_lines(stream, events: queue.Queue) -> None:
+    for line in stream:
+        events.put(line.decode("utf-8", errors="replace"))
+    events.put(None)
+
+
 class _Run:
     """One judge process and its event stream."""
 
-    def __init__(self, judge: Path, worker_tree: Path, problems, skip, *, hidden: bool, sandboxed: bool,
-                 hide=(), timeout: float | None = None, list_only: bool = False):
-        cmd = [sys.executable, str(RUNNER), "--judge", str(judge), "--worker-tree", str(worker_tree),
-               "--problems", ",".join(problems or []), "--skip", json.dumps(sorted(skip)),
-               "--hide", json.dumps([str(h) for h in hide])]
-        cmd += (["--hidden"] if hidden else []) + (["--sandbox"] if sandboxed else [])
-        cmd += (["--timeout", repr(float(timeout))] if timeout else []) + (["--list"] if list_only else [])
-        env = dict(os.environ, PYTHONPATH=str(judge), MPLBACKEND="Agg", TQDM_DISABLE="1",
-                   PYTHONDONTWRITEBYTECODE="1")   # grading writes nothing into the graded tree
-        env.setdefault("OMP_NUM_THREADS", "1")
+    def __init__(self, judge: Path, worker_tree: Path, problems, skip, **how):
+        cmd = [sys.executable, str(RUNNER), *_judge_words(judge, worker_tree, problems, skip, **how)]
         self.stderr = tempfile.TemporaryFile()
-        self.proc = subprocess.Popen(cmd, cwd=judge, env=env, stdout=subprocess.PIPE, stderr=self.stderr,
-                                     stdin=subprocess.DEVNULL, start_new_session=True,
+        self.proc = subprocess.Popen(cmd, cwd=judge, env=_judge_env(judge), stdout=subprocess.PIPE,
+                                     stderr=self.stderr, stdin=subprocess.DEVNULL, start_new_session=True,
                                      preexec_fn=sandbox.die_with_parent)
         self.events: queue.Queue = queue.Queue()
-        threading.Thread(target=self._read, daemon=True).start()
+        threading.Thread(target=_read_lines, args=(self.proc.stdout, self.events), daemon=True).start()
         _ACTIVE.add(self)
-
-    def _read(self):
-        for line in self.proc.stdout:
-            self.events.put(line.decode("utf-8", errors="replace"))
-        self.events.put(None)
 
     def next(self, timeout: float):
         """The next event, None at the end, or "timeout"."""
@@ -202,13 +221,7 @@ class _Run:
             line = self.events.get(timeout=max(timeout, 0.0))
         except queue.Empty:
             return "timeout"
-        if line is None:
-            return None
-        try:
-            event = json.loads(line)
-        except ValueError:
-            return None
-        return event if isinstance(event, dict) else None
+        return _parse_event(line)
 
     def kill(self):
         try:
@@ -220,11 +233,118 @@ class _Run:
 
     def crash_line(self) -> str:
         self.proc.wait()
-        self.stderr.seek(0)
-        lines = [ln.strip() for ln in self.stderr.read().decode("utf-8", errors="replace").splitlines() if ln.strip()]
-        fatal = [ln for ln in lines if ln.startswith("Fatal Python error")]
-        detail = fatal[0] if fatal else (lines[-1] if lines else "")
-        return f"the judge crashed (exit status {self.proc.returncode}){': ' + detail if detail else ''}"
+        return _crash_line(self.proc.returncode, self.stderr, 0)
+
+
+def _crash_line(code, stderr, offset: int) -> str:
+    stderr.seek(offset)
+    lines = [ln.strip() for ln in stderr.read().decode("utf-8", errors="replace").splitlines() if ln.strip()]
+    fatal = [ln for ln in lines if ln.startswith("Fatal Python error")]
+    detail = fatal[0] if fatal else (lines[-1] if lines else "")
+    return f"the judge crashed (exit status {code}){': ' + detail if detail else ''}"
+
+
+class JudgeServer:
+    """A judge that loads its checks once and forks a fresh child per submission (``runner.py
+    --serve``): one per job of a class. The server never runs a student's code, and each child
+    (with its worker) is a copy of the server as it was before any submission, so nothing one
+    submission does reaches the next. Started on the first submission; a server that dies is
+    started again for the next."""
+
+    def __init__(self, judge: Path):
+        self.judge = Path(judge).resolve()
+        self.proc: subprocess.Popen | None = None
+        self.events: queue.Queue = queue.Queue()
+
+    def _start(self) -> None:
+        self.stderr = tempfile.TemporaryFile()
+        self.proc = subprocess.Popen([sys.executable, str(RUNNER), "--judge", str(self.judge), "--serve"],
+                                     cwd=self.judge, env=_judge_env(self.judge), stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=self.stderr, start_new_session=True,
+                                     preexec_fn=sandbox.die_with_parent)
+        self.events = queue.Queue()
+        threading.Thread(target=_read_lines, args=(self.proc.stdout, self.events), daemon=True).start()
+
+    def run(self, judge: Path, worker_tree: Path, problems, skip, **how) -> _ServedRun:
+        """Judge one submission in a forked child: a run with :class:`_Run`'s interface."""
+        if Path(judge).resolve() != self.judge:
+            raise ValueError(f"this judge server judges with {self.judge}, not {judge}")
+        line = json.dumps(_judge_words(self.judge, worker_tree, problems, skip, **how)) + "\n"
+        for _ in range(2):   # a server that died since the last submission is started again
+            if self.proc is None or self.proc.poll() is not None:
+                self.stop()
+                self._start()
+            try:
+                self.proc.stdin.write(line.encode("utf-8"))
+                self.proc.stdin.flush()
+                break
+            except (BrokenPipeError, OSError):
+                self.stop()
+        return _ServedRun(self)
+
+    def stop(self) -> None:
+        if self.proc is None:
+            return
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        self.proc.wait()
+        self.proc = None
+
+
+class _ServedRun:
+    """One submission judged by a :class:`JudgeServer`'s child: its events, up to the child's exit."""
+
+    KILL_WAIT = 30.0   # s: a killed child's exit is reported by then, or the server is stopped too
+
+    def __init__(self, server: JudgeServer):
+        self.server, self.pid, self.returncode, self.ended = server, None, None, False
+        self.proc = server.proc
+        self.offset = os.fstat(server.stderr.fileno()).st_size
+        _ACTIVE.add(self)
+
+    def next(self, timeout: float):
+        """The next event, None at the end, or "timeout"."""
+        deadline = time.monotonic() + max(timeout, 0.0)
+        while not self.ended:
+            try:
+                line = self.server.events.get(timeout=max(deadline - time.monotonic(), 0.0))
+            except queue.Empty:
+                return "timeout"
+            event = _parse_event(line)
+            kind = event.get("event") if event else None
+            if line is None or kind == "exit":
+                self.ended = True
+                self.returncode = event.get("status") if event else self.proc.poll()
+                if line is None:
+                    self.server.stop()
+                return None
+            if kind == "child":
+                self.pid = event.get("pid")
+            elif kind != "ready":
+                return event
+        return None
+
+    def kill(self):
+        if not self.ended:
+            if isinstance(self.pid, int) and self.pid > 1:
+                try:
+                    os.killpg(self.pid, signal.SIGKILL)
+                except (ProcessLookupError, PermissionError):
+                    pass
+            else:
+                self.server.stop()
+            wait_until = time.monotonic() + self.KILL_WAIT
+            while not self.ended and time.monotonic() < wait_until:
+                self.next(wait_until - time.monotonic())
+            if not self.ended:
+                self.server.stop()
+                self.ended = True
+        _ACTIVE.discard(self)
+
+    def crash_line(self) -> str:
+        return _crash_line(self.returncode, self.server.stderr, self.offset)
 
 
 def registered_parts(tree: Path, *, hidden: bool = False) -> tuple[list[str], list[dict]]:
@@ -248,9 +368,11 @@ def _over_budget(done: dict, limits: dict, budget: float) -> dict:
 
 
 def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = False, sandboxed: bool = False,
-               hide=(), timeout: float | None = None, budget: float | None = None):
+               hide=(), timeout: float | None = None, budget: float | None = None,
+               server: JudgeServer | None = None):
     """Results of the registered code parts and the check modules' import errors. With ``budget``
-    (seconds for the whole run), the parts not reached by then are wrong."""
+    (seconds for the whole run), the parts not reached by then are wrong. With ``server``, its
+    forked children judge instead of a judge process started for this run."""
     done: dict[str, Result] = {}
     errors: list[dict] = []
     limits: dict[str, float] = {}
@@ -260,8 +382,9 @@ def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = 
             raise KeyboardInterrupt
         if spent_by is not None and time.monotonic() > spent_by:
             return _over_budget(done, limits, budget), errors, limits
-        run = _Run(judge, worker_tree, problems, done, hidden=hidden, sandboxed=sandboxed, hide=hide,
-                   timeout=timeout)
+        start = server.run if server is not None else _Run
+        run = start(judge, worker_tree, problems, done, hidden=hidden, sandboxed=sandboxed, hide=hide,
+                    timeout=timeout)
         current, finished, before, over = None, False, len(done), False
         deadline = time.monotonic() + IMPORT_TIMEOUT
         try:
@@ -527,9 +650,10 @@ def hidden_folders(instructor: Path) -> list[Path]:
 
 
 def grade_submission(path: Path, problems=None, *, instructor: Path = INSTRUCTOR_ROOT,
-                     timeout: float | None = None) -> Graded:
+                     timeout: float | None = None, server: JudgeServer | None = None) -> Graded:
     """Grade one submission (a zip or a folder) with ``instructor``'s checks, hidden tests included:
-    its regions spliced into the student version, its functions run in the sandboxed worker."""
+    its regions spliced into the student version, its functions run in the sandboxed worker. With
+    ``server`` (a :class:`JudgeServer` of ``instructor``), its child judges."""
     from hw2lib.handout import sandbox
     from hw2lib.handout import submission as S
 
@@ -552,7 +676,8 @@ def grade_submission(path: Path, problems=None, *, instructor: Path = INSTRUCTOR
         spliced_texts = {name: (tree / name).read_text(encoding="utf-8") for name in base.texts}
         os.chmod(tmp, 0o755)
         done, errors, _ = run_checks(instructor, tree, problems, hidden=True, sandboxed=True,
-                                     hide=hidden_folders(instructor), timeout=timeout, budget=SUBMISSION_SECONDS)
+                                     hide=hidden_folders(instructor), timeout=timeout, budget=SUBMISSION_SECONDS,
+                                     server=server)
         results = dict(done)
         _merge(results, errors, instructor, tree, problems, hidden=True)
     _own_stubs_not_yet(results, stub_parts(spliced_texts))
@@ -581,20 +706,37 @@ def class_submissions(folder: Path) -> list[Path]:
 
 
 def grade_many(paths: list[Path], problems=None, *, jobs: int = 1, timeout: float | None = None,
-               progress: bool = False, instructor: Path = INSTRUCTOR_ROOT) -> list[Graded]:
-    """Grade submissions ``jobs`` at a time (each its own judge and sandboxed worker); one that cannot
-    be read is a :class:`Graded` with ``error`` and no parts, and never stops the others."""
-    from concurrent.futures import ThreadPoolExecutor
-
+               progress: bool = False, instructor: Path = INSTRUCTOR_ROOT, serve: bool = True) -> list[Graded]:
+    """Grade submissions ``jobs`` at a time (each its own judge and sandboxed worker: with ``serve``
+    the judge is a child forked by one :class:`JudgeServer` per job, which loads the checks once);
+    one that cannot be read is a :class:`Graded` with ``error`` and no parts, and never stops the
+    others."""
     from hw2lib.handout import submission as S
 
     student_base(instructor)   # built once, before the threads
+    servers: queue.Queue = queue.Queue()
+    for _ in range(max(jobs, 1) if serve else 0):
+        servers.put(JudgeServer(Path(instructor).resolve()))
 
     def one(path: Path) -> Graded:
+        server = servers.get() if serve else None
         try:
-            return grade_submission(path, problems, timeout=timeout, instructor=instructor)
+            return grade_submission(path, problems, timeout=timeout, instructor=instructor, server=server)
         except GradeError as err:
             return Graded(S.submission_id(path), [], error=str(err))
+        finally:
+            if server is not None:
+                servers.put(server)
+
+    try:
+        return _in_parallel(one, paths, jobs, progress)
+    finally:
+        while not servers.empty():
+            servers.get().stop()
+
+
+def _in_parallel(one, paths: list[Path], jobs: int, progress: bool) -> list[Graded]:
+    from concurrent.futures import ThreadPoolExecutor
 
     bar = None
     if progress:

@@ -88,9 +88,7 @@ def load(root: str, problems: list[str]):
     """The registry module and the import errors of the check modules (module, first line): those
     that register parts of ``problems`` (all when empty)."""
     reg = importlib.import_module("hw2lib.handout.checks")
-    wanted = [m for m in reg.CHECK_MODULES if not problems or problems_of(root, m) & set(problems)
-              or not problems_of(root, m)]
-    return reg, import_all(wanted)
+    return reg, import_all(wanted_modules(reg, root, problems))
 
 
 STUB_LABEL = re.compile(r"^(P[0-5] \((?:[ivx]+|[a-z])\)): ")
@@ -136,10 +134,10 @@ def run_part(reg, checks, worker=None, timeout: float | None = None, part: str =
     return "solved", "", "; ".join(verified)
 
 
-def parse_args():
+def parse_args(argv=None):
     parser = argparse.ArgumentParser()
     parser.add_argument("--judge", required=True, help="the tree whose checks judge")
-    parser.add_argument("--worker-tree", required=True, help="the tree the student's functions run from")
+    parser.add_argument("--worker-tree", help="the tree the student's functions run from")
     parser.add_argument("--hidden", action="store_true", help="run the hidden tests as well")
     parser.add_argument("--sandbox", action="store_true")
     parser.add_argument("--hide", default="[]", help="folders the sandbox covers (JSON list)")
@@ -147,18 +145,30 @@ def parse_args():
     parser.add_argument("--skip", default="[]")
     parser.add_argument("--timeout", type=float, default=None)
     parser.add_argument("--list", action="store_true", help="report the parts and stop")
-    return parser.parse_args()
+    parser.add_argument("--serve", action="store_true", help="judge the submissions named on stdin, one a line")
+    args = parser.parse_args(argv)
+    if not args.serve and not args.worker_tree:
+        parser.error("--worker-tree is required")
+    return args
 
 
-def main() -> None:
-    args = parse_args()
-    here = os.path.dirname(os.path.abspath(__file__))
-    sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != here]
-    sys.path.insert(0, os.path.abspath(args.judge))
+def job_args(line: str):
+    """The arguments of one job of ``--serve``: a JSON list of this script's command-line words."""
+    words = json.loads(line)
+    if not (isinstance(words, list) and all(isinstance(w, str) for w in words)):
+        raise ValueError("a job is a JSON list of strings")
+    return parse_args(words)
+
+
+def open_protocol():
+    """The events' stream (a copy of stdout); stdout itself then goes to stderr, so that what the
+    checks print never mixes with the events."""
     proto = os.fdopen(os.dup(1), "w", buffering=1, encoding="utf-8")
-    os.dup2(2, 1)   # what the checks print must not mix with the events
-    faulthandler.enable()
+    os.dup2(2, 1)
+    return proto
 
+
+def emitter(proto):
     def emit(**event):
         for key in ("hint", "verified"):   # what reaches a terminal or a gradebook: printable text only
             if key in event:
@@ -166,24 +176,36 @@ def main() -> None:
         proto.write(json.dumps(event) + "\n")
         proto.flush()
 
-    from hw2lib.handout import remote
+    return emit
 
-    targets = remote.student_targets(args.judge)
-    worker = remote.Worker(args.worker_tree, sandboxed=args.sandbox, hide=json.loads(args.hide))
-    if not args.list:
-        worker.preload = sorted({t.partition(":")[0] for t in targets})
-        worker.start()   # the worker imports the student's modules while the judge loads its checks
-    problems = [p for p in args.problems.split(",") if p]
-    reg, errors = load(args.judge, problems)
+
+def enter_judge_tree(judge: str) -> None:
+    here = os.path.dirname(os.path.abspath(__file__))
+    sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != here]
+    sys.path.insert(0, os.path.abspath(judge))
+
+
+def origin_errors(judge: str) -> list[dict]:
     import hw2lib
 
     origin = os.path.dirname(os.path.realpath(hw2lib.__file__))
-    if os.path.dirname(origin) != os.path.realpath(args.judge):
-        errors.append({"module": "hw2lib", "error": f"imported hw2lib from {origin}, not from the judge's tree"})
+    if os.path.dirname(origin) != os.path.realpath(judge):
+        return [{"module": "hw2lib", "error": f"imported hw2lib from {origin}, not from the judge's tree"}]
+    return []
+
+
+def judge_submission(args, emit, reg, errors: list[dict], worker) -> None:
+    """Judge the submission of ``args`` (its checks loaded in ``reg``, its worker not started yet):
+    the proxies bound to ``worker``, then the parts' events."""
+    from hw2lib.handout import remote
+
+    errors = list(errors)
+    targets = remote.student_targets(args.judge)
     try:   # a student module not imported yet gets its proxies when it is (no solution runs here)
         remote.install_lazily(remote.Remote(worker), targets + list(reg.REMOTE_LIBRARY))
     except BaseException as err:  # noqa: BLE001
         errors.append({"module": "(proxies)", "error": describe(err)})
+    problems = [p for p in args.problems.split(",") if p]
     parts = {part: [c for c in checks if args.hidden or not c.hidden] for part, checks in reg.REGISTRY.items()
              if not problems or part.split(" ")[0] in problems}
     parts = {part: checks for part, checks in parts.items() if checks}
@@ -206,6 +228,87 @@ def main() -> None:
     finally:
         worker.stop()
     emit(event="done")
+
+
+def new_worker(args):
+    from hw2lib.handout import remote
+
+    worker = remote.Worker(args.worker_tree, sandboxed=args.sandbox, hide=json.loads(args.hide))
+    if not args.list:
+        targets = remote.student_targets(args.judge)
+        worker.preload = sorted({t.partition(":")[0] for t in targets})
+        worker.start()   # the worker imports the student's modules while the judge goes on
+    return worker
+
+
+def main() -> None:
+    args = parse_args()
+    enter_judge_tree(args.judge)
+    proto = open_protocol()
+    faulthandler.enable()
+    if args.serve:
+        serve(args.judge, proto)
+        return
+    worker = new_worker(args)
+    problems = [p for p in args.problems.split(",") if p]
+    reg, errors = load(args.judge, problems)
+    judge_submission(args, emitter(proto), reg, errors + origin_errors(args.judge), worker)
+
+
+def wanted_modules(reg, root: str, problems: list[str]) -> list[str]:
+    """The check modules that register parts of ``problems`` (all when empty)."""
+    return [m for m in reg.CHECK_MODULES if not problems or problems_of(root, m) & set(problems)
+            or not problems_of(root, m)]
+
+
+def serve(judge: str, proto) -> None:
+    """``--serve``: load every check module once, then judge one submission per line of stdin (its
+    arguments, :func:`job_args`) in a child forked for it, so that nothing one submission does in
+    the judge reaches the next. The child's first event is ``{"event": "child", "pid"}`` (it leads
+    its own process group); after it ends, ``{"event": "exit", "status"}`` (the child's exit
+    status, negative for a signal). Nothing of the student's runs here: the children hold the
+    workers."""
+    emit = emitter(proto)
+    reg, errors = load(judge, [])
+    errors += origin_errors(judge)
+    emit(event="ready")
+    for line in sys.stdin:
+        try:
+            args = job_args(line)
+            if os.path.realpath(args.judge) != os.path.realpath(judge) or args.serve or not args.worker_tree:
+                raise ValueError("a job names another judge's tree, or no worker tree")
+        except (ValueError, SystemExit) as err:
+            emit(event="exit", status=2, error=describe(err))
+            continue
+        pid = os.fork()
+        if pid == 0:
+            os._exit(_child(args, proto, reg, errors))
+        _, code = os.waitpid(pid, 0)
+        emit(event="exit", status=os.waitstatus_to_exitcode(code))
+
+
+def _child(args, proto, reg, errors: list[dict]) -> int:
+    """One forked judge: its own process group, no stdin; 0 once its events are all written."""
+    try:
+        os.setsid()
+        devnull = os.open(os.devnull, os.O_RDONLY)
+        os.dup2(devnull, 0)
+        emit = emitter(proto)
+        emit(event="child", pid=os.getpid())
+        problems = [p for p in args.problems.split(",") if p]
+        modules = set(wanted_modules(reg, args.judge, problems))
+        worker = new_worker(args)
+        judge_submission(args, emit, reg, [e for e in errors if e["module"] not in reg.CHECK_MODULES
+                                           or e["module"] in modules], worker)
+        proto.flush()
+        sys.stderr.flush()
+        return 0
+    except BaseException:  # noqa: BLE001 - the parent reports the exit status
+        import traceback
+
+        traceback.print_exc()
+        sys.stderr.flush()
+        return 1
 
 
 if __name__ == "__main__":
