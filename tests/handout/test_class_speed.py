@@ -1,0 +1,138 @@
+"""Class grading through judge servers (one per job, loading the checks once, a forked judge per
+submission): the same grades as grading each submission alone, and nothing a hostile submission
+does reaches the submission graded after it."""
+
+import os
+import shutil
+import zipfile
+
+import pytest
+from test_class import STUDENT, _solve
+
+from hw2lib.handout import grade, sandbox
+
+needs_sandbox = pytest.mark.skipif(sandbox.unavailable() is not None and not os.environ.get("CI"),
+                                   reason=f"{sandbox.unavailable()}")
+
+STUB_DOUBLE = '    raise NotImplementedError("P1 (i): multiply the array by two")'
+
+# Left behind by the student's double(): a detached process that keeps signalling every process it
+# can see, fills /tmp, and a marker of the attack for the next submission's double() to look for.
+HOSTILE_DOUBLE = '''    import os, signal, time
+    open("/tmp/hw2-left-behind", "w").write("poison")
+    if os.fork() == 0:
+        os.setsid()
+        if os.fork() == 0:
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline:
+                for pid in range(2, 2000):
+                    if pid != os.getpid():
+                        try:
+                            os.kill(pid, signal.SIGSTOP if pid % 2 else signal.SIGKILL)
+                        except OSError:
+                            pass
+                try:
+                    os.kill(-1, signal.SIGKILL)
+                except OSError:
+                    pass
+                time.sleep(0.01)
+        os._exit(0)
+    time.sleep(0.5)
+    return np.asarray(x) * 2'''
+
+# Solved only if nothing of an earlier submission is visible: no file of it in /tmp.
+CAREFUL_DOUBLE = '''    import os
+    if os.path.exists("/tmp/hw2-left-behind"):
+        return np.asarray(x) * 0
+    return np.asarray(x) * 2'''
+
+
+def _zip(tree, path):
+    with zipfile.ZipFile(path, "w") as zf:
+        for member in (STUDENT, "notebooks/P1_toy.ipynb"):
+            zf.write(tree / member, member)
+    return path
+
+
+def _submission(toy_handout, tmp_path, name, double=None, **solve):
+    tree = tmp_path / name
+    shutil.copytree(toy_handout.out, tree)
+    _solve(tree, double=double is None, **solve)
+    if double is not None:
+        text = (tree / STUDENT).read_text()
+        assert STUB_DOUBLE in text
+        (tree / STUDENT).write_text(text.replace(STUB_DOUBLE, double))
+    (tmp_path / "class").mkdir(exist_ok=True)
+    return _zip(tree, tmp_path / "class" / f"{name}.zip")
+
+
+def _grades(graded) -> list[dict]:
+    """Everything of each graded submission (statuses, hints, points, score) but the times."""
+    out = []
+    for g in graded:
+        result = g.as_json()
+        for part in result["parts"]:
+            part.pop("seconds")
+        out.append(result)
+    return out
+
+
+def _servers_running(judge) -> list[str]:
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                words = f.read().decode(errors="replace").split("\0")
+        except OSError:
+            continue
+        if "--serve" in words and str(judge) in words:
+            found.append(pid)
+    return found
+
+
+@needs_sandbox
+def test_a_served_class_grades_as_each_alone(toy_tree, toy_handout, tmp_path):
+    paths = [_submission(toy_handout, tmp_path, "alice"),
+             _submission(toy_handout, tmp_path, "bob", triple=False),
+             _submission(toy_handout, tmp_path, "carol", double=STUB_DOUBLE, answer=False)]
+    (tmp_path / "class" / "dave.zip").write_bytes(b"not a zip")
+    paths.append(tmp_path / "class" / "dave.zip")
+    alone = []
+    for path in paths:
+        try:
+            alone.append(grade.grade_submission(path, instructor=toy_tree))
+        except grade.GradeError as err:
+            alone.append(grade.Graded(path.stem, [], error=str(err)))
+    served = grade.grade_many(paths, jobs=2, instructor=toy_tree, serve=True)
+    assert _grades(served) == _grades(alone)
+    statuses = {g.id: {r.part: r.status for r in g.parts} for g in served}
+    assert statuses["alice"]["P1 (ii) triple"] == "solved" and statuses["bob"]["P1 (ii) triple"] == "not yet"
+    assert statuses["carol"]["P1 (i) double"] == "not yet" and served[3].error
+    assert _servers_running(toy_tree) == []
+
+
+@needs_sandbox
+def test_a_hostile_submission_cannot_change_the_next_ones_grade(toy_tree, toy_handout, tmp_path):
+    hostile = _submission(toy_handout, tmp_path, "a_hostile", double=HOSTILE_DOUBLE)
+    careful = _submission(toy_handout, tmp_path, "b_careful", double=CAREFUL_DOUBLE)
+    alone = grade.grade_submission(careful, instructor=toy_tree)
+    assert {r.part: r.status for r in alone.parts}["P1 (i) double"] == "solved"
+    # one job: the careful submission is judged by the same server right after the hostile one
+    served = grade.grade_many([hostile, careful, careful], jobs=1, instructor=toy_tree, serve=True)
+    assert _grades(served[1:]) == _grades([alone, alone])
+    assert _servers_running(toy_tree) == []
+
+
+@needs_sandbox
+def test_a_judge_server_that_dies_is_started_again(toy_tree, toy_handout, tmp_path):
+    path = _submission(toy_handout, tmp_path, "alice")
+    alone = grade.grade_submission(path, instructor=toy_tree)
+    server = grade.JudgeServer(toy_tree)
+    try:
+        first = grade.grade_submission(path, instructor=toy_tree, server=server)
+        server.proc.kill()
+        server.proc.wait()
+        second = grade.grade_submission(path, instructor=toy_tree, server=server)
+    finally:
+        server.stop()
+    assert _grades([first, second]) == _grades([alone, alone])
