@@ -251,14 +251,20 @@ class JudgeServer:
     submission does reaches the next. Started on the first submission; a server that dies is
     started again for the next."""
 
-    def __init__(self, judge: Path):
+    def __init__(self, judge: Path, *, zygote: bool = False):
         self.judge = Path(judge).resolve()
         self.proc: subprocess.Popen | None = None
         self.events: queue.Queue = queue.Queue()
+        self.folder: Path | None = None   # with a zygote: the job folder the submissions' trees are made in
+        if zygote:
+            self.folder = Path(tempfile.mkdtemp(prefix="hw2-job-"))
+            os.chmod(self.folder, 0o755)
 
     def _start(self) -> None:
         self.stderr = tempfile.TemporaryFile()
-        self.proc = subprocess.Popen([sys.executable, str(RUNNER), "--judge", str(self.judge), "--serve"],
+        zygote = ["--zygote-dir", str(self.folder), "--hide", json.dumps([str(h) for h in hidden_folders(self.judge)])]
+        self.proc = subprocess.Popen([sys.executable, str(RUNNER), "--judge", str(self.judge), "--serve",
+                                      *(zygote if self.folder else [])],
                                      cwd=self.judge, env=_judge_env(self.judge), stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=self.stderr, start_new_session=True,
                                      preexec_fn=sandbox.die_with_parent)
@@ -292,6 +298,12 @@ class JudgeServer:
         self.proc.wait()
         self.proc = None
 
+    def close(self) -> None:
+        """Stop the server (its zygote dies with it) and remove its job folder."""
+        self.stop()
+        if self.folder is not None:
+            shutil.rmtree(self.folder, ignore_errors=True)
+
 
 class _ServedRun:
     """One submission judged by a :class:`JudgeServer`'s child: its events, up to the child's exit."""
@@ -299,7 +311,8 @@ class _ServedRun:
     KILL_WAIT = 30.0   # s: a killed child's exit is reported by then, or the server is stopped too
 
     def __init__(self, server: JudgeServer):
-        self.server, self.pid, self.returncode, self.ended = server, None, None, False
+        self.server, self.pid, self.returncode, self.ended, self.loaded = server, None, None, False, None
+        self.exited: dict | None = None   # the server's exit event
         self.proc = server.proc
         self.offset = os.fstat(server.stderr.fileno()).st_size
         _ACTIVE.add(self)
@@ -315,14 +328,16 @@ class _ServedRun:
             event = _parse_event(line)
             kind = event.get("event") if event else None
             if line is None or kind == "exit":
-                self.ended = True
+                self.ended, self.exited = True, event
                 self.returncode = event.get("status") if event else self.proc.poll()
                 if line is None:
                     self.server.stop()
                 return None
             if kind == "child":
                 self.pid = event.get("pid")
-            elif kind != "ready":
+            elif kind == "ready":   # the server's load, counted once: to the run that waited for it
+                self.loaded = event
+            else:
                 return event
         return None
 
@@ -369,10 +384,13 @@ def _over_budget(done: dict, limits: dict, budget: float) -> dict:
 
 def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = False, sandboxed: bool = False,
                hide=(), timeout: float | None = None, budget: float | None = None,
-               server: JudgeServer | None = None):
+               server: JudgeServer | None = None, timings: dict | None = None):
     """Results of the registered code parts and the check modules' import errors. With ``budget``
     (seconds for the whole run), the parts not reached by then are wrong. With ``server``, its
-    forked children judge instead of a judge process started for this run."""
+    forked children judge instead of a judge process started for this run. ``timings`` (a dict),
+    when given, gets where the time went: the ``done`` events' figures, summed over the judges
+    run (:func:`hw2lib.handout.runner.judge_submission`), and ``server_load_cpu`` when this run
+    waited for a server to load its checks."""
     done: dict[str, Result] = {}
     errors: list[dict] = []
     limits: dict[str, float] = {}
@@ -422,12 +440,30 @@ def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = 
                     current, deadline = None, time.monotonic() + IMPORT_TIMEOUT
                 elif kind == "done":
                     finished = True
+                    _add_timings(timings, event)
         finally:
             run.kill()
+            if getattr(run, "loaded", None):
+                _add_timings(timings, {"server_load_cpu": run.loaded.get("load_cpu", 0.0)})
+            if getattr(run, "exited", None):
+                _add_timings(timings, {"worker_cpu": run.exited.get("worker_cpu", 0.0)})
         if over:
             continue   # the budget check above marks the parts not reached
         if finished or len(done) == before or all(p in done for p in limits):
             return done, errors, limits
+
+
+TIMINGS = ("judge_cpu", "load_cpu", "worker_cpu", "worker_ready", "worker_starts", "worker_forked",
+           "server_load_cpu")
+
+
+def _add_timings(timings: dict | None, event: dict) -> None:
+    if timings is None:
+        return
+    for key in TIMINGS:
+        value = event.get(key)
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            timings[key] = timings.get(key, 0) + value
 
 
 CHECK_DECORATOR = re.compile(r"""^@check\(\s*(["'])(?P<part>.+?)\1(?P<rest>.*)$""", re.M)
@@ -521,6 +557,7 @@ class Graded:
     handout: str = ""
     error: str = ""
     answers: dict[str, str] = field(default_factory=dict)   # written parts' answers, for feedback
+    timings: dict[str, float] = field(default_factory=dict)   # where the time went (run_checks)
 
     def as_json(self, marks=None) -> dict:
         from hw2lib.handout import points
@@ -670,14 +707,15 @@ def grade_submission(path: Path, problems=None, *, instructor: Path = INSTRUCTOR
         taken = S.read(Path(path), base.wanted)
     except S.SubmissionError as err:
         raise GradeError(str(err)) from None
-    with tempfile.TemporaryDirectory(prefix="hw2-sub-") as tmp:
+    timings: dict[str, float] = {}
+    with tempfile.TemporaryDirectory(prefix="hw2-sub-", dir=server.folder if server is not None else None) as tmp:
         tree = Path(tmp) / "tree"
         supplied, where = splice_submission(base, taken, tree)
         spliced_texts = {name: (tree / name).read_text(encoding="utf-8") for name in base.texts}
         os.chmod(tmp, 0o755)
         done, errors, _ = run_checks(instructor, tree, problems, hidden=True, sandboxed=True,
                                      hide=hidden_folders(instructor), timeout=timeout, budget=SUBMISSION_SECONDS,
-                                     server=server)
+                                     server=server, timings=timings)
         results = dict(done)
         _merge(results, errors, instructor, tree, problems, hidden=True)
     _own_stubs_not_yet(results, stub_parts(spliced_texts))
@@ -695,7 +733,7 @@ def grade_submission(path: Path, problems=None, *, instructor: Path = INSTRUCTOR
                 answers[part] = text
     return Graded(taken.id, [results[p] for p in sorted(results, key=part_key)], taken.notes,
                   points.max_points(list(dict.fromkeys(every))), {r.part for r in base.regions if r.kind == "answer"},
-                  grader_version(instructor), base.version, answers=answers)
+                  grader_version(instructor), base.version, answers=answers, timings=timings)
 
 
 def class_submissions(folder: Path) -> list[Path]:
@@ -706,17 +744,18 @@ def class_submissions(folder: Path) -> list[Path]:
 
 
 def grade_many(paths: list[Path], problems=None, *, jobs: int = 1, timeout: float | None = None,
-               progress: bool = False, instructor: Path = INSTRUCTOR_ROOT, serve: bool = True) -> list[Graded]:
+               progress: bool = False, instructor: Path = INSTRUCTOR_ROOT, serve: bool = True,
+               zygote: bool = True) -> list[Graded]:
     """Grade submissions ``jobs`` at a time (each its own judge and sandboxed worker: with ``serve``
-    the judge is a child forked by one :class:`JudgeServer` per job, which loads the checks once);
-    one that cannot be read is a :class:`Graded` with ``error`` and no parts, and never stops the
-    others."""
+    the judge is a child forked by one :class:`JudgeServer` per job, which loads the checks once,
+    and with ``zygote`` as well the worker is forked by the server's pre-warmed zygote); one that
+    cannot be read is a :class:`Graded` with ``error`` and no parts, and never stops the others."""
     from hw2lib.handout import submission as S
 
     student_base(instructor)   # built once, before the threads
     servers: queue.Queue = queue.Queue()
     for _ in range(max(jobs, 1) if serve else 0):
-        servers.put(JudgeServer(Path(instructor).resolve()))
+        servers.put(JudgeServer(Path(instructor).resolve(), zygote=zygote))
 
     def one(path: Path) -> Graded:
         server = servers.get() if serve else None
@@ -732,7 +771,7 @@ def grade_many(paths: list[Path], problems=None, *, jobs: int = 1, timeout: floa
         return _in_parallel(one, paths, jobs, progress)
     finally:
         while not servers.empty():
-            servers.get().stop()
+            servers.get().close()
 
 
 def _in_parallel(one, paths: list[Path], jobs: int, progress: bool) -> list[Graded]:

@@ -20,9 +20,12 @@ import ast
 import importlib.abc
 import importlib.machinery
 import itertools
+import json
 import os
 import select
+import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -84,11 +87,136 @@ def _enclosing(node, lineno: int, prefix: str = "") -> str | None:
     return best
 
 
-class Worker:
-    """One worker process over a student tree, sandboxed or not; started on the first call."""
+def worker_env(root: str) -> dict[str, str]:
+    """The environment of a worker whose tree is at ``root``."""
+    return {"PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MALLOC_ARENA_MAX": "2",
+            "MPLBACKEND": "Agg", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "LANG": "C.UTF-8",
+            "HW2_DATA": f"{root}/data", "PYTHONDONTWRITEBYTECODE": "1", "TQDM_DISABLE": "1"}
 
-    def __init__(self, tree: Path, *, sandboxed: bool, hide: list[Path] = ()):
+
+# Third-party libraries the student's modules import, imported once by a zygote for its workers.
+WARM = ["numpy", "cv2", "torch", "torch.nn.functional", "rosbags.typesys", "tqdm"]
+
+
+class Zygote:
+    """A pre-warmed parent of sandboxed workers (``worker.py --zygote``): one sandbox over a job
+    folder, whose submissions' trees are graded one after the other, each by a worker forked for
+    it. Between two submissions :meth:`request` ``("reset")`` kills every process of the sandbox
+    but the zygote and empties its ``/tmp``; a zygote that does not answer is stopped (the next
+    submission starts it again, or its worker is a fresh sandbox of its own)."""
+
+    REPLY_SECONDS = 30.0
+
+    def __init__(self, folder: Path, *, hide: list[Path] = (), warm: list[str] = WARM):
+        self.folder, self.hide, self.warm = Path(folder), list(hide), list(warm)
+        self.proc: subprocess.Popen | None = None
+        self.sock: socket.socket | None = None
+        self.ids = itertools.count(1)
+        self.ready, self.owner = False, os.getpid()
+
+    def start(self) -> None:
+        ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        shutil.copyfile(WORKER, self.folder / "worker.py")
+        argv = [sys.executable, "-I", "-B", f"{sandbox.MOUNT}/worker.py", "--zygote", str(theirs.fileno()),
+                ",".join(self.warm)]
+        self.proc = subprocess.Popen(sandbox.command(self.folder, argv, hide=self.hide), stdin=subprocess.DEVNULL,
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, pass_fds=(theirs.fileno(),),
+                                     env=worker_env(sandbox.MOUNT), cwd=str(self.folder), start_new_session=True,
+                                     preexec_fn=sandbox.set_limits)
+        theirs.close()
+        self.sock, self.ready, self.owner = ours, False, os.getpid()
+
+    def alive(self) -> bool:
+        """Running (in a process forked from the one that started it: as far as it knows)."""
+        if self.proc is None or self.sock is None:
+            return False
+        return os.getpid() != self.owner or self.proc.poll() is None
+
+    def wait_ready(self) -> bool:
+        """Wait for the zygote's first message (its imports done); False (and stopped) without it."""
+        if self.ready:
+            return self.alive()
+        self.ready = self._reply(0, START_TIMEOUT) is not None
+        return self.ready
+
+    def inside(self, tree: Path) -> str | None:
+        """Where ``tree`` is in the zygote's sandbox (None when it is not in the job folder)."""
+        try:
+            return f"{sandbox.MOUNT}/{Path(tree).resolve().relative_to(self.folder.resolve()).as_posix()}"
+        except ValueError:
+            return None
+
+    def request(self, kind: str, fds=(), timeout: float = REPLY_SECONDS, **fields) -> dict | None:
+        """The zygote's reply to one request, or None (the zygote is then stopped)."""
+        if not self.alive() or not self.wait_ready():
+            return None
+        rid = next(self.ids)
+        try:
+            socket.send_fds(self.sock, [json.dumps({"id": rid, "kind": kind, **fields}).encode()], list(fds))
+        except OSError:
+            self.stop()
+            return None
+        return self._reply(rid, timeout)
+
+    def _reply(self, rid: int, timeout: float) -> dict | None:
+        deadline = time.monotonic() + timeout
+        while True:   # a reply to another id (of a judge killed while it waited) is skipped
+            ready, _, _ = select.select([self.sock], [], [], max(deadline - time.monotonic(), 0.0))
+            try:
+                data = self.sock.recv(1 << 16) if ready else b""
+                reply = json.loads(data) if data else None
+            except (OSError, ValueError):
+                reply = None
+            if not isinstance(reply, dict):
+                self.stop()
+                return None
+            if reply.get("id") == rid:
+                return reply
+
+    def stop(self) -> None:
+        if self.sock is not None:
+            self.sock.close()
+            self.sock = None
+        if self.proc is not None:
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+            if os.getpid() == self.owner:
+                self.proc.wait()
+            self.proc = None
+        self.ready = False
+
+
+class _ZygoteChild:
+    """A worker forked by a :class:`Zygote`, as far as :class:`Worker` needs a process."""
+
+    def __init__(self, zygote: Zygote, pid: int):
+        self.zygote, self.pid, self.returncode = zygote, pid, None
+
+    def poll(self):
+        if self.returncode is None:
+            reply = self.zygote.request("status", pid=self.pid)
+            code = -signal.SIGKILL if reply is None else reply.get("code")
+            self.returncode = code if isinstance(code, int) else None
+        return self.returncode
+
+    def wait(self, timeout: float | None = None):
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while self.poll() is None:
+            if deadline is not None and time.monotonic() > deadline:
+                raise subprocess.TimeoutExpired("worker", timeout)
+            time.sleep(0.02)
+        return self.returncode
+
+
+class Worker:
+    """One worker process over a student tree, sandboxed or not; started on the first call. With
+    ``zygote``, a sandboxed worker is forked by it when it can (else a sandbox of its own)."""
+
+    def __init__(self, tree: Path, *, sandboxed: bool, hide: list[Path] = (), zygote: Zygote | None = None):
         self.tree, self.sandboxed, self.hide = Path(tree), sandboxed, list(hide)
+        self.zygote = zygote if sandboxed else None
         self.proc: subprocess.Popen | None = None
         self.ready = False
         self.starts = 0
@@ -97,26 +225,37 @@ class Worker:
         self.limit: float | None = None
         self.preload: list[str] = []
         self.expected = 2 if sandboxed else 0   # below bwrap: its init and the worker
+        self.cpu_seconds = 0.0     # CPU time of the workers stopped so far (imports and student code)
+        self.ready_seconds = 0.0   # from each start to its first frame read
+        self.started_at = 0.0
+        self.forked = 0            # of the starts, those forked by the zygote
 
     def start(self) -> None:
         req_r, req_w = os.pipe()
         rep_r, rep_w = os.pipe()
-        root = sandbox.MOUNT if self.sandboxed else str(self.tree)
-        worker = f"{root}/hw2lib/handout/worker.py"
-        argv = [sys.executable, "-I", "-B", worker, root, str(req_r), str(rep_w), ",".join(self.preload)]
-        env = {"PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MALLOC_ARENA_MAX": "2",
-               "MPLBACKEND": "Agg", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "LANG": "C.UTF-8",
-               "HW2_DATA": f"{root}/data", "PYTHONDONTWRITEBYTECODE": "1", "TQDM_DISABLE": "1"}
-        cmd = sandbox.command(self.tree, argv, hide=self.hide) if self.sandboxed else argv
-        self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.DEVNULL, pass_fds=(req_r, rep_w), env=env,
-                                     cwd=str(self.tree), start_new_session=True,
-                                     preexec_fn=sandbox.set_limits if self.sandboxed else sandbox.die_with_parent)
+        inside = self.zygote.inside(self.tree) if self.zygote is not None else None
+        reply = self.zygote.request("start", fds=(req_r, rep_w), tree=inside, preload=self.preload) if inside else None
+        if reply is not None and isinstance(reply.get("pid"), int):
+            self.proc, self.expected = _ZygoteChild(self.zygote, reply["pid"]), 0
+            self.forked += 1
+        else:
+            self.proc, self.expected = self._popen(req_r, rep_w), 2 if self.sandboxed else 0
         os.close(req_r)
         os.close(rep_w)
         os.set_blocking(req_w, False)   # writes wait in select, with the part's deadline
         self.starts += 1
+        self.started_at = time.monotonic()
         self.req, self.rep, self.ready = req_w, rep_r, False
+
+    def _popen(self, req_r: int, rep_w: int) -> subprocess.Popen:
+        root = sandbox.MOUNT if self.sandboxed else str(self.tree)
+        worker = f"{root}/hw2lib/handout/worker.py"
+        argv = [sys.executable, "-I", "-B", worker, root, str(req_r), str(rep_w), ",".join(self.preload)]
+        cmd = sandbox.command(self.tree, argv, hide=self.hide) if self.sandboxed else argv
+        return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                pass_fds=(req_r, rep_w), env=worker_env(root), cwd=str(self.tree),
+                                start_new_session=True,
+                                preexec_fn=sandbox.set_limits if self.sandboxed else sandbox.die_with_parent)
 
     def _handshake(self) -> None:
         """Wait for the worker's first frame (its imports done): start-up is not the part's time."""
@@ -135,6 +274,7 @@ class Worker:
             first = self.starts == 1
             self.deadline = None if part_deadline is None else part_deadline + (
                 time.monotonic() - started if first else 0.0)
+        self.ready_seconds += time.monotonic() - self.started_at
         if hello.get("ready") is not True:
             self.stop()
             raise WorkerFailed("the worker did not start (an unexpected first frame)")
@@ -148,6 +288,13 @@ class Worker:
                 os.close(fd)
             except OSError:
                 pass
+        if isinstance(self.proc, _ZygoteChild):   # every process of the zygote's sandbox but the zygote
+            reply = self.zygote.request("reset")
+            cpu = reply.get("cpu") if reply is not None else 0.0
+            self.cpu_seconds += cpu if isinstance(cpu, int | float) else 0.0
+            self.proc = None
+            return
+        self.cpu_seconds += _cpu_seconds([self.proc.pid, *self._below()])
         try:
             os.killpg(self.proc.pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
@@ -168,9 +315,16 @@ class Worker:
         return ""
 
     def descendants(self) -> int:
-        """How many processes the worker's process tree has below its first (0 when not running)."""
-        if self.proc is None:
-            return 0
+        """How many processes the worker's process tree has below its first (0 when not running);
+        for a zygote's worker, how many processes its sandbox has besides the two."""
+        if isinstance(self.proc, _ZygoteChild):
+            reply = self.zygote.request("count", pid=self.proc.pid)
+            count = reply.get("count") if reply is not None else None
+            return count if isinstance(count, int) else 1 << 20
+        return len(self._below()) if self.proc is not None else 0
+
+    def _below(self) -> list[int]:
+        """The processes of the worker's process tree below its first."""
         children: dict[int, list[int]] = {}
         for entry in os.listdir("/proc"):
             if not entry.isdigit():
@@ -181,12 +335,12 @@ class Worker:
             except (OSError, ValueError, IndexError):
                 continue
             children.setdefault(ppid, []).append(int(entry))
-        count, todo = 0, list(children.get(self.proc.pid, []))
+        found, todo = [], list(children.get(self.proc.pid, []))
         while todo:
             pid = todo.pop()
-            count += 1
+            found.append(pid)
             todo += children.get(pid, [])
-        return count
+        return found
 
     def prune(self) -> None:
         """Stop the worker if the student's code left processes behind (a fork, a thread-less child):
@@ -286,6 +440,19 @@ class Worker:
             self.stop()
             raise WorkerFailed("the worker sent a reply that does not answer the call")
         return reply, rblobs
+
+
+def _cpu_seconds(pids: list[int]) -> float:
+    """User and system CPU time of ``pids`` and of the children they have reaped (Linux ``/proc``)."""
+    ticks, total = os.sysconf("SC_CLK_TCK"), 0
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat", "rb") as f:
+                fields = f.read().rsplit(b")", 1)[1].split()
+            total += sum(int(x) for x in fields[11:15])   # utime, stime, cutime, cstime
+        except (OSError, ValueError, IndexError):
+            continue
+    return total / ticks
 
 
 class Remote:

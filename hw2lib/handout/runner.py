@@ -146,6 +146,7 @@ def parse_args(argv=None):
     parser.add_argument("--timeout", type=float, default=None)
     parser.add_argument("--list", action="store_true", help="report the parts and stop")
     parser.add_argument("--serve", action="store_true", help="judge the submissions named on stdin, one a line")
+    parser.add_argument("--zygote-dir", default="", help="with --serve: the job folder of a zygote's sandbox")
     args = parser.parse_args(argv)
     if not args.serve and not args.worker_tree:
         parser.error("--worker-tree is required")
@@ -194,9 +195,18 @@ def origin_errors(judge: str) -> list[dict]:
     return []
 
 
-def judge_submission(args, emit, reg, errors: list[dict], worker) -> None:
-    """Judge the submission of ``args`` (its checks loaded in ``reg``, its worker not started yet):
-    the proxies bound to ``worker``, then the parts' events."""
+def cpu_seconds() -> float:
+    """This process's user and system CPU time (a forked child's counts from its fork)."""
+    times = os.times()
+    return times.user + times.system
+
+
+def judge_submission(args, emit, reg, errors: list[dict], worker, load_cpu: float = 0.0) -> None:
+    """Judge the submission of ``args`` (its checks loaded in ``reg``, its worker started): the
+    proxies bound to ``worker``, then the parts' events. The last, ``done``, says where the time
+    went: ``judge_cpu`` (this process, ``load_cpu`` of it loading the checks), ``worker_cpu``,
+    ``worker_ready`` (seconds from each worker's start to its first frame read),
+    ``worker_starts`` and ``worker_forked`` (those of a zygote)."""
     from hw2lib.handout import remote
 
     errors = list(errors)
@@ -227,13 +237,15 @@ def judge_submission(args, emit, reg, errors: list[dict], worker) -> None:
                  seconds=round(time.monotonic() - started, 3))
     finally:
         worker.stop()
-    emit(event="done")
+    emit(event="done", judge_cpu=round(cpu_seconds(), 3), load_cpu=round(load_cpu, 3),
+         worker_cpu=round(worker.cpu_seconds, 3), worker_ready=round(worker.ready_seconds, 3),
+         worker_starts=worker.starts, worker_forked=worker.forked)
 
 
-def new_worker(args):
+def new_worker(args, zygote=None):
     from hw2lib.handout import remote
 
-    worker = remote.Worker(args.worker_tree, sandboxed=args.sandbox, hide=json.loads(args.hide))
+    worker = remote.Worker(args.worker_tree, sandboxed=args.sandbox, hide=json.loads(args.hide), zygote=zygote)
     if not args.list:
         targets = remote.student_targets(args.judge)
         worker.preload = sorted({t.partition(":")[0] for t in targets})
@@ -247,12 +259,14 @@ def main() -> None:
     proto = open_protocol()
     faulthandler.enable()
     if args.serve:
-        serve(args.judge, proto)
+        serve(args.judge, proto, args.zygote_dir, json.loads(args.hide))
         return
     worker = new_worker(args)
     problems = [p for p in args.problems.split(",") if p]
+    before = cpu_seconds()
     reg, errors = load(args.judge, problems)
-    judge_submission(args, emitter(proto), reg, errors + origin_errors(args.judge), worker)
+    judge_submission(args, emitter(proto), reg, errors + origin_errors(args.judge), worker,
+                     load_cpu=cpu_seconds() - before)
 
 
 def wanted_modules(reg, root: str, problems: list[str]) -> list[str]:
@@ -261,17 +275,28 @@ def wanted_modules(reg, root: str, problems: list[str]) -> list[str]:
             or not problems_of(root, m)]
 
 
-def serve(judge: str, proto) -> None:
+def serve(judge: str, proto, zygote_dir: str = "", hide: list[str] = ()) -> None:
     """``--serve``: load every check module once, then judge one submission per line of stdin (its
     arguments, :func:`job_args`) in a child forked for it, so that nothing one submission does in
     the judge reaches the next. The child's first event is ``{"event": "child", "pid"}`` (it leads
-    its own process group); after it ends, ``{"event": "exit", "status"}`` (the child's exit
-    status, negative for a signal). Nothing of the student's runs here: the children hold the
-    workers."""
+    its own process group); after it ends, ``{"event": "exit", "status", "worker_cpu"}`` (the
+    child's exit status, negative for a signal; the CPU time of what the zygote's reset after it
+    killed). Nothing of the student's runs here: the children hold the
+    workers. With ``zygote_dir``, sandboxed workers are forked by a :class:`remote.Zygote` over
+    that folder (the submissions' trees are in it), started here and reset after every
+    submission; one that does not answer is started again before the next."""
+    from hw2lib.handout import remote
+
     emit = emitter(proto)
+    started = time.monotonic()
+    zygote = remote.Zygote(zygote_dir, hide=list(hide)) if zygote_dir else None
+    if zygote is not None:
+        zygote.start()   # its imports while the checks load
     reg, errors = load(judge, [])
     errors += origin_errors(judge)
-    emit(event="ready")
+    if zygote is not None:
+        zygote.wait_ready()
+    emit(event="ready", load_cpu=round(cpu_seconds(), 3), load_seconds=round(time.monotonic() - started, 3))
     for line in sys.stdin:
         try:
             args = job_args(line)
@@ -280,14 +305,19 @@ def serve(judge: str, proto) -> None:
         except (ValueError, SystemExit) as err:
             emit(event="exit", status=2, error=describe(err))
             continue
+        if zygote is not None and zygote.request("ping") is None:
+            zygote.stop()
+            zygote.start()
+            zygote.wait_ready()
         pid = os.fork()
         if pid == 0:
-            os._exit(_child(args, proto, reg, errors))
+            os._exit(_child(args, proto, reg, errors, zygote))
         _, code = os.waitpid(pid, 0)
-        emit(event="exit", status=os.waitstatus_to_exitcode(code))
+        reset = zygote.request("reset") if zygote is not None else None   # whatever the child left in the sandbox
+        emit(event="exit", status=os.waitstatus_to_exitcode(code), worker_cpu=(reset or {}).get("cpu", 0.0))
 
 
-def _child(args, proto, reg, errors: list[dict]) -> int:
+def _child(args, proto, reg, errors: list[dict], zygote=None) -> int:
     """One forked judge: its own process group, no stdin; 0 once its events are all written."""
     try:
         os.setsid()
@@ -297,7 +327,7 @@ def _child(args, proto, reg, errors: list[dict]) -> int:
         emit(event="child", pid=os.getpid())
         problems = [p for p in args.problems.split(",") if p]
         modules = set(wanted_modules(reg, args.judge, problems))
-        worker = new_worker(args)
+        worker = new_worker(args, zygote)
         judge_submission(args, emit, reg, [e for e in errors if e["module"] not in reg.CHECK_MODULES
                                            or e["module"] in modules], worker)
         proto.flush()

@@ -13,6 +13,17 @@ the judge named in ``outputs``; or ``{"id", "ok": false, "kind": "not_implemente
 
 Nothing here is trusted: the student's code runs in this process and may rewrite any of it. The
 judge checks every reply and decides from the values alone.
+
+``python -I worker.py --zygote SOCKET_FD [MODULES]`` is a pre-warmed parent of workers (a class
+graded by judge servers): it imports MODULES (third-party libraries only, never ``hw2lib``), then
+serves JSON requests on the Unix socket SOCKET_FD, each answered with its ``id``: ``start`` (with
+the request and reply pipes as ancillary descriptors and ``tree``, ``preload``: a child forked as a
+worker over ``tree``, which closes the socket before any student code runs), ``status`` (a child's
+exit status, once it has one), ``count`` (the processes besides the zygote, the sandbox's init and
+the given child), ``reset`` (every other process of the sandbox killed and reaped, ``/tmp`` and
+``/dev/shm`` emptied, their CPU seconds returned) and ``ping``. The zygote is not dumpable (no
+process of its uid can trace it or read its memory) and ignores every signal it can; the judge
+resets it after each submission and replaces it when it does not answer.
 """
 
 import importlib
@@ -140,8 +151,14 @@ def _is_torch_module(a) -> bool:
 
 
 def main() -> None:
-    tree, req_fd, rep_fd = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-    preload = [m for m in (sys.argv[4] if len(sys.argv) > 4 else "").split(",") if m]
+    if sys.argv[1] == "--zygote":
+        zygote(int(sys.argv[2]), [m for m in (sys.argv[3] if len(sys.argv) > 3 else "").split(",") if m])
+        return
+    run_worker(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]),
+               [m for m in (sys.argv[4] if len(sys.argv) > 4 else "").split(",") if m])
+
+
+def run_worker(tree: str, req_fd: int, rep_fd: int, preload: list[str]) -> None:
     sys.path[:] = [tree] + [p for p in sys.path if p and os.path.abspath(p) != os.path.dirname(__file__)]
     sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in type(f).__name__.lower()
                         and "editable" not in getattr(f, "__name__", "").lower()]
@@ -155,6 +172,163 @@ def main() -> None:
         except BaseException:  # noqa: BLE001, S110
             pass
     serve(tree, req_fd, rep_fd)
+
+
+PR_SET_DUMPABLE = 4
+
+
+def _others(keep: set[int]) -> list[int]:
+    """The processes of this PID namespace but ``keep``, the zygote and the sandbox's init."""
+    mine = {1, os.getpid()} | keep
+    return [int(e) for e in os.listdir("/proc") if e.isdigit() and int(e) not in mine]
+
+
+def _cpu(pids: list[int]) -> float:
+    total = 0
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat", "rb") as f:
+                total += sum(int(x) for x in f.read().rsplit(b")", 1)[1].split()[11:15])
+        except (OSError, ValueError, IndexError):
+            continue
+    return total / os.sysconf("SC_CLK_TCK")
+
+
+def _empty(folder: str) -> None:
+    import shutil
+
+    for entry in os.listdir(folder) if os.path.isdir(folder) else []:
+        path = os.path.join(folder, entry)
+        try:
+            if os.path.isdir(path) and not os.path.islink(path):
+                shutil.rmtree(path, ignore_errors=True)
+            else:
+                os.unlink(path)
+        except OSError:
+            pass
+
+
+def _children_cpu() -> float:
+    times = os.times()
+    return times.children_user + times.children_system
+
+
+def _own_cpu() -> float:
+    times = os.times()
+    return times.user + times.system
+
+
+def _reset(statuses: dict, spent: dict) -> dict:
+    """Kill and reap every process of the sandbox but the zygote and init; empty /tmp and /dev/shm.
+    The CPU time since the last reset: of the processes killed, of the workers reaped, and the
+    zygote's own (its imports, for the first). ``spent``: the zygote's and its children's CPU
+    times at the last reset."""
+    import signal
+    import time
+
+    cpu = _cpu(_others(set())) + _children_cpu() - spent["children"] + _own_cpu() - spent["own"]
+    deadline = time.monotonic() + 10
+    while _others(set()) and time.monotonic() < deadline:
+        try:
+            os.kill(-1, signal.SIGKILL)   # every process this uid may signal here, but the caller and init
+        except OSError:
+            pass
+        _reap(statuses)
+        time.sleep(0.01)
+    _reap(statuses)
+    for folder in ("/tmp", "/dev/shm"):
+        _empty(folder)
+    spent.update(children=_children_cpu(), own=_own_cpu())   # those just killed were counted alive
+    return {"cpu": cpu, "left": len(_others(set()))}
+
+
+def _reap(statuses: dict) -> None:
+    while True:
+        try:
+            pid, code = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return
+        if pid == 0:
+            return
+        statuses[pid] = os.waitstatus_to_exitcode(code)
+
+
+def _fork_worker(sock, fds: list[int], request: dict, warm_signals: dict) -> int:
+    import signal
+
+    pid = os.fork()
+    if pid:
+        for fd in fds:
+            os.close(fd)
+        return pid
+    try:
+        sock.close()
+        for sig, handler in warm_signals.items():
+            signal.signal(sig, handler)
+        os.setsid()
+        tree = str(request["tree"])
+        os.environ["HW2_DATA"] = f"{tree}/data"
+        run_worker(tree, fds[0], fds[1], [str(m) for m in request.get("preload", [])])
+    finally:
+        os._exit(0)
+
+
+def zygote(sock_fd: int, warm: list[str]) -> None:
+    import ctypes
+    import json
+    import signal
+    import socket
+
+    ctypes.CDLL(None).prctl(PR_SET_DUMPABLE, 0, 0, 0, 0)
+    defaults = {}
+    for sig in signal.valid_signals():
+        if sig in (signal.SIGKILL, signal.SIGSTOP, signal.SIGCHLD):
+            continue
+        try:
+            defaults[sig] = signal.signal(sig, signal.SIG_IGN)
+        except (OSError, ValueError):
+            pass
+    devnull = os.open(os.devnull, os.O_RDWR)
+    for fd in (0, 1, 2):
+        os.dup2(devnull, fd)
+    for name in warm:
+        try:
+            importlib.import_module(name)
+        except BaseException:  # noqa: BLE001, S110 - a library that does not import is imported again by the worker
+            pass
+    sock = socket.socket(fileno=sock_fd)
+    statuses: dict[int, int] = {}
+    spent = {"children": _children_cpu(), "own": 0.0}
+    sock.send(json.dumps({"id": 0, "ready": True}).encode())
+    while True:
+        try:
+            data, fds, _, _ = socket.recv_fds(sock, 1 << 16, 2)
+        except OSError:
+            return
+        if not data:
+            return
+        try:
+            request = json.loads(data)
+            kind = request["kind"]
+        except (ValueError, KeyError, TypeError):
+            for fd in fds:
+                os.close(fd)
+            continue
+        reply = {"id": request.get("id")}
+        if kind == "start" and len(fds) == 2:
+            reply["pid"] = _fork_worker(sock, fds, request, defaults)
+        elif kind == "status":
+            _reap(statuses)
+            reply["code"] = statuses.get(request.get("pid"))
+        elif kind == "count":
+            reply["count"] = len(_others({request.get("pid")}))
+        elif kind == "reset":
+            reply.update(_reset(statuses, spent))
+            statuses.clear()
+        else:
+            for fd in fds:
+                os.close(fd)
+        sock.send(json.dumps(reply).encode())
 
 
 if __name__ == "__main__":

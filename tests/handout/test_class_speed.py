@@ -1,6 +1,7 @@
 """Class grading through judge servers (one per job, loading the checks once, a forked judge per
-submission): the same grades as grading each submission alone, and nothing a hostile submission
-does reaches the submission graded after it."""
+submission) and their zygotes (one sandbox per job, a forked worker per submission): the same
+grades as grading each submission alone, and nothing a hostile submission does reaches the
+submission graded after it."""
 
 import os
 import shutil
@@ -16,10 +17,14 @@ needs_sandbox = pytest.mark.skipif(sandbox.unavailable() is not None and not os.
 
 STUB_DOUBLE = '    raise NotImplementedError("P1 (i): multiply the array by two")'
 
-# Left behind by the student's double(): a detached process that keeps signalling every process it
-# can see, fills /tmp, and a marker of the attack for the next submission's double() to look for.
+# Left behind by the student's double(): a detached process that keeps sending SIGNAL to every
+# process it can see (the zygote among them), and a file in /tmp for the next submission to find.
 HOSTILE_DOUBLE = '''    import os, signal, time
     open("/tmp/hw2-left-behind", "w").write("poison")
+    try:
+        open("/dev/shm/hw2-left-behind", "w").write("poison")
+    except OSError:
+        pass
     if os.fork() == 0:
         os.setsid()
         if os.fork() == 0:
@@ -28,11 +33,11 @@ HOSTILE_DOUBLE = '''    import os, signal, time
                 for pid in range(2, 2000):
                     if pid != os.getpid():
                         try:
-                            os.kill(pid, signal.SIGSTOP if pid % 2 else signal.SIGKILL)
+                            os.kill(pid, signal.SIGNAL)
                         except OSError:
                             pass
                 try:
-                    os.kill(-1, signal.SIGKILL)
+                    os.kill(-1, signal.SIGNAL)
                 except OSError:
                     pass
                 time.sleep(0.01)
@@ -40,9 +45,12 @@ HOSTILE_DOUBLE = '''    import os, signal, time
     time.sleep(0.5)
     return np.asarray(x) * 2'''
 
-# Solved only if nothing of an earlier submission is visible: no file of it in /tmp.
+# Solved only if nothing of an earlier submission is visible: no file of it, no process but the
+# sandbox's init, the zygote and this worker.
 CAREFUL_DOUBLE = '''    import os
-    if os.path.exists("/tmp/hw2-left-behind"):
+    if os.path.exists("/tmp/hw2-left-behind") or os.path.exists("/dev/shm/hw2-left-behind"):
+        return np.asarray(x) * 0
+    if len([p for p in os.listdir("/proc") if p.isdigit()]) > 3:
         return np.asarray(x) * 0
     return np.asarray(x) * 2'''
 
@@ -112,14 +120,17 @@ def test_a_served_class_grades_as_each_alone(toy_tree, toy_handout, tmp_path):
 
 
 @needs_sandbox
-def test_a_hostile_submission_cannot_change_the_next_ones_grade(toy_tree, toy_handout, tmp_path):
-    hostile = _submission(toy_handout, tmp_path, "a_hostile", double=HOSTILE_DOUBLE)
+@pytest.mark.parametrize("signal_name", ["SIGCONT", "SIGKILL", "SIGSTOP"])   # harmless, deadly, stopping
+def test_a_hostile_submission_cannot_change_the_next_ones_grade(signal_name, toy_tree, toy_handout, tmp_path):
+    hostile = _submission(toy_handout, tmp_path, "a_hostile", double=HOSTILE_DOUBLE.replace("SIGNAL", signal_name))
     careful = _submission(toy_handout, tmp_path, "b_careful", double=CAREFUL_DOUBLE)
     alone = grade.grade_submission(careful, instructor=toy_tree)
     assert {r.part: r.status for r in alone.parts}["P1 (i) double"] == "solved"
-    # one job: the careful submission is judged by the same server right after the hostile one
-    served = grade.grade_many([hostile, careful, careful], jobs=1, instructor=toy_tree, serve=True)
+    # one job: the careful submission is judged by the same server, its worker forked by the same
+    # zygote (or a fresh one, the hostile having stopped or killed it), right after the hostile one
+    served = grade.grade_many([hostile, careful, careful], jobs=1, instructor=toy_tree)
     assert _grades(served[1:]) == _grades([alone, alone])
+    assert [g.timings.get("worker_forked") for g in served] == [1, 1, 1]
     assert _servers_running(toy_tree) == []
 
 
