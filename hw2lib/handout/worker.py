@@ -21,9 +21,11 @@ the request and reply pipes as ancillary descriptors and ``tree``, ``preload``: 
 worker over ``tree``, which closes the socket before any student code runs), ``status`` (a child's
 exit status, once it has one), ``count`` (the processes besides the zygote, the sandbox's init and
 the given child), ``reset`` (every other process of the sandbox killed and reaped, ``/tmp`` and
-``/dev/shm`` emptied, their CPU seconds returned) and ``ping``. The zygote is not dumpable (no
-process of its uid can trace it or read its memory) and ignores every signal it can; the judge
-resets it after each submission and replaces it when it does not answer.
+``/dev/shm`` emptied, System V IPC objects removed, their CPU seconds returned) and ``ping``. The
+zygote is not dumpable (no process of its uid can trace it or read its memory) and ignores every
+signal it can; the judge resets it after each submission and replaces it when it does not answer.
+It only ever runs in its sandbox (its own PID and IPC namespaces: what it kills and removes is the
+sandbox's).
 """
 
 import importlib
@@ -238,8 +240,32 @@ def _reset(statuses: dict, spent: dict) -> dict:
     _reap(statuses)
     for folder in ("/tmp", "/dev/shm"):
         _empty(folder)
+    _remove_ipc()
     spent.update(children=_children_cpu(), own=_own_cpu())   # those just killed were counted alive
     return {"cpu": cpu, "left": len(_others(set()))}
+
+
+IPC_RMID = 0
+
+
+def _remove_ipc() -> None:
+    """Remove the System V shared memory, semaphores and message queues left in the sandbox's IPC
+    namespace."""
+    import ctypes
+
+    libc = ctypes.CDLL(None)
+    for kind, remove in (("shm", lambda i: libc.shmctl(i, IPC_RMID, None)),
+                         ("sem", lambda i: libc.semctl(i, 0, IPC_RMID)),
+                         ("msg", lambda i: libc.msgctl(i, IPC_RMID, None))):
+        try:
+            with open(f"/proc/sysvipc/{kind}", encoding="ascii") as f:
+                rows = f.read().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            fields = row.split()
+            if len(fields) > 1 and fields[1].isdigit():
+                remove(int(fields[1]))
 
 
 def _reap(statuses: dict) -> None:
@@ -279,6 +305,9 @@ def zygote(sock_fd: int, warm: list[str]) -> None:
     import signal
     import socket
 
+    with open("/proc/1/cmdline", "rb") as f:   # the PID namespace's init: bwrap's, in the sandbox
+        if b"bwrap" not in f.read():
+            raise SystemExit("worker.py --zygote runs only in the grader's sandbox (it kills every process it can)")
     ctypes.CDLL(None).prctl(PR_SET_DUMPABLE, 0, 0, 0, 0)
     defaults = {}
     for sig in signal.valid_signals():

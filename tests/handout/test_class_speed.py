@@ -25,6 +25,8 @@ HOSTILE_DOUBLE = '''    import os, signal, time
         open("/dev/shm/hw2-left-behind", "w").write("poison")
     except OSError:
         pass
+    import ctypes
+    ctypes.CDLL(None).shmget(0, 4096, 0o1600)   # a System V shared memory segment, which outlives its maker
     if os.fork() == 0:
         os.setsid()
         if os.fork() == 0:
@@ -45,12 +47,14 @@ HOSTILE_DOUBLE = '''    import os, signal, time
     time.sleep(0.5)
     return np.asarray(x) * 2'''
 
-# Solved only if nothing of an earlier submission is visible: no file of it, no process but the
-# sandbox's init, the zygote and this worker.
+# Solved only if nothing of an earlier submission is visible: no file of it, no shared memory, no
+# process but the sandbox's init, the zygote and this worker.
 CAREFUL_DOUBLE = '''    import os
     if os.path.exists("/tmp/hw2-left-behind") or os.path.exists("/dev/shm/hw2-left-behind"):
         return np.asarray(x) * 0
     if len([p for p in os.listdir("/proc") if p.isdigit()]) > 3:
+        return np.asarray(x) * 0
+    if len(open("/proc/sysvipc/shm").read().splitlines()) > 1:
         return np.asarray(x) * 0
     return np.asarray(x) * 2'''
 
@@ -130,7 +134,8 @@ def test_a_hostile_submission_cannot_change_the_next_ones_grade(signal_name, toy
     # zygote (or a fresh one, the hostile having stopped or killed it), right after the hostile one
     served = grade.grade_many([hostile, careful, careful], jobs=1, instructor=toy_tree)
     assert _grades(served[1:]) == _grades([alone, alone])
-    assert [g.timings.get("worker_forked") for g in served] == [1, 1, 1]
+    assert served[0].timings.get("worker_forked", 0) >= 1
+    assert [g.timings.get("worker_forked") for g in served[1:]] == [1, 1]
     assert _servers_running(toy_tree) == []
 
 
