@@ -8,6 +8,11 @@ replaced by a proxy (:mod:`hw2lib.handout.remote`) that runs it in a worker proc
 ground truth here and decide from the values the worker returns. One worker serves the whole
 submission; a worker that fails a call is replaced before the next.
 
+With ``--serve`` (a class: `hw2 grade --class`, one per job) the judge loads its checks once and
+judges one submission per line of stdin, each in a child forked for it (:func:`serve`); with
+``--zygote-dir`` as well, the workers are forked by a pre-warmed zygote in one sandbox per job
+(:class:`hw2lib.handout.remote.Zygote`), reset after every submission.
+
 Events: ``{"event": "parts", "parts": [{"part", "timeout"}], "errors": [{"module", "error"}]}``, then
 per part ``{"event": "start", "part"}`` and ``{"event": "result", "part", "status", "hint",
 "verified", "seconds"}``, then ``{"event": "done"}``. Anything the checks print goes to stderr.

@@ -12,6 +12,11 @@ Limits (``setrlimit``, inherited through bwrap): CPU time :data:`CPU_SECONDS`, a
 ``MALLOC_ARENA_MAX=2``), :data:`PROCESSES` processes and threads of uid 65534, files of at most
 :data:`FILE_SIZE` bytes; ``/tmp`` holds :data:`TMP_SIZE` bytes.
 
+A class graded by judge servers keeps one such sandbox per job over a job folder (bound at
+:data:`MOUNT`, holding only the submission being graded) for a zygote that forks each
+submission's worker (:class:`hw2lib.handout.remote.Zygote`); between two submissions it kills
+every other process of the sandbox and empties ``/tmp``.
+
 As root, bwrap builds the namespaces and ``setpriv`` drops to uid 65534; as another user, bwrap's
 user namespace maps the caller to uid 65534 (that needs unprivileged user namespaces). Where
 neither works, :func:`unavailable` says why and `hw2 grade --hidden` refuses.

@@ -88,11 +88,11 @@ def check_labels() -> str:
 def check_features(test_accuracy: float | None = None) -> str:
     from hw2lib.pedestrians import svm
 
-    d = svm.toy_data(5, sizes={"train": 3000, "eval": 10, "test": 2000})
+    d = svm.toy_data(5, sizes={"train": 1500, "eval": 10, "test": 2000})
     phi = svm.custom_features(d["x_train"])
-    if phi.ndim != 2 or len(phi) != 3000:
+    if phi.ndim != 2 or len(phi) != 1500:
         raise CheckFailed(f"custom_features should return an (N, M) array, got shape {np.shape(phi)}")
-    trained = svm.train(phi, d["y_train"], svm.SVMParams(lr=0.1, lam=1e-4, steps=4000))
+    trained = svm.train(phi, d["y_train"], svm.SVMParams(lr=0.1, lam=1e-4, steps=2000))
     x = d["x_test"]
     x1, x2 = x[:, 0], x[:, 1]
     truth = np.where(np.stack([np.ones(len(x)), x1, x2, x1**2, x2**2, x1 * x2], 1) @ svm.TOY_W >= 0, 1, -1)

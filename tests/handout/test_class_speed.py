@@ -1,16 +1,18 @@
 """Class grading through judge servers (one per job, loading the checks once, a forked judge per
 submission) and their zygotes (one sandbox per job, a forked worker per submission): the same
 grades as grading each submission alone, and nothing a hostile submission does reaches the
-submission graded after it."""
+submission graded after it. And the cheaper P3 (iv) check still catches the mistakes it is for."""
 
 import os
 import shutil
 import zipfile
 
+import numpy as np
 import pytest
 from test_class import STUDENT, _solve
 
-from hw2lib.handout import grade, sandbox
+from hw2lib.handout import CheckFailed, grade, sandbox
+from hw2lib.pedestrians import svm
 
 needs_sandbox = pytest.mark.skipif(sandbox.unavailable() is not None and not os.environ.get("CI"),
                                    reason=f"{sandbox.unavailable()}")
@@ -152,3 +154,31 @@ def test_a_judge_server_that_dies_is_started_again(toy_tree, toy_handout, tmp_pa
     finally:
         server.stop()
     assert _grades([first, second]) == _grades([alone, alone])
+
+
+def _no_cross_term(x):
+    x = np.asarray(x, np.float32)
+    return np.hstack([x[:, :1], x[:, 1:2], x[:, :1] ** 2, x[:, 1:2] ** 2])
+
+
+SOLUTION_FEATURES = svm.custom_features
+
+
+def _with_cubes(x):
+    x = np.asarray(x, np.float32)
+    return np.hstack([SOLUTION_FEATURES(x), x**3])
+
+
+@pytest.mark.parametrize(("features", "caught"), [("identity", True), ("no x1 x2 term", True), ("with cubes", False),
+                                                   ("solution", False)])
+def test_the_features_check_catches_planted_mistakes(features, caught, monkeypatch):
+    from hw2lib.pedestrians import checks
+
+    mine = {"identity": svm.identity_features, "no x1 x2 term": _no_cross_term, "with cubes": _with_cubes,
+            "solution": SOLUTION_FEATURES}[features]
+    monkeypatch.setattr(svm, "custom_features", mine)
+    if caught:
+        with pytest.raises(CheckFailed, match="true .noise-free. boundary"):
+            checks.check_features()
+    else:
+        assert "finds the true quadratic boundary" in checks.check_features()
