@@ -15,7 +15,8 @@ judges one submission per line of stdin, each in a child forked for it (:func:`s
 
 Events: ``{"event": "parts", "parts": [{"part", "timeout"}], "errors": [{"module", "error"}]}``, then
 per part ``{"event": "start", "part"}`` and ``{"event": "result", "part", "status", "hint",
-"verified", "seconds"}``, then ``{"event": "done"}``. Anything the checks print goes to stderr.
+"verified", "seconds"}``, then ``{"event": "done"}`` with where the time went (:func:`judge_submission`).
+Anything the checks print goes to stderr.
 """
 
 import argparse
