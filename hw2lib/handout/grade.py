@@ -342,6 +342,9 @@ class _ServedRun:
         return None
 
     def kill(self):
+        if not self.ended and _CANCELLED.is_set():   # Ctrl-C: the server goes too, without waiting
+            self.server.stop()
+            self.ended = True
         if not self.ended:
             if isinstance(self.pid, int) and self.pid > 1:
                 try:
