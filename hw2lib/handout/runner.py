@@ -324,9 +324,16 @@ def serve(judge: str, proto, zygote_dir: str = "", hide: list[str] = ()) -> None
 
 
 def _child(args, proto, reg, errors: list[dict], zygote=None) -> int:
-    """One forked judge: its own process group, no stdin; 0 once its events are all written."""
+    """One forked judge: its own process group, no stdin, killed when the server dies; 0 once its
+    events are all written."""
     try:
+        from hw2lib.handout import sandbox
+
+        server = os.getppid()
         os.setsid()
+        sandbox.die_with_parent()
+        if os.getppid() != server:   # the server died before that
+            return 1
         devnull = os.open(os.devnull, os.O_RDONLY)
         os.dup2(devnull, 0)
         emit = emitter(proto)
