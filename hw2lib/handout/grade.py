@@ -385,6 +385,68 @@ def _over_budget(done: dict, limits: dict, budget: float) -> dict:
     return done
 
 
+class _Progress:
+    """What the judges of one run have reported: the parts' time limits, the check modules' import
+    errors, the part under way and whether the last judge finished."""
+
+    def __init__(self):
+        self.limits: dict[str, float] = {}
+        self.errors: list[dict] = []
+        self.current: str | None = None
+        self.finished = False
+        self.deadline = time.monotonic() + IMPORT_TIMEOUT
+
+    def apply(self, event: dict, done: dict, timings: dict | None) -> None:
+        kind = event.get("event")
+        if kind == "parts":
+            self.limits = {p["part"]: float(p["timeout"]) for p in event["parts"]}
+            self.errors = event["errors"]
+        elif kind == "start":
+            self.current = event["part"]
+            self.deadline = time.monotonic() + self.limits[self.current] + JUDGE_MARGIN
+        elif kind == "result":
+            done[event["part"]] = Result(event["part"], event["status"], event["hint"], event["verified"],
+                                         float(event.get("seconds", 0.0)))
+            self.current, self.deadline = None, time.monotonic() + IMPORT_TIMEOUT
+        elif kind == "done":
+            self.finished = True
+            _add_timings(timings, event)
+
+
+def _run_timings(run, timings: dict | None) -> None:
+    if getattr(run, "loaded", None):
+        _add_timings(timings, {"server_load_cpu": run.loaded.get("load_cpu", 0.0)})
+    if getattr(run, "exited", None):
+        _add_timings(timings, {"worker_cpu": run.exited.get("worker_cpu", 0.0)})
+
+
+def _follow(run, done: dict, progress: _Progress, spent_by: float | None, timings: dict | None) -> str:
+    """Follow one judge until it ends: "over" (the budget ran out between parts), "stop" (the run
+    cannot go on: the import timed out or the judge crashed before its first part) or "ended"."""
+    while True:
+        deadline = progress.deadline
+        event = run.next(min(deadline, spent_by or deadline) - time.monotonic())
+        if event == "timeout" and spent_by is not None and time.monotonic() > spent_by and progress.current is None:
+            return "over"
+        if event == "timeout":
+            run.kill()
+            if progress.current is None:
+                progress.errors.append({"module": "(import)", "error": f"timed out after {IMPORT_TIMEOUT:.0f} s"})
+                return "stop"
+            done[progress.current] = Result(progress.current, "wrong", f"timed out after "
+                                            f"{progress.limits[progress.current]:.0f} s (the time limit of this part)")
+            return "ended"
+        if event is None:
+            crash = run.crash_line()
+            if progress.current is not None:
+                done[progress.current] = Result(progress.current, "wrong", crash)
+            elif not progress.finished:
+                progress.errors.append({"module": "(runner)", "error": crash})
+                return "stop"
+            return "ended"
+        progress.apply(event, done, timings)
+
+
 def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = False, sandboxed: bool = False,
                hide=(), timeout: float | None = None, budget: float | None = None,
                server: JudgeServer | None = None, timings: dict | None = None):
@@ -395,65 +457,30 @@ def run_checks(judge: Path, worker_tree: Path, problems=None, *, hidden: bool = 
     run (:func:`hw2lib.handout.runner.judge_submission`), and ``server_load_cpu`` when this run
     waited for a server to load its checks."""
     done: dict[str, Result] = {}
-    errors: list[dict] = []
-    limits: dict[str, float] = {}
+    progress = _Progress()
     spent_by = None if budget is None else time.monotonic() + budget
     while True:
         if _CANCELLED.is_set():
             raise KeyboardInterrupt
         if spent_by is not None and time.monotonic() > spent_by:
-            return _over_budget(done, limits, budget), errors, limits
+            return _over_budget(done, progress.limits, budget), progress.errors, progress.limits
         start = server.run if server is not None else _Run
         run = start(judge, worker_tree, problems, done, hidden=hidden, sandboxed=sandboxed, hide=hide,
                     timeout=timeout)
-        current, finished, before, over = None, False, len(done), False
-        deadline = time.monotonic() + IMPORT_TIMEOUT
+        before = len(done)
+        progress.current, progress.finished = None, False
+        progress.deadline = time.monotonic() + IMPORT_TIMEOUT
         try:
-            while True:
-                event = run.next(min(deadline, spent_by or deadline) - time.monotonic())
-                if event == "timeout" and spent_by is not None and time.monotonic() > spent_by and current is None:
-                    over = True
-                    break
-                if event == "timeout":
-                    run.kill()
-                    if current is None:
-                        errors.append({"module": "(import)", "error": f"timed out after {IMPORT_TIMEOUT:.0f} s"})
-                        return done, errors, limits
-                    done[current] = Result(current, "wrong", f"timed out after {limits[current]:.0f} s (the time "
-                                                             "limit of this part)")
-                    break
-                if event is None:
-                    crash = run.crash_line()
-                    if current is not None:
-                        done[current] = Result(current, "wrong", crash)
-                    elif not finished:
-                        errors.append({"module": "(runner)", "error": crash})
-                        return done, errors, limits
-                    break
-                kind = event.get("event")
-                if kind == "parts":
-                    limits = {p["part"]: float(p["timeout"]) for p in event["parts"]}
-                    errors = event["errors"]
-                elif kind == "start":
-                    current = event["part"]
-                    deadline = time.monotonic() + limits[current] + JUDGE_MARGIN
-                elif kind == "result":
-                    done[event["part"]] = Result(event["part"], event["status"], event["hint"], event["verified"],
-                                                 float(event.get("seconds", 0.0)))
-                    current, deadline = None, time.monotonic() + IMPORT_TIMEOUT
-                elif kind == "done":
-                    finished = True
-                    _add_timings(timings, event)
+            how = _follow(run, done, progress, spent_by, timings)
         finally:
             run.kill()
-            if getattr(run, "loaded", None):
-                _add_timings(timings, {"server_load_cpu": run.loaded.get("load_cpu", 0.0)})
-            if getattr(run, "exited", None):
-                _add_timings(timings, {"worker_cpu": run.exited.get("worker_cpu", 0.0)})
-        if over:
+            _run_timings(run, timings)
+        if how == "stop":
+            return done, progress.errors, progress.limits
+        if how == "over":
             continue   # the budget check above marks the parts not reached
-        if finished or len(done) == before or all(p in done for p in limits):
-            return done, errors, limits
+        if progress.finished or len(done) == before or all(p in done for p in progress.limits):
+            return done, progress.errors, progress.limits
 
 
 TIMINGS = ("judge_cpu", "load_cpu", "worker_cpu", "worker_ready", "worker_starts", "worker_forked",
