@@ -75,6 +75,8 @@ def check_loss() -> str:
 
 @check("P3 (iii) labels", timeout=30)
 def check_labels() -> str:
+    """Labels of scores either side of 0 and at exactly 0: +1 where y_est >= 0 (a score of exactly 0
+    is +1, the convention the problem states), -1 elsewhere."""
     from hw2lib.pedestrians import svm
 
     y_est = torch.tensor([[-2.0], [-1e-6], [0.0], [3e-7], [5.0]])
@@ -123,27 +125,50 @@ def _ramp(a: float, b: float, size: int = 32) -> np.ndarray:
 def check_hog() -> str:
     from hw2lib.pedestrians.hog import cell_histograms
 
-    bins = 9
     for a, b in [(3, 5), (-4, 1), (2, -3), (0, 6), (5, 0), (-3, -3)]:
-        cells = np.asarray(cell_histograms(_ramp(a, b)))
-        if cells.shape != (1, 4, 4, bins):
-            raise CheckFailed(f"a (1, 32, 32, 3) window should give cell histograms (1, 4, 4, 9), got {cells.shape}")
-        # interior pixels see g_row = 2a, g_col = 2b in the strongest (red) channel
-        theta = math.atan2(2 * a, 2 * b) % math.pi
-        pos = theta / (math.pi / bins)
-        k, f = int(pos) % bins, pos - int(pos)
-        expected = np.zeros(bins)
-        expected[k] += 64 * 2 * math.hypot(a, b) * (1 - f)
-        expected[(k + 1) % bins] += 64 * 2 * math.hypot(a, b) * f
-        for r, c in [(1, 1), (1, 2), (2, 1), (2, 2)]:  # cells away from the window border
+        _check_ramp(cell_histograms, a, b)
+    _check_against_skimage()
+    return "ramps of six orientations vote exactly as expected; hard-binned grey windows match skimage.feature.hog"
+
+
+BINS = 9
+
+
+def _votes(g_row: float, g_col: float, count: int) -> np.ndarray:
+    """The 9 bins of ``count`` pixels of gradient (g_row, g_col): |g| split linearly between the two
+    bins nearest theta = atan2(g_row, g_col) mod pi (bin k at k * 20 degrees)."""
+    expected = np.zeros(BINS)
+    theta = math.atan2(g_row, g_col) % math.pi
+    pos = theta / (math.pi / BINS)
+    k, f = int(pos) % BINS, pos - int(pos)
+    expected[k] += count * math.hypot(g_row, g_col) * (1 - f)
+    expected[(k + 1) % BINS] += count * math.hypot(g_row, g_col) * f
+    return expected
+
+
+def _bins(values: np.ndarray) -> str:
+    shown = [f"bin {k} ({20 * k} deg) {v:.1f}" for k, v in enumerate(values) if abs(v) > 0.05]
+    return ", ".join(shown) or "nothing"
+
+
+def _check_ramp(cell_histograms, a: int, b: int, size: int = 32) -> None:
+    """Interior cells of a ramp window: their 64 pixels all see g_row = 2a, g_col = 2b in the strongest
+    (red) channel, so each cell's histogram is known exactly."""
+    n = size // 8
+    cells = np.asarray(cell_histograms(_ramp(a, b, size)))
+    if cells.shape != (1, n, n, BINS):
+        raise CheckFailed(f"a (1, {size}, {size}, 3) window should give cell histograms (1, {n}, {n}, 9), got "
+                          f"{cells.shape}")
+    expected = _votes(2 * a, 2 * b, 64)
+    theta = math.degrees(math.atan2(2 * a, 2 * b) % math.pi)
+    for r in range(1, n - 1):
+        for c in range(1, n - 1):   # cells away from the window border
             got = cells[0, r, c]
             if not np.allclose(got, expected, rtol=1e-3, atol=1e-2):
                 raise CheckFailed(
-                    f"an intensity ramp with gradient (g_row, g_col) = ({2 * a}, {2 * b}) should put 64 |g| into "
-                    f"the bins nearest theta = atan2(g_row, g_col) mod pi = {math.degrees(theta):.1f} deg, split "
-                    "linearly between bin centres k * 20 deg (use the strongest colour channel)")
-    _check_against_skimage()
-    return "ramps of six orientations vote exactly as expected; hard-binned grey windows match skimage.feature.hog"
+                    f"a ramp whose strongest (red) channel has gradient (g_row, g_col) = ({2 * a}, {2 * b}), theta = "
+                    f"atan2(g_row, g_col) mod pi = {theta:.1f} deg: cell ({r}, {c}) got {_bins(got)}; expected "
+                    f"{_bins(expected)} (64 pixels, |g| split linearly between the bins nearest theta)")
 
 
 def _check_against_skimage():
@@ -210,3 +235,94 @@ def check_get_hog_data() -> str:
             raise CheckFailed(f"x_{s}: rows {wrong} are not the HOG descriptors of their windows ({s}_pos then "
                               f"{s}_neg, in order)")
     return "HOG rows and +-1 labels of each split, positives first"
+
+
+### BEGIN HIDDEN TESTS
+@check("P3 (iii) score", hidden=True)
+def hidden_score_other_shapes() -> str:
+    """Another batch size and dimension: one point of 7 features."""
+    from hw2lib.pedestrians import svm
+
+    rng = np.random.default_rng(31)
+    x, W, b = rng.normal(size=(1, 7)), rng.normal(size=(7, 1)), rng.normal(size=1)
+    model = svm.LinearSVM(7)
+    with torch.no_grad():
+        model.W.copy_(torch.from_numpy(W.astype(np.float32)))
+        model.b.copy_(torch.from_numpy(b.astype(np.float32)))
+    y_est = np.asarray(model(torch.from_numpy(x.astype(np.float32))).detach(), float)
+    if y_est.shape != (1, 1) or not np.allclose(y_est, x @ W - b, atol=1e-5):
+        raise CheckFailed("one point of 7 features: y_est should be x W - b of shape (1, 1) (hidden test)")
+    return "one point of 7 features (hidden)"
+
+
+@check("P3 (iii) loss", hidden=True)
+def hidden_loss_no_violation() -> str:
+    """Every margin met: the hinge is 0, and so is its gradient; lambda = 0 leaves the hinge alone."""
+    from hw2lib.handout import probes
+
+    y = np.array([[1.0], [-1.0], [1.0]], np.float32)
+    y_est = np.array([[1.5], [-2.0], [1.2]], np.float32)   # y * y_est > 1 everywhere
+    W = np.array([[0.3], [-0.4]], np.float32)
+    loss, hinge, d_y, _ = probes.svm_loss_gradients(y_est, y, W, 0.0)
+    if not (abs(hinge) < 1e-7 and abs(loss) < 1e-7):
+        raise CheckFailed("every margin met, lambda = 0: the loss and its hinge part should be 0 (hidden test)")
+    if d_y is not None and np.abs(d_y).max() > 1e-7:
+        raise CheckFailed("every margin met: dL/dy_est should be 0 (hidden test)")
+    return "no violated margin: zero loss and zero gradient (hidden)"
+
+
+@check("P3 (iii) labels", hidden=True)
+def hidden_labels_zeros() -> str:
+    """All scores exactly 0 (an untrained SVM with b = 0): all +1."""
+    from hw2lib.pedestrians import svm
+
+    labels = np.asarray(svm.predict_labels(torch.zeros(6, 1))).reshape(-1)
+    if not np.array_equal(labels, np.ones(6)):
+        raise CheckFailed("scores of exactly 0 should be labelled +1 (hidden test)")
+    return "+1 at scores of exactly 0 (hidden)"
+
+
+@check("P3 (v) hog", hidden=True)
+def hidden_hog_flat_and_one_cell() -> str:
+    """A flat window (zero gradient) votes nothing; a one-cell ramp (8 x 8) and a 2 x 3-cell window
+    (16 x 24) of other slopes vote as geometry says, border pixels included in the one cell."""
+    from hw2lib.pedestrians.hog import cell_histograms
+
+    flat = np.asarray(cell_histograms(np.full((2, 16, 16, 3), 77, np.uint8)))
+    if flat.shape != (2, 2, 2, BINS) or not np.all(np.isfinite(flat)) or np.abs(flat).max() > 1e-6:
+        raise CheckFailed(f"a flat window (zero gradient) should give all-zero histograms (2, 2, 2, 9); got shape "
+                          f"{flat.shape}, largest {np.nanmax(np.abs(flat)) if flat.size else 0:.3g} (hidden test)")
+    for a, b in [(1, -6), (-5, -2)]:
+        one = np.asarray(cell_histograms(_ramp(a, b, 8)))
+        # interior 6 x 6 pixels see (2a, 2b); the 12 top / bottom ones (0, 2b), the 12 left / right ones (2a, 0)
+        expected = _votes(2 * a, 2 * b, 36) + _votes(0, 2 * b, 12) + _votes(2 * a, 0, 12)
+        if one.shape != (1, 1, 1, BINS) or not np.allclose(one[0, 0, 0], expected, rtol=1e-3, atol=1e-2):
+            got = _bins(one.reshape(-1)) if one.size == BINS else f"shape {one.shape}"
+            raise CheckFailed(f"a one-cell (8 x 8) ramp of gradient ({2 * a}, {2 * b}): got {got}; expected "
+                              f"{_bins(expected)} (the window border's pixels have g = 0 across it) (hidden test)")
+    wide = np.asarray(cell_histograms(_ramp(6, 1, 32)[None, :16, :24]))
+    if wide.shape != (1, 2, 3, BINS):
+        raise CheckFailed(f"a 16 x 24 window should give (1, 2, 3, 9) cell histograms; got {wide.shape} (hidden test)")
+    return "zero gradient, one cell and 2 x 3 cells (hidden)"
+
+
+@check("P3 (vi) get_hog_data", hidden=True)
+def hidden_hog_data_other_sizes() -> str:
+    """Other split sizes and seed: one positive and three negatives."""
+    from hw2lib.pedestrians.hog import hog_descriptor
+    from hw2lib.pedestrians.svm import get_hog_data
+
+    rng = np.random.default_rng(41)
+    dataset = {}
+    for split in ("train", "eval", "test"):
+        dataset[f"{split}_pos"] = _striped_windows(rng, 1, horizontal=True)
+        dataset[f"{split}_neg"] = _striped_windows(rng, 3, horizontal=False)
+    data = get_hog_data(dataset)
+    x, y = np.asarray(data["x_test"]), np.asarray(data["y_test"])
+    windows = np.concatenate([dataset["test_pos"], dataset["test_neg"]])
+    if (x.shape != (4, 1152) or y.shape != (4, 1) or not np.array_equal(y[:, 0], [1, -1, -1, -1])
+            or not np.allclose(x, hog_descriptor(windows), atol=1e-5)):
+        raise CheckFailed("one positive and three negatives: x_test (4, 1152) their HOG rows, positive first; y_test "
+                          "[[1], [-1], [-1], [-1]] (hidden test)")
+    return "one positive, three negatives (hidden)"
+### END HIDDEN TESTS

@@ -20,6 +20,7 @@ back.
 
 import numpy as np
 
+from hw2lib.angles import wrap_angle
 from hw2lib.handout import CheckFailed, check
 from hw2lib.robot import messages as M
 from hw2lib.robot import pose_controller as pc
@@ -83,6 +84,20 @@ def _drive(start):
                       f"{pc.RHO_STOP} m (check the signs of alpha and delta, and wrap them to (-pi, pi])")
 
 
+def _check_facing_the_goal() -> None:
+    """Facing the goal (alpha = 0) the law is V = K1 rho, om = K1 K3 delta, delta = wrap(th - th_g):
+    from headings th = pi/2 and th = -2 (the goal rho = 1 m ahead) to goal headings 0.5 rad either way."""
+    for th, turn in [(np.pi / 2, 0.5), (np.pi / 2, -0.5), (-2.0, 0.5)]:
+        pose = (-np.cos(th), -np.sin(th), th)   # 1 m from the goal (the origin), facing it
+        thg = float(wrap_angle(th + turn))
+        V, om = _command(pose, (0.0, 0.0, thg))
+        want_V, want_om = min(pc.K1, pc.V_MAX), float(np.clip(pc.K1 * pc.K3 * -turn, -pc.OM_MAX, pc.OM_MAX))
+        if abs(V - want_V) > 1e-6 or abs(om - want_om) > 1e-6:
+            raise CheckFailed(f"heading {th:.3f} rad, facing the goal 1 m ahead (alpha = 0) whose heading is {thg:.3f} "
+                              f"rad: delta = wrap(alpha + th - th_g) = {-turn:+.2f} rad, so V = {want_V:.3f} and om = K1 "
+                              f"K3 delta = {want_om:+.3f}; got V = {V:.4g}, om = {om:.4g} (angles in radians)")
+
+
 @check("P0 (v) get_ctrl_output", timeout=60)
 def check_parking_law() -> str:
     V, om = _command((-0.25, 0.0, 0.0), GOAL)
@@ -96,6 +111,12 @@ def check_parking_law() -> str:
     V, om = _command((0.0, -1.0, 0.0), (0.0, 0.0, np.pi / 2))
     if not om > 0:
         raise CheckFailed(f"goal 1 m to the robot's left: expected om > 0 (turn left); got om = {om:.4g}")
+    _check_facing_the_goal()
+    V, om = _command((0.5, 0.05, np.pi), (0.0, 0.0, np.pi))
+    if not (V > 0 and om > 0):
+        raise CheckFailed(f"heading pi, goal 0.5 m ahead and 0.05 m to the left, same heading: alpha = wrap(atan2(-0.05, "
+                          f"-0.5) - pi) = +0.1 rad, so V > 0 and om > 0; got V = {V:.4g}, om = {om:.4g} (wrap alpha "
+                          "and delta to (-pi, pi])")
     times = [_drive(start) for start in STARTS]
     return (f"reaches within {pc.RHO_STOP} m of the goal from {len(STARTS)} starts (unicycle, 10 Hz) in at most "
             f"{max(times):.0f} s, saturated, signs as geometry gives")
@@ -199,11 +220,55 @@ def check_project_pixel_to_ray() -> str:
 def check_stop_sign_close() -> str:
     from hw2lib.robot.supervisor import STOP_MIN_DIST, stop_sign_close
 
-    for d, want in [(0.3, True), (STOP_MIN_DIST * 0.99, True), (STOP_MIN_DIST * 1.5, False), (float("nan"), False),
-                    (float("inf"), False), (0.0, False), (-0.1, False)]:
+    for d, want in [(0.3, True), (STOP_MIN_DIST * 0.99, True), (STOP_MIN_DIST, False), (STOP_MIN_DIST * 1.5, False),
+                    (float("nan"), False), (float("inf"), False), (0.0, False), (-0.1, False)]:
         if bool(stop_sign_close(d)) is not want:
-            raise CheckFailed(f"stop_sign_close({d}) should be {want}: obey only valid distances < STOP_MIN_DIST")
-    return "close, far, NaN, infinite and non-positive distances"
+            raise CheckFailed(f"stop_sign_close({d}) should be {want}: obey only valid distances 0 < d < STOP_MIN_DIST "
+                              f"= {STOP_MIN_DIST} m (closer than, strictly)")
+    return "close, far, at STOP_MIN_DIST, NaN, infinite and non-positive distances"
+
+
+def _stated_table():
+    """The 17 transitions the P5 notebook states, as (source, event, target) names."""
+    rows = [("IDLE", "NAV_GOAL", "NAV"), ("IDLE", "POSE_GOAL", "POSE"),
+            ("POSE", "AT_GOAL", "IDLE"), ("POSE", "NAV_GOAL", "NAV"), ("POSE", "POSE_GOAL", "POSE"),
+            ("NAV", "AT_GOAL", "IDLE"), ("NAV", "STOP_SIGN", "STOP"), ("NAV", "NAV_GOAL", "NAV"),
+            ("NAV", "POSE_GOAL", "POSE"), ("STOP", "STOPPED", "CROSS"), ("CROSS", "CROSSED", "NAV"),
+            ("MANUAL", "MANUAL_OFF", "IDLE")]
+    return set(rows) | {(m, "MANUAL_ON", "MANUAL") for m in ("IDLE", "POSE", "STOP", "CROSS", "NAV")}
+
+
+def _row_names(row) -> tuple[str, str, str]:
+    try:
+        source, event, target = row
+        return source.name, event.name, target.name
+    except (TypeError, ValueError, AttributeError):
+        raise CheckFailed("transition_table() should return rows Transition(source, event, target) of Mode, Event "
+                          f"and Mode members; got a row {type(row).__name__}") from None
+
+
+def _rows(rows) -> str:
+    return "; ".join(f"{s} on {e} -> {t}" for s, e, t in sorted(rows))
+
+
+@check("P5 (vi) transition table", timeout=20)
+def check_transition_table_rows() -> str:
+    """The table itself: exactly the transitions the notebook states, none missing and none other
+    (order and repeats do not matter)."""
+    from hw2lib.robot.supervisor import transition_table
+
+    table = transition_table()
+    try:
+        rows = {_row_names(row) for row in table}
+    except TypeError:
+        raise CheckFailed(f"transition_table() should return the rows of the FSM; got {type(table).__name__}") from None
+    stated = _stated_table()
+    missing, other = stated - rows, rows - stated
+    if missing or other:
+        raise CheckFailed(f"the table has {len(rows)} distinct rows, the notebook states {len(stated)}: "
+                          + (f"missing {_rows(missing)}" if missing else "")
+                          + ("; " if missing and other else "") + (f"not stated {_rows(other)}" if other else ""))
+    return f"exactly the {len(stated)} transitions the notebook states"
 
 
 def _scripted_supervisor():
@@ -255,4 +320,91 @@ def check_transition_table() -> str:
     sched.run(0.2)
     if sup.mode is not Mode.IDLE:
         raise CheckFailed("NAV should go to IDLE within POS_EPS and THETA_EPS of the goal")
-    return "IDLE -> NAV -> STOP (STOP_TIME) -> CROSS (CROSSING_TIME) -> NAV -> IDLE; NaN and IDLE/CROSS signs ignored"
+    graph.publish("/nav_pose", M.pose2d(-3.0, 0.0, 0.0))
+    _manual(graph, True)
+    if sup.mode is not Mode.MANUAL:
+        raise CheckFailed(f"True on /supervisor/manual in NAV should start MANUAL; the mode is {sup.mode.name}")
+    sent = []
+    graph.subscribe("/cmd_pose", sent.append)
+    sched.run(0.5)
+    if sent or sup.mode is not Mode.MANUAL:
+        raise CheckFailed("MANUAL should last until False on /supervisor/manual and publish no goal on /cmd_pose "
+                          f"(teleop drives); after 0.5 s the mode is {sup.mode.name}, {len(sent)} goals sent")
+    _manual(graph, False)
+    if sup.mode is not Mode.IDLE:
+        raise CheckFailed(f"False on /supervisor/manual should leave MANUAL to IDLE; the mode is {sup.mode.name}")
+    return ("IDLE -> NAV -> STOP (STOP_TIME) -> CROSS (CROSSING_TIME) -> NAV -> IDLE -> NAV -> MANUAL -> IDLE; NaN "
+            "and IDLE/CROSS signs ignored")
+
+
+def _manual(graph, on: bool) -> None:
+    graph.publish("/supervisor/manual", M.Bool(data=on))
+
+
+### BEGIN HIDDEN TESTS
+@check("P5 (iii) camera_info_callback", hidden=True)
+def hidden_camera_info_tiny_camera() -> str:
+    """A 4 x 3 camera with its principal point far off the centre and fx very unlike fy."""
+    K = np.array([[900.0, 0.0, -7.5], [0.0, 35.0, 11.25], [0.0, 0.0, 1.0]])
+    det = _detector()
+    det.camera_info_callback(M.camera_info(0.0, K, 4, 3))
+    try:
+        got = [float(getattr(det, name)) for name in ("fx", "fy", "cx", "cy")]
+    except (AttributeError, TypeError, ValueError):
+        raise CheckFailed("camera_info_callback must set self.fx, self.fy, self.cx and self.cy, numbers "
+                          "(hidden test)") from None
+    if not np.allclose(got, [900.0, 35.0, -7.5, 11.25]):
+        raise CheckFailed("a 4 x 3 camera with fx = 900, fy = 35, cx = -7.5, cy = 11.25: not read back (hidden test)")
+    return "a tiny, far-off-centre camera (hidden)"
+
+
+@check("P5 (iv) project_pixel_to_ray", hidden=True)
+def hidden_ray_principal_point() -> str:
+    """The principal point looks straight ahead; (cx + fx, cy + fy) along (1, 1, 1) / sqrt 3."""
+    det = _detector()
+    det.fx, det.fy, det.cx, det.cy = 300.0, 150.0, 40.0, 25.0
+    for (u, v), want in [((40.0, 25.0), [0.0, 0.0, 1.0]), ((340.0, 175.0), [1.0, 1.0, 1.0]),
+                         ((-260.0, 25.0), [-1.0, 0.0, 1.0])]:
+        ray = np.asarray(det.project_pixel_to_ray(u, v), float).ravel()
+        want = np.array(want) / np.linalg.norm(want)
+        if ray.shape != (3,) or not np.allclose(ray, want, atol=1e-9):
+            raise CheckFailed(f"pixel ({u:g}, {v:g}) of fx = 300, fy = 150, cx = 40, cy = 25: expected the unit ray "
+                              f"{np.round(want, 4).tolist()} (hidden test)")
+    return "the principal point and two pixels of known direction (hidden)"
+
+
+@check("P5 (vi) stop sign close", hidden=True)
+def hidden_stop_sign_close_threshold() -> str:
+    """The threshold is the argument: 1.5 m counts under stop_min_dist = 2, not under 1; a tiny
+    positive distance counts."""
+    from hw2lib.robot.supervisor import stop_sign_close
+
+    for args, want in [((1.5, 2.0), True), ((1.5, 1.0), False), ((1e-6,), True), ((-0.0,), False)]:
+        if bool(stop_sign_close(*args)) is not want:
+            raise CheckFailed(f"stop_sign_close{args} should be {want} (the threshold is the stop_min_dist argument) "
+                              "(hidden test)")
+    return "the threshold argument and a tiny distance (hidden)"
+
+
+@check("P5 (vi) transition table", hidden=True)
+def hidden_manual_ignores_signs_and_goals() -> str:
+    """MANUAL from STOP: a sign and a new goal seen in MANUAL change nothing; MANUAL_OFF goes to IDLE."""
+    from hw2lib.robot.supervisor import Mode
+
+    sched, graph, sup = _scripted_supervisor()
+    graph.publish("/nav_pose", M.pose2d(3.0, 0.0, 0.0))
+    _sign(graph, 0.3)
+    if sup.mode is not Mode.STOP:
+        raise CheckFailed("NAV should go to STOP on a close stop sign (hidden test)")
+    _manual(graph, True)
+    _sign(graph, 0.2)
+    graph.publish("/nav_pose", M.pose2d(-2.0, 1.0, 0.0))
+    sched.run(0.3)
+    if sup.mode is not Mode.MANUAL:
+        raise CheckFailed(f"MANUAL entered from STOP should ignore stop signs and new goals; the mode is "
+                          f"{sup.mode.name} (hidden test)")
+    _manual(graph, False)
+    if sup.mode is not Mode.IDLE:
+        raise CheckFailed(f"MANUAL left should go to IDLE; the mode is {sup.mode.name} (hidden test)")
+    return "MANUAL from STOP ignores signs and goals, and leaves to IDLE (hidden)"
+### END HIDDEN TESTS

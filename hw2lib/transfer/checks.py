@@ -36,16 +36,25 @@ def check_final_layer() -> str:  # the logits; W and b themselves are given
         raise CheckFailed(f"W should be (bottleneck_dim, n_classes) = (1280, 3) and b (3,); got {W.shape}, {b.shape}")
     if not (0.0005 < W.std() < 0.0015) or np.abs(b).max() != 0:
         raise CheckFailed(f"initialise W with std 0.001 (got {W.std():.4g}) and b with zeros")
-    x = np.random.default_rng(0).normal(size=(5, 1280)).astype(np.float32)
-    with torch.no_grad():
-        out = layer(torch.from_numpy(x)).numpy()
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(5, 1280)).astype(np.float32)
+    W, b = rng.normal(0, 0.01, (1280, 3)).astype(np.float32), np.array([0.5, -1.0, 0.25], np.float32)
+    with torch.no_grad():   # W and b set here, so that a wrong bias term shows in the logits
+        layer.W.copy_(torch.from_numpy(W))
+        layer.b.copy_(torch.from_numpy(b))
+        out = np.asarray(layer(torch.from_numpy(x)), float)
     if out.shape != (5, 3) or not np.allclose(out, x @ W + b, atol=1e-5):
-        raise CheckFailed("forward(x) should return the logits x W + b, shape (N, n_classes)")
+        got = f"row 0 = {np.round(out[0], 3).tolist()}" if out.shape == (5, 3) else f"shape {out.shape}"
+        raise CheckFailed(f"forward(x) should return the logits x W + b, shape (N, n_classes) = (5, 3): with b = "
+                          f"{b.tolist()} row 0 should be {np.round(x[0] @ W + b, 3).tolist()}; got {got}")
     return "W (1280 x 3, std 0.001), b = 0, logits x W + b"
 
 
 @check("P4 (ii) train step")
 def check_train_step() -> str:
+    """One step on a batch of 40: the loss and the accuracy returned are the batch's *before* the step
+    (the logits the step's gradient is taken at), then W and b are one plain gradient-descent step of
+    numpy's softmax cross-entropy gradient; a second step shows the gradients were zeroed."""
     from hw2lib.transfer.retrain import FinalLayer, train_step
 
     rng = np.random.default_rng(1)
@@ -69,7 +78,9 @@ def check_train_step() -> str:
         raise CheckFailed(f"loss should be the mean softmax cross-entropy of the batch before the step "
                           f"(got {loss:.5f})")
     if not np.isclose(acc, np.mean((x @ W0 + b0).argmax(1) == y), atol=1e-6):
-        raise CheckFailed("accuracy should be the fraction of the batch whose largest logit is the true label")
+        raise CheckFailed(f"accuracy should be the fraction of the batch whose largest logit is the true label, "
+                          f"measured before the step: expected {np.mean((x @ W0 + b0).argmax(1) == y):.3f}, got "
+                          f"{float(acc):.3f}")
     if not (np.allclose(layer.W.detach().numpy(), W0 - 0.5 * dW, atol=1e-5)
             and np.allclose(layer.b.detach().numpy(), b0 - 0.5 * db, atol=1e-5)):
         raise CheckFailed("after the step W and b should be p - learning_rate * dL/dp (plain gradient descent; "
@@ -122,27 +133,61 @@ class _ColourClassifier:
         return w / w.sum(axis=-1, keepdims=True)
 
 
-@check("P4 (iv) windows")
-def check_windows() -> str:
+def _coded_image(H: int, W: int) -> np.ndarray:
+    """An image whose pixel (r, c) says where it is: red 10 + r, green 10 + 0.75 c, blue 128."""
+    rr, cc = np.mgrid[:H, :W].astype(float)
+    return np.stack([10 + rr, 10 + 0.75 * cc, np.full((H, W), 128.0)], -1).round().astype(np.uint8)
+
+
+def _window_span(i: int, n: int, size: int) -> tuple[float, float]:
+    """Image rows (or columns) [start, end) of window i of n along a side of ``size`` pixels: its cell
+    and half a cell on each side."""
+    cell = size / n
+    return i * cell - cell / 2, (i + 1) * cell + cell / 2
+
+
+def _covered(window: np.ndarray) -> tuple[float, float, float, float]:
+    """(first row, last row, first column, last column) of the image that a coded window shows."""
+    mid = window.shape[0] // 2
+    rows = window[:, mid, 0].astype(float) - 10
+    cols = (window[mid, :, 1].astype(float) - 10) / 0.75
+    return rows[0], rows[-1], cols[0], cols[-1]
+
+
+def _check_windows_on(H: int, W: int, nH: int, nW: int) -> None:
+    """Every window's pixels on a coded image against the image positions its cell padded by half a
+    cell covers (beyond the border, the edge pixel), sampled on an 8 x 8 grid of the 224 x 224 window."""
     from hw2lib.transfer.detect import brute_force_windows
 
-    nH, nW = 4, 6
-    image = _cell_image(nH, nW)
-    cut = brute_force_windows(image, nH, nW)
+    cut = np.asarray(brute_force_windows(_coded_image(H, W), nH, nW))
     if cut.shape != (nH * nW, 224, 224, 3):
-        raise CheckFailed(f"expected {nH * nW} windows of 224 x 224 x 3 in row-major order, got {cut.shape}")
+        raise CheckFailed(f"expected {nH * nW} windows of 224 x 224 x 3 in row-major order from an {H} x {W} image "
+                          f"cut {nH} x {nW}, got {cut.shape}")
+    at = np.linspace(3, 220, 8).round().astype(int)   # sample pixels of each window
     for i in range(nH):
         for j in range(nW):
-            centre = cut[i * nW + j, 112, 112]
-            if abs(int(centre[0]) - (i * 30 + 10)) > 2 or abs(int(centre[1]) - (j * 30 + 10)) > 2:
-                raise CheckFailed(f"window {i * nW + j} is not centred on cell (row {i}, col {j}) (row-major order)")
-    inner = cut[nW + 1, 64:160, 64:160]  # the cell itself fills the middle half of its window
-    if np.abs(inner[..., 0].astype(int) - 40).max() > 2 or np.abs(inner[..., 1].astype(int) - 40).max() > 2:
-        raise CheckFailed("a window should be its cell padded by half a cell on every side")
-    edge = cut[0, 5, 5]  # beyond the image border: edge-replicated
-    if abs(int(edge[0]) - 10) > 2 or abs(int(edge[1]) - 10) > 2:
-        raise CheckFailed("pad beyond the image border by replicating the edge pixels")
-    return f"{nH}x{nW} windows: each its cell padded by half a cell (edge-replicated), row-major, 224 x 224"
+            (r0, r1), (c0, c1) = _window_span(i, nH, H), _window_span(j, nW, W)
+            rows = np.clip(r0 + (at + 0.5) * (r1 - r0) / 224 - 0.5, 0, H - 1)
+            cols = np.clip(c0 + (at + 0.5) * (c1 - c0) / 224 - 0.5, 0, W - 1)
+            window = cut[i * nW + j].astype(float)
+            got = window[np.ix_(at, at)]
+            red_ok = np.abs(got[..., 0] - (10 + rows[:, None])).max() <= 3
+            green_ok = np.abs(got[..., 1] - (10 + 0.75 * cols[None, :])).max() <= 3
+            if not (red_ok and green_ok):
+                g_r0, g_r1, g_c0, g_c1 = _covered(window)
+                raise CheckFailed(
+                    f"window ({i}, {j}) of {nH} x {nW} on a {H} x {W} image should cover image rows {r0:.0f} to "
+                    f"{r1:.0f} and columns {c0:.0f} to {c1:.0f} (its cell and half a cell on every side, row-major "
+                    f"order); it shows rows {g_r0:.0f} to {g_r1:.0f} and columns {g_c0:.0f} to {g_c1:.0f}")
+            if np.abs(got[..., 2] - 128).max() > 2:
+                raise CheckFailed(f"window ({i}, {j}): beyond the image border pad by replicating the edge pixels "
+                                  "(the blue channel is 128 everywhere in the image, not 0)")
+
+
+@check("P4 (iv) windows")
+def check_windows() -> str:
+    _check_windows_on(240, 320, 4, 6)
+    return "4 x 6 windows of a 240 x 320 image: each its cell padded by half a cell (edge-replicated), row-major"
 
 
 @check("P4 (iv) brute force")
@@ -205,3 +250,74 @@ def check_saliency() -> str:
         raise CheckFailed("M_ij should be max over colour channels of |dS_c/dI_ijc| for the top class c "
                           "(the score is the class's logit, before softmax)")
     return "M_ij = max_c |dS_c/dI_ijc| of the top class, equal to the closed form of a linear network"
+
+
+### BEGIN HIDDEN TESTS
+@check("P4 (ii) final layer", hidden=True)
+def hidden_final_layer_other_sizes() -> str:
+    """Another bottleneck and class count: 7 features, 2 classes, one sample."""
+    from hw2lib.transfer.retrain import FinalLayer
+
+    layer = FinalLayer(7, 2)
+    rng = np.random.default_rng(51)
+    x, W, b = (rng.normal(size=(1, 7)).astype(np.float32), rng.normal(size=(7, 2)).astype(np.float32),
+               np.array([-0.3, 0.7], np.float32))
+    with torch.no_grad():
+        layer.W.copy_(torch.from_numpy(W))
+        layer.b.copy_(torch.from_numpy(b))
+        out = np.asarray(layer(torch.from_numpy(x)), float)
+    if out.shape != (1, 2) or not np.allclose(out, x @ W + b, atol=1e-5):
+        raise CheckFailed("7 features, 2 classes, one sample: the logits should be x W + b, shape (1, 2) (hidden test)")
+    return "7 features, 2 classes (hidden)"
+
+
+@check("P4 (ii) train step", hidden=True)
+def hidden_train_step_accuracy_before_the_step() -> str:
+    """A batch that one large step turns from all wrong to all right: the accuracy is the batch's before
+    the step (0), the loss too."""
+    from hw2lib.transfer.retrain import FinalLayer, train_step
+
+    x = np.eye(4, dtype=np.float32)
+    y = np.array([0, 1, 2, 3])
+    layer = FinalLayer(4, 4)
+    with torch.no_grad():
+        layer.W.copy_(torch.from_numpy(np.roll(np.eye(4, dtype=np.float32), 1, axis=1)))   # each sample's logit on y + 1
+        layer.b.zero_()
+    loss, acc = train_step(layer, torch.from_numpy(x), torch.from_numpy(y), 50.0)
+    p = _softmax(np.roll(np.eye(4), 1, axis=1))
+    if not (np.isclose(float(acc), 0.0) and np.isclose(float(loss), -np.mean(np.log(p[np.arange(4), y])), rtol=1e-4)):
+        raise CheckFailed(f"a batch every sample of which is misclassified before the step: expected accuracy 0 and the "
+                          f"loss before the step; got accuracy {float(acc):.2f} (hidden test)")
+    after = (x @ layer.W.detach().numpy() + layer.b.detach().numpy()).argmax(1)
+    if not np.array_equal(after, y):
+        raise CheckFailed("a step of learning rate 50 on this batch should make every sample right (hidden test)")
+    return "accuracy and loss of the batch before the step (hidden)"
+
+
+@check("P4 (iv) windows", hidden=True)
+def hidden_windows_other_grids() -> str:
+    """Other grids and image sizes: 3 x 5 on 150 x 200, and one cell (the whole image, padded)."""
+    _check_windows_on(150, 200, 3, 5)
+    _check_windows_on(100, 120, 1, 1)
+    return "3 x 5 on 150 x 200 and 1 x 1 on 100 x 120 (hidden)"
+
+
+@check("P4 (vi) saliency", hidden=True)
+def hidden_saliency_other_class() -> str:
+    """The last class on top: c = 2, and M its gradient's channel maximum."""
+    from hw2lib.transfer.detect import saliency_map
+
+    rng = np.random.default_rng(61)
+    A = rng.normal(size=(4, 3, 224, 224)).astype(np.float32) * 1e-3
+    W = rng.normal(size=(4, 3)).astype(np.float32)
+    b = np.array([0.0, 0.0, 6.0], np.float32)
+    image = rng.integers(0, 256, (224, 224, 3)).astype(np.uint8)
+    M, c = saliency_map(_LinearClassifier(A, W, b), image)
+    M = np.asarray(M.detach() if hasattr(M, "detach") else M)
+    truth = np.abs(np.einsum("kchw,k->chw", A, W[:, 2])).max(axis=0)
+    ratio = float(np.median(M / truth)) if M.shape == truth.shape else 0.0
+    scaled = any(np.isclose(ratio, s, rtol=1e-2) for s in (0.5, 1.0, 2.0))   # up to the input scaling, as above
+    if int(c) != 2 or M.shape != (224, 224) or not scaled or not np.allclose(M, ratio * truth, atol=1e-3 * truth.max()):
+        raise CheckFailed("class 2 on top: c should be 2 and M proportional to max_c |dS_2/dI| (hidden test)")
+    return "another top class (hidden)"
+### END HIDDEN TESTS
