@@ -70,6 +70,26 @@ def check_corner_coordinates() -> str:
     return "the world corner grid in the detector's order, for the course's 7 x 9 board and a 5 x 3 one"
 
 
+def _check_units_invariance(X, Y, P, rng) -> None:
+    """The normalised DLT does not depend on the units (Hartley 1997): the same noisy correspondences with
+    the pixels doubled and shifted and the board in millimetres give the same homography, to rounding.
+    The plain DLT does not have this property: its least squares weigh the equations by the units."""
+    R, t = _poses(1, seed=7)[0]
+    uv = camera.project(P, R, t, K) + rng.normal(0, 0.5, (len(X), 2))
+    H = np.asarray(z.estimateHomography(uv[:, 0], uv[:, 1], X, Y), float)
+    H_units = np.asarray(z.estimateHomography(2 * uv[:, 0] + 300, 2 * uv[:, 1] - 200, 1000 * X, 1000 * Y), float)
+    if H.shape != (3, 3) or H_units.shape != (3, 3):
+        raise CheckFailed("estimateHomography should return a 3 x 3 matrix")
+    q = np.column_stack([X, Y, np.ones_like(X)]) @ H.T
+    q_units = np.column_stack([1000 * X, 1000 * Y, np.ones_like(X)]) @ H_units.T
+    moved = (q_units[:, :2] / q_units[:, 2:] - [300, -200]) / 2   # back to the first pixels
+    err = float(np.abs(moved - q[:, :2] / q[:, 2:]).max())
+    if not err <= 1e-6:
+        raise CheckFailed(f"the same 0.5 px-noisy corners in other units (pixels doubled and shifted, the board in mm) "
+                          f"give a homography that maps the board {err:.2g} px differently; expected the same H to "
+                          "1e-6 px (normalise both point sets, centroid and scale, before the SVD)")
+
+
 @check("P1 (ii) estimateHomography", timeout=30)
 def check_homography() -> str:
     X, Y = _board()
@@ -97,6 +117,7 @@ def check_homography() -> str:
     if not worst_noisy <= 0.5:
         raise CheckFailed(f"with 0.2 px corner noise, H maps the world grid up to {worst_noisy:.2g} px from the true "
                           "pixels; expected < 0.5 px (normalise the points before the SVD)")
+    _check_units_invariance(X, Y, P, rng)
     return (f"H of 6 generated boards: exact to {worst_exact:.1g} px, within {worst_noisy:.2f} px of the truth with "
             "0.2 px noise, H[2, 2] = 1")
 
@@ -104,16 +125,21 @@ def check_homography() -> str:
 @check("P1 (iii) getCameraIntrinsics", timeout=30)
 def check_intrinsics() -> str:
     rng = np.random.default_rng(2)
-    H_list = [_true_H(R, t) * rng.choice([-1, 1]) * rng.uniform(0.1, 10) for R, t in _poses(10)]
-    A = np.asarray(z.getCameraIntrinsics(H_list), float)
-    if A.shape != (3, 3):
-        raise CheckFailed(f"getCameraIntrinsics should return the 3 x 3 matrix A; got shape {A.shape}")
-    err = np.abs(A - K).max()
-    if not err <= 1e-6 * K[0, 0]:
-        raise CheckFailed(f"from the exact homographies of 10 generated boards (each up to an arbitrary scale) A is "
-                          f"off by up to {err:.3g} px; expected the generator's camera to 1e-6 relative (Zhang "
-                          "eq. 8 and App. B; A = [[alpha, gamma, u0], [0, beta, v0], [0, 0, 1]])")
-    return "A of the generator's camera from 10 exact homographies given up to scale and sign"
+    skewed = K + np.array([[0.0, 4.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])   # gamma = 4 px: its sign shows
+    for camera_K, name in ((K, "the generator's camera"), (skewed, "a camera with skew gamma = 4")):
+        H_list = [_true_H(R, t) * rng.choice([-1, 1]) * rng.uniform(0.1, 10) for R, t in _poses(10)]
+        H_list = [camera_K @ np.linalg.solve(K, H) for H in H_list]   # K [r1 r2 t] -> camera_K [r1 r2 t]
+        A = np.asarray(z.getCameraIntrinsics(H_list), float)
+        if A.shape != (3, 3):
+            raise CheckFailed(f"getCameraIntrinsics should return the 3 x 3 matrix A; got shape {A.shape}")
+        err = np.abs(A - camera_K).max()
+        if not err <= 1e-6 * camera_K[0, 0]:
+            raise CheckFailed(f"from the exact homographies of 10 generated boards (each up to an arbitrary scale) of "
+                              f"{name}, A is off by up to {err:.3g} px (alpha, gamma, u0, beta, v0 = "
+                              f"{np.round(A[[0, 0, 0, 1, 1], [0, 1, 2, 1, 2]], 3).tolist()}, expected "
+                              f"{np.round(camera_K[[0, 0, 0, 1, 1], [0, 1, 2, 1, 2]], 3).tolist()}); Zhang eq. 8 and "
+                              "App. B; A = [[alpha, gamma, u0], [0, beta, v0], [0, 0, 1]]")
+    return "A of the generator's camera, and of a skewed one, from 10 exact homographies given up to scale and sign"
 
 
 @check("P1 (iv) getExtrinsics", timeout=30)
@@ -126,6 +152,14 @@ def check_extrinsics() -> str:
         if R.shape != (3, 3) or t.shape != (3,):
             raise CheckFailed(f"getExtrinsics should return R (3, 3) and t (3,); got {R.shape}, {t.shape}")
         worst = _worse(worst, np.abs(R - R_true).max(), np.abs(t - t_true).max() / np.linalg.norm(t_true))
+        R1, t1 = z.getExtrinsics(-0.5 * _true_H(R_true, t_true), K)   # H is known up to scale, its sign included
+        R1, t1 = np.asarray(R1, float), np.asarray(t1, float).ravel()
+        if not (R1.shape == (3, 3) and t1.shape == (3,) and np.abs(R1 - R_true).max() <= 1e-8
+                and np.abs(t1 - t_true).max() <= 1e-8 * np.linalg.norm(t_true)):
+            raise CheckFailed("from -H / 2 (the same homography: H is known up to scale and sign) (R, t) should be the "
+                              f"same pose, t_z = {t_true[2]:.3f} > 0 in front of the camera; got t = "
+                              f"{np.round(t1, 4).tolist() if t1.shape == (3,) else t1.shape}, expected "
+                              f"{np.round(t_true, 4).tolist()} (choose the sign of lambda)")
         H_noisy = _true_H(R_true, t_true) * (1 + rng.normal(0, 1e-3, (3, 3)))
         R2, t2 = z.getExtrinsics(H_noisy / H_noisy[2, 2], K)
         R2 = np.asarray(R2, float)

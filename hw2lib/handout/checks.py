@@ -30,6 +30,7 @@ CHECK_MODULES: list[str] = ["hw2lib.robot.checks", "hw2lib.calibration.checks", 
 # the student's loss, a notebook cell of the student's): the judge sends them to the worker whole.
 REMOTE_LIBRARY: list[str] = ["hw2lib.handout.notebook:part_cell_values", "hw2lib.handout.probes:svm_loss_gradients",
                              "hw2lib.handout.probes:unicycle_rollout", "hw2lib.handout.probes:commands_at",
+                             "hw2lib.handout.probes:train_steps",
                              "hw2lib.pedestrians.svm:train"]
 
 PART_RE = re.compile(r"^(P[0-5]) \(([ivx]+|[a-z])\)( .+)?$")

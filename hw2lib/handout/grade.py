@@ -138,6 +138,20 @@ def _own_stubs_not_yet(results: dict, stubs: dict[str, str]) -> None:
             results[part] = Result(part, "not yet", message.replace('\\"', '"'))
 
 
+def _blocked_by_stubs(results: dict, stubs: dict[str, str]) -> None:
+    """A written part whose check stopped at another part's stub is "blocked" by that part: by its
+    label ("P3 (v)"), or by its full name when it shares the blocked part's label ("P5 (vi) stop sign
+    close"). The judge sees only the stub's message; the stubs of the graded tree say whose it is."""
+    by_message = {message.replace('\\"', '"'): part for part, message in stubs.items()}
+    for part, result in list(results.items()):
+        other = by_message.get(result.hint) if result.status == "not yet" and part not in stubs else None
+        if other is None or other == part:
+            continue
+        label = markers.label_of(other)
+        blocker = other if label == markers.label_of(part) else label
+        results[part] = Result(part, "blocked", f"blocked by {blocker} (not written yet)", blocked_by=blocker)
+
+
 def tree_texts(tree: Path) -> dict[str, str]:
     """The code files and notebooks of a tree (path -> text) that hold a solution region marker."""
     texts = {}
@@ -347,7 +361,9 @@ def grade(tree: Path, problems=None, *, instructor: Path | None = None, timeout:
     done, errors, _ = run_checks(tree, tree, problems, timeout=timeout)
     results = dict(done)
     _merge(results, errors, tree, tree, problems, hidden=False)
-    _own_stubs_not_yet(results, stub_parts(tree_texts(tree)))
+    stubs = stub_parts(tree_texts(tree))
+    _own_stubs_not_yet(results, stubs)
+    _blocked_by_stubs(results, stubs)
     for part, result in written_parts(tree).items():
         if not problems or part.split(" ")[0] in problems:
             results[part] = result
@@ -555,7 +571,9 @@ def grade_submission(path: Path, problems=None, *, instructor: Path = INSTRUCTOR
                                      hide=hidden_folders(instructor), timeout=timeout, budget=SUBMISSION_SECONDS)
         results = dict(done)
         _merge(results, errors, instructor, tree, problems, hidden=True)
-    _own_stubs_not_yet(results, stub_parts(spliced_texts))
+    stubs = stub_parts(spliced_texts)
+    _own_stubs_not_yet(results, stubs)
+    _blocked_by_stubs(results, stubs)
     for part in list(results):
         if part in where and part not in supplied and where[part] != "":
             results[part] = Result(part, "missing", f"the submission has no region [{part}] in {where[part]}")

@@ -61,3 +61,24 @@ def commands_at(poses, goal) -> np.ndarray:
     from hw2lib.robot import pose_controller as pc
 
     return np.array([[float(v) for v in pc.get_ctrl_output(tuple(float(v) for v in pose), goal)] for pose in poses])
+
+
+def train_steps(W, b, x, y, learning_rate: float, steps: int) -> list[tuple[float, float, np.ndarray, np.ndarray]]:
+    """(loss, accuracy, W, b) after each of ``steps`` calls of the student's ``train_step`` on one
+    ``FinalLayer`` that starts at (W, b): the calls share the layer, so gradients left over from one
+    step reach the next, as in a training loop."""
+    import torch
+
+    from hw2lib.transfer.retrain import FinalLayer, train_step
+
+    W, b = np.asarray(W, np.float32), np.asarray(b, np.float32)
+    layer = FinalLayer(*W.shape)
+    with torch.no_grad():
+        layer.W.copy_(torch.from_numpy(W))
+        layer.b.copy_(torch.from_numpy(b))
+    x, y = torch.as_tensor(np.asarray(x, np.float32)), torch.as_tensor(np.asarray(y, np.int64))
+    out = []
+    for _ in range(steps):
+        loss, accuracy = train_step(layer, x, y, learning_rate)
+        out.append((float(loss), float(accuracy), layer.W.detach().numpy().copy(), layer.b.detach().numpy().copy()))
+    return out

@@ -112,6 +112,12 @@ def check_findsplit() -> str:
     if k != corner:
         raise CheckFailed(f"on an L of {len(p)} points against the chord through its ends, the split should be at "
                           f"the corner, the farthest point (index {corner}); got {k}")
+    convex = p[0] + p[-1] - p   # the L turned about its chord's middle: the corner on the robot's side
+    k = _split(*_polar(convex), *_chord(convex[0], convex[-1]), params)
+    if k != corner:
+        raise CheckFailed(f"on an L whose corner lies between the chord and the robot (its distance to the chord's line "
+                          f"negative in x cos(alpha) + y sin(alpha) - r), the split should be at the corner (index "
+                          f"{corner}); got {k} (a point's distance to the line is the absolute value)")
     if _split(theta, rho, alpha, r, line_params({"LINE_POINT_DIST_THRESHOLD": 5.0})) != -1:
         raise CheckFailed("with LINE_POINT_DIST_THRESHOLD = 5 m no point of the L is too far: expected -1 "
                           "(use params['LINE_POINT_DIST_THRESHOLD'])")
@@ -197,8 +203,9 @@ def check_merge() -> str:
     front = [(40, 52), (52, 70), (70, 85), (85, 100)]
     pieces = [(40 - 20, 40)] + front          # the end of the right wall, then the front wall in four
     walls = [WALLS[0]] + [WALLS[1]] * 4
-    alpha = np.array([w[0] for w in walls])
-    r = np.array([w[1] for w in walls])
+    off = np.array([0.0, 0.04, -0.03, 0.05, -0.04])   # the pieces' own lines, off their wall (short, noisy fits)
+    alpha = np.array([w[0] for w in walls]) + off
+    r = np.array([w[1] for w in walls]) - off
     got = _as_lines(sm.MergeColinearNeighbors(theta, rho, alpha, r, np.array(pieces), params),
                     "MergeColinearNeighbors")
     a, d, idx = got
@@ -206,8 +213,9 @@ def check_merge() -> str:
         raise CheckFailed(f"five neighbouring pieces, one on a wall and four on the perpendicular wall, should merge "
                           f"into [[20, 40], [40, 100]]; got {idx.tolist()}")
     if not (_matches(a[0], d[0], WALLS[0]) and _matches(a[1], d[1], WALLS[1])):
-        raise CheckFailed("the merged lines should be the union's fits (the two true walls within "
-                          f"{TOL_WALL} rad / m); got alpha {np.round(a, 3).tolist()}, r {np.round(d, 3).tolist()}")
+        raise CheckFailed("the merged lines should be the union's fits (the two true walls, (alpha, r) = (0, 1.5) and "
+                          f"(pi/2, 1.5), within {TOL_WALL} rad / m; the four pieces were given lines 0.03-0.05 off "
+                          f"the wall); got alpha {np.round(a, 3).tolist()}, r {np.round(d, 3).tolist()}")
     return "merges four colinear pieces of a wall into one and keeps the perpendicular wall apart"
 
 

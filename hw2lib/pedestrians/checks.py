@@ -325,4 +325,28 @@ def hidden_hog_data_other_sizes() -> str:
         raise CheckFailed("one positive and three negatives: x_test (4, 1152) their HOG rows, positive first; y_test "
                           "[[1], [-1], [-1], [-1]] (hidden test)")
     return "one positive, three negatives (hidden)"
+
+
+@check("P3 (iv) features", timeout=90, hidden=True)
+def hidden_features_cross_term_boundary() -> str:
+    """Another quadratic boundary, its x1 x2 term the largest (a hyperbola): features in which every
+    quadratic boundary is a plane find it too (>= 97% agreement on new points; all monomials: 98%)."""
+    from hw2lib.pedestrians import svm
+
+    W_true = np.array([-0.1, 0.05, -0.05, 0.02, -0.02, 0.3])   # weights of [1, x1, x2, x1^2, x2^2, x1 x2]
+    rng = np.random.default_rng(7)
+    x = rng.normal(size=(5000, 2)).astype(np.float32)
+    x1, x2 = x[:, 0], x[:, 1]
+    y = np.where(np.stack([np.ones(len(x)), x1, x2, x1**2, x2**2, x1 * x2], 1) @ W_true >= 0, 1, -1)
+    trained = svm.train(svm.custom_features(x[:3000]), y[:3000, None].astype(np.float32),
+                        svm.SVMParams(lr=0.1, lam=1e-4, steps=4000))
+    W, b = np.asarray(trained.model.W.detach(), float), np.asarray(trained.model.b.detach(), float)
+    phi = np.asarray(svm.custom_features(x[3000:]), float)
+    if phi.ndim != 2 or W.shape != (phi.shape[1], 1):
+        raise CheckFailed("custom_features should give the same columns for every point (hidden test)")
+    agree = float(np.mean(np.where(phi @ W[:, 0] - b.reshape(-1)[0] >= 0, 1, -1) == y[3000:]))
+    if agree < 0.97:
+        raise CheckFailed(f"on a quadratic boundary whose x1 x2 term is the largest, an SVM on your features agrees "
+                          f"with it on {agree:.1%} of new points; expected >= 97% (every quadratic term) (hidden test)")
+    return f"a cross-term boundary found on {agree:.1%} of new points (hidden)"
 ### END HIDDEN TESTS

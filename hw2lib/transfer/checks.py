@@ -85,11 +85,15 @@ def check_train_step() -> str:
             and np.allclose(layer.b.detach().numpy(), b0 - 0.5 * db, atol=1e-5)):
         raise CheckFailed("after the step W and b should be p - learning_rate * dL/dp (plain gradient descent; "
                           "zero the gradients before backward)")
-    train_step(layer, torch.from_numpy(x), torch.from_numpy(y), 0.5)  # gradients must not accumulate
-    p1 = _softmax(x @ (W0 - 0.5 * dW) + (b0 - 0.5 * db))
+    from hw2lib.handout import probes
+
+    # two steps on one layer (where the student's code runs): gradients must not accumulate
+    (_, _, W1, b1), (_, _, W2, _) = probes.train_steps(W0, b0, x, y, 0.5, 2)
+    p1 = _softmax(x @ np.asarray(W1, float) + np.asarray(b1, float))
     dW1 = x.T @ (p1 - onehot) / 40
-    if not np.allclose(layer.W.detach().numpy(), W0 - 0.5 * dW - 0.5 * dW1, atol=1e-5):
-        raise CheckFailed("the second step differs from gradient descent: are gradients zeroed each step?")
+    if not np.allclose(np.asarray(W2, float), np.asarray(W1, float) - 0.5 * dW1, atol=1e-5):
+        raise CheckFailed("the second of two steps on one layer differs from gradient descent at the first step's "
+                          "W and b: zero the gradients before each backward (they accumulate otherwise)")
     return "loss, accuracy and two gradient-descent steps equal numpy's softmax cross-entropy gradients"
 
 

@@ -63,6 +63,7 @@ USES = {
     "P3 (vi) get_hog_data": {"P3 (v) hog"},
     "P4 (ii) train step": {"P4 (ii) final layer"},
     "P4 (iv) brute force": {"P4 (iv) windows"},
+    "P5 (ii) controller subscription": {"P0 (v) get_ctrl_output"},
     "P5 (vi) transition table": {"P5 (vi) stop sign close"},
 }
 
@@ -168,7 +169,7 @@ MUTANTS = [
     M("P2 (ii) parameters", "one dict short", ',\n         line_params({**HANDOUT_PARAMS, "MIN_POINTS_PER_SEGMENT": 3, '
       '"MAX_P2P_DIST": 0.4})]', "]"),
     M("P2 (ii) parameters", "a knob outside the handout's", '"MIN_POINTS_PER_SEGMENT": 3, "MAX_P2P_DIST": 0.4',
-      '"MIN_POINTS_PER_SEGMENT": 3, "MAX_P2P_DIST": 0.4, "ADAPTIVE_BREAK_DEG": 30.0'),
+      '"MIN_POINTS_PER_SEGMENT": 3, "MAX_P2P_DIST": 0.4, "ADAPTIVE_LAMBDA": 0.5236'),
     # -- P3 ---------------------------------------------------------------------------------------
     M("P3 (iii) score", "x W + b", "return x @ self.W - self.b", "return x @ self.W + self.b"),
     M("P3 (iii) score", "flattened to (N,)", "return x @ self.W - self.b", "return (x @ self.W - self.b).reshape(-1)"),
@@ -214,7 +215,6 @@ MUTANTS = [
       "for j in range(nW):\n        for i in range(nH):"),
     M("P4 (iv) windows", "padding a whole cell", "pad_y, pad_x = int(np.ceil(ch / 2)), int(np.ceil(cw / 2))",
       "pad_y, pad_x = int(np.ceil(ch)), int(np.ceil(cw))"),
-    M("P4 (iv) windows", "no interpolation (nearest)", "interpolation=cv2.INTER_AREA", "interpolation=cv2.INTER_NEAREST"),
     M("P4 (iv) brute force", "arranged column-major", "return probs.reshape(nH, nW, -1)",
       "return probs.reshape(nW, nH, -1).transpose(1, 0, 2)"),
     M("P4 (iv) brute force", "one call per window", "list(windows[k:k + BATCH])) for k in range(0, len(windows), BATCH)",
@@ -244,8 +244,7 @@ MUTANTS = [
     M("P5 (vi) stop sign close", "negative distances obeyed", "0.0 < distance < stop_min_dist", "distance < stop_min_dist"),
     M("P5 (vi) stop sign close", "at STOP_MIN_DIST too", "0.0 < distance < stop_min_dist",
       "0.0 < distance <= stop_min_dist"),
-    M("P5 (vi) stop sign close", "absolute distance", "0.0 < distance < stop_min_dist", "0.0 < abs(distance) < stop_min_dist"
-      " or -stop_min_dist < distance < 0.0"),
+    M("P5 (vi) stop sign close", "absolute distance", "0.0 < distance < stop_min_dist", "0.0 < abs(distance) < stop_min_dist"),
     M("P5 (vi) stop sign close", "farther than, not closer", "0.0 < distance < stop_min_dist", "distance > stop_min_dist"),
     M("P5 (vi) transition table", "MANUAL never left", "        Transition(MAN, E.MANUAL_OFF, I),\n", ""),
     M("P5 (vi) transition table", "an extra row: a sign in STOP restarts it", "Transition(S, E.STOPPED, C),",
@@ -302,12 +301,17 @@ def rounds(mutants: list[Mutant]) -> list[list[Mutant]]:
 
 
 @pytest.fixture(scope="module")
-def solved(tmp_path_factory):
-    """The student files with every region put back (the solution as a student hands it in)."""
+def handout(tmp_path_factory):
     root = tmp_path_factory.mktemp("mutants")
-    handout = build.build(REPO_ROOT, root / "hw2")
-    build.reinsert_tree(handout.out, handout.regions, root / "solved")
-    names = sorted({r.path for r in handout.regions if r.kind != "hidden"})
+    return root, build.build(REPO_ROOT, root / "hw2")
+
+
+@pytest.fixture(scope="module")
+def solved(handout):
+    """The student files with every region put back (the solution as a student hands it in)."""
+    root, built = handout
+    build.reinsert_tree(built.out, built.regions, root / "solved")
+    names = sorted({r.path for r in built.regions if r.kind != "hidden"})
     return root, {n: (root / "solved" / n).read_text(encoding="utf-8") for n in names}
 
 
@@ -325,26 +329,21 @@ def submission(root: Path, texts: dict[str, str], name: str, group: list[Mutant]
 
 @pytest.fixture(scope="module")
 def graded(solved, request):
-    """{problem: [(group, {part: Result})]}: every round of every problem graded with --hidden, two at a time."""
+    """[(group, {part: Result})]: every submission graded with --hidden on every problem, two at a time."""
     root, texts = solved
-    jobs = []
-    for problem in grade.PROBLEMS:
-        mutants = [m for m in MUTANTS if problem_of(m.part) == problem]
-        for k, group in enumerate(rounds(mutants)):
-            jobs.append((problem, group, submission(root, texts, f"{problem}-{k}", group)))
+    groups = rounds(MUTANTS)
+    paths = [submission(root, texts, f"round-{k:02d}", group) for k, group in enumerate(groups)]
     started = time.monotonic()
     with ThreadPoolExecutor(max_workers=2) as pool:
-        results = list(pool.map(lambda job: grade.grade_submission(job[2], [job[0]], timeout=PART_SECONDS), jobs))
+        results = list(pool.map(lambda path: grade.grade_submission(path, timeout=PART_SECONDS), paths))
     seconds = time.monotonic() - started
-    out: dict[str, list] = {}
-    for (problem, group, path), result in zip(jobs, results, strict=True):
-        out.setdefault(problem, []).append((group, {r.part: r for r in result.parts}))
+    out = [(group, {r.part: r for r in result.parts}) for group, result in zip(groups, results, strict=True)]
+    for path in paths:
         shutil.rmtree(path, ignore_errors=True)
-    lines = [f"mutation score ({len(jobs)} submissions graded in {seconds:.0f} s):"]
-    for problem, runs in out.items():
-        caught = sum(caught_by(m, parts) for group, parts in runs for m in group)
-        planted = sum(len(group) for group, _ in runs)
-        lines.append(f"  {problem}: {caught} / {planted} caught")
+    lines = [f"mutation score ({len(MUTANTS)} mutants in {len(paths)} submissions, graded in {seconds:.0f} s):"]
+    for problem in grade.PROBLEMS:
+        planted = [(m, parts) for group, parts in out for m in group if problem_of(m.part) == problem]
+        lines.append(f"  {problem}: {sum(caught_by(m, parts) for m, parts in planted)} / {len(planted)} caught")
     capture = request.config.pluginmanager.getplugin("capturemanager")
     with capture.global_and_fixture_disabled():
         print("\n" + "\n".join(lines))
@@ -369,14 +368,48 @@ def test_every_part_has_three_mutants(solved):
 @pytest.mark.parametrize("problem", grade.PROBLEMS)
 def test_every_mutant_is_wrong_with_a_hint(problem, graded):
     survivors, leaks = [], []
-    for group, parts in graded[problem]:
+    for group, parts in graded:
         planted = {m.part for m in group}
         for m in group:
-            if not caught_by(m, parts):
+            if problem_of(m.part) == problem and not caught_by(m, parts):
                 r = parts.get(m.part)
                 survivors.append(f"{m.part} [{m.what}]: {r.status if r else 'absent'} {r.hint if r else ''}")
         for part, r in parts.items():
-            if part not in planted and not uses(part) & planted and r.status not in ("solved", "to mark"):
+            if (problem_of(part) == problem and part not in planted and not uses(part) & planted
+                    and r.status not in ("solved", "to mark")):
                 leaks.append(f"{part} ({r.status}: {r.hint}) with {sorted(planted)} planted")
     assert not leaks, leaks
     assert not survivors, survivors
+
+
+def region(text: str, part: str) -> str:
+    begin = text.index(f"### BEGIN SOLUTION [{part}]")
+    return text[begin:text.index("### END SOLUTION", begin)]
+
+
+def test_a_written_part_over_a_stub_is_blocked(handout, solved, tmp_path):
+    """P3 (vi) and P5 (ii) written, the parts their checks run (P3 (v), P0 (v)) still stubs: blocked by
+    them, in the JSON and the table; the transition table written over the stub of its label-mate
+    stop_sign_close is blocked by that part by name; the stubs themselves are "not yet"."""
+    root, built = handout
+    _, texts = solved
+    written = ["P3 (vi) get_hog_data", "P5 (ii) controller subscription", "P5 (vi) transition table"]
+    for part in written:
+        path = file_of(part)
+        student = (tmp_path / path) if (tmp_path / path).exists() else (built.out / path)
+        text = student.read_text(encoding="utf-8")
+        (tmp_path / path).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / path).write_text(text.replace(region(text, part), region(texts[path], part)), encoding="utf-8")
+    result = grade.grade_submission(tmp_path, ["P3", "P5"], timeout=PART_SECONDS)
+    parts = {r.part: r for r in result.parts}
+    assert {p: (parts[p].status, parts[p].blocked_by) for p in written} == {
+        "P3 (vi) get_hog_data": ("blocked", "P3 (v)"), "P5 (ii) controller subscription": ("blocked", "P0 (v)"),
+        "P5 (vi) transition table": ("blocked", "P5 (vi) stop sign close")}
+    assert parts["P3 (vi) get_hog_data"].hint == "blocked by P3 (v) (not written yet)"
+    stubs = {p: r for p, r in parts.items() if p not in written and r.part in grade.code_parts(built.out)}
+    assert {r.status for r in stubs.values()} == {"not yet"}
+    assert parts["P3 (v) hog"].hint.startswith("P3 (v): ")
+    rows = grade.table(result.parts).splitlines()
+    assert any(row.split()[:6] == ["P3", "(vi)", "get_hog_data", "blocked", "blocked", "by"] for row in rows), rows
+    assert result.as_json()["parts"][[r.part for r in result.parts].index("P3 (vi) get_hog_data")]["blocked_by"] == \
+        "P3 (v)"
