@@ -115,9 +115,9 @@ def check_findsplit() -> str:
     convex = p[0] + p[-1] - p   # the L turned about its chord's middle: the corner on the robot's side
     k = _split(*_polar(convex), *_chord(convex[0], convex[-1]), params)
     if k != corner:
-        raise CheckFailed(f"on an L whose corner lies between the chord and the robot (its distance to the chord's line "
-                          f"negative in x cos(alpha) + y sin(alpha) - r), the split should be at the corner (index "
-                          f"{corner}); got {k} (a point's distance to the line is the absolute value)")
+        raise CheckFailed(f"on an L whose corner lies between the chord and the robot (its distance to the chord's "
+                          f"line negative in x cos(alpha) + y sin(alpha) - r), the split should be at the corner "
+                          f"(index {corner}); got {k} (a point's distance to the line is the absolute value)")
     if _split(theta, rho, alpha, r, line_params({"LINE_POINT_DIST_THRESHOLD": 5.0})) != -1:
         raise CheckFailed("with LINE_POINT_DIST_THRESHOLD = 5 m no point of the L is too far: expected -1 "
                           "(use params['LINE_POINT_DIST_THRESHOLD'])")

@@ -93,9 +93,10 @@ def _check_facing_the_goal() -> None:
         V, om = _command(pose, (0.0, 0.0, thg))
         want_V, want_om = min(pc.K1, pc.V_MAX), float(np.clip(pc.K1 * pc.K3 * -turn, -pc.OM_MAX, pc.OM_MAX))
         if abs(V - want_V) > 1e-6 or abs(om - want_om) > 1e-6:
-            raise CheckFailed(f"heading {th:.3f} rad, facing the goal 1 m ahead (alpha = 0) whose heading is {thg:.3f} "
-                              f"rad: delta = wrap(alpha + th - th_g) = {-turn:+.2f} rad, so V = {want_V:.3f} and om = K1 "
-                              f"K3 delta = {want_om:+.3f}; got V = {V:.4g}, om = {om:.4g} (angles in radians)")
+            raise CheckFailed(f"heading {th:.3f} rad, facing the goal 1 m ahead (alpha = 0) whose heading is "
+                              f"{thg:.3f} rad: delta = wrap(alpha + th - th_g) = {-turn:+.2f} rad, so V = {want_V:.3f} "
+                              f"and om = K1 K3 delta = {want_om:+.3f}; got V = {V:.4g}, om = {om:.4g} (angles in "
+                              "radians)")
 
 
 @check("P0 (v) get_ctrl_output", timeout=60)
@@ -114,9 +115,9 @@ def check_parking_law() -> str:
     _check_facing_the_goal()
     V, om = _command((0.5, 0.05, np.pi), (0.0, 0.0, np.pi))
     if not (V > 0 and om > 0):
-        raise CheckFailed(f"heading pi, goal 0.5 m ahead and 0.05 m to the left, same heading: alpha = wrap(atan2(-0.05, "
-                          f"-0.5) - pi) = +0.1 rad, so V > 0 and om > 0; got V = {V:.4g}, om = {om:.4g} (wrap alpha "
-                          "and delta to (-pi, pi])")
+        raise CheckFailed(f"heading pi, goal 0.5 m ahead and 0.05 m to the left, same heading: alpha = "
+                          f"wrap(atan2(-0.05, -0.5) - pi) = +0.1 rad, so V > 0 and om > 0; got V = {V:.4g}, om = "
+                          f"{om:.4g} (wrap alpha and delta to (-pi, pi])")
     times = [_drive(start) for start in STARTS]
     return (f"reaches within {pc.RHO_STOP} m of the goal from {len(STARTS)} starts (unicycle, 10 Hz) in at most "
             f"{max(times):.0f} s, saturated, signs as geometry gives")
@@ -188,9 +189,11 @@ def check_camera_info_callback() -> str:
             got = [float(g) for g in got]
         except (TypeError, ValueError):
             raise CheckFailed("fx, fy, cx and cy should each be one number") from None
-        if not np.allclose(got, [K[0, 0], K[1, 1], K[0, 2], K[1, 2]]):
-            raise CheckFailed("fx, fy, cx, cy do not match the CameraInfo's K = [fx 0 cx; 0 fy cy; 0 0 1] "
-                              "(a flat 9-array in ROS 2's msg.k, ROS 1's msg.K)")
+        want = [K[0, 0], K[1, 1], K[0, 2], K[1, 2]]
+        if not np.allclose(got, want):
+            raise CheckFailed(f"a {width} x {height} camera: fx, fy, cx, cy should be {np.round(want, 2).tolist()} "
+                              f"(K = [fx 0 cx; 0 fy cy; 0 0 1], a flat 9-array in ROS 2's msg.k, ROS 1's msg.K); got "
+                              f"{np.round(got, 2).tolist()}")
     return "fx, fy, cx, cy read from 5 CameraInfo messages of different cameras"
 
 
@@ -209,10 +212,13 @@ def check_project_pixel_to_ray() -> str:
         if ray.shape != (3,):
             raise CheckFailed(f"project_pixel_to_ray returned shape {ray.shape}; expected a 3-vector (x, y, z)")
         if abs(np.linalg.norm(ray) - 1) > 1e-6:
-            raise CheckFailed("the ray should be a unit vector")
+            raise CheckFailed(f"the ray through pixel ({u:.1f}, {v:.1f}) should be a unit vector; its length is "
+                              f"{np.linalg.norm(ray):.4g}")
         if not np.allclose(ray, P / np.linalg.norm(P), atol=1e-6):
-            raise CheckFailed("the ray does not point at the 3-D point that projects to (u, v): "
-                              "check the signs and which of fx, fy, cx, cy goes with u and with v")
+            raise CheckFailed(f"pixel ({u:.1f}, {v:.1f}) is where the 3-D point {np.round(P, 3).tolist()} (x right, y "
+                              f"down, z forward) projects: its ray is {np.round(P / np.linalg.norm(P), 4).tolist()}; "
+                              f"got {np.round(ray, 4).tolist()} (check the signs and which of fx, fy, cx, cy goes with "
+                              "u and with v)")
     return "rays through 40 projected points are unit vectors pointing at those points"
 
 

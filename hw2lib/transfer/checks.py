@@ -285,13 +285,13 @@ def hidden_train_step_accuracy_before_the_step() -> str:
     y = np.array([0, 1, 2, 3])
     layer = FinalLayer(4, 4)
     with torch.no_grad():
-        layer.W.copy_(torch.from_numpy(np.roll(np.eye(4, dtype=np.float32), 1, axis=1)))   # each sample's logit on y + 1
+        layer.W.copy_(torch.from_numpy(np.roll(np.eye(4, dtype=np.float32), 1, axis=1)))   # the top logit: y + 1
         layer.b.zero_()
     loss, acc = train_step(layer, torch.from_numpy(x), torch.from_numpy(y), 50.0)
     p = _softmax(np.roll(np.eye(4), 1, axis=1))
     if not (np.isclose(float(acc), 0.0) and np.isclose(float(loss), -np.mean(np.log(p[np.arange(4), y])), rtol=1e-4)):
-        raise CheckFailed(f"a batch every sample of which is misclassified before the step: expected accuracy 0 and the "
-                          f"loss before the step; got accuracy {float(acc):.2f} (hidden test)")
+        raise CheckFailed(f"a batch every sample of which is misclassified before the step: expected accuracy 0 and "
+                          f"the loss before the step; got accuracy {float(acc):.2f} (hidden test)")
     after = (x @ layer.W.detach().numpy() + layer.b.detach().numpy()).argmax(1)
     if not np.array_equal(after, y):
         raise CheckFailed("a step of learning rate 50 on this batch should make every sample right (hidden test)")

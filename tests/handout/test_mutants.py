@@ -75,7 +75,8 @@ MUTANTS = [
     M("P0 (v) get_ctrl_output", "atan2 arguments swapped", "np.arctan2(yg - y, xg - x)", "np.arctan2(xg - x, yg - y)"),
     M("P0 (v) get_ctrl_output", "alpha not wrapped", "alpha = float(wrap_angle(np.arctan2(yg - y, xg - x) - th))",
       "alpha = float(np.arctan2(yg - y, xg - x) - th)"),
-    M("P0 (v) get_ctrl_output", "no saturation", "float(np.clip(V, -v_max, v_max)), float(np.clip(om, -om_max, om_max))",
+    M("P0 (v) get_ctrl_output", "no saturation",
+      "float(np.clip(V, -v_max, v_max)), float(np.clip(om, -om_max, om_max))",
       "float(V), float(om)"),
     M("P0 (v) get_ctrl_output", "delta without the heading", "delta = float(wrap_angle(alpha + th - thg))",
       "delta = float(wrap_angle(alpha - thg))"),
@@ -87,7 +88,8 @@ MUTANTS = [
       "np.meshgrid(np.arange(n_rows) * square, np.arange(n_cols) * square)"),
     M("P1 (i) genCornerCoordinates", "in squares, not metres", "np.arange(n_cols) * square, np.arange(n_rows) * square",
       "np.arange(n_cols), np.arange(n_rows)"),
-    M("P1 (i) genCornerCoordinates", "counted from one", "np.arange(n_cols) * square", "np.arange(1, n_cols + 1) * square"),
+    M("P1 (i) genCornerCoordinates", "counted from one", "np.arange(n_cols) * square",
+      "np.arange(1, n_cols + 1) * square"),
     M("P1 (i) genCornerCoordinates", "column-major order", "X.ravel().astype(float), Y.ravel().astype(float)",
       "X.T.ravel().astype(float), Y.T.ravel().astype(float)"),
     M("P1 (ii) estimateHomography", "not scaled to H[2, 2] = 1", "return H / H[2, 2]", "return H"),
@@ -95,16 +97,20 @@ MUTANTS = [
       "T_m, T_M = np.eye(3), np.eye(3)"),
     M("P1 (ii) estimateHomography", "u and v swapped", "np.column_stack([u_meas, v_meas])",
       "np.column_stack([v_meas, u_meas])"),
-    M("P1 (ii) estimateHomography", "largest singular vector", "H_n = Vt[-1].reshape(3, 3)", "H_n = Vt[0].reshape(3, 3)"),
+    M("P1 (ii) estimateHomography", "largest singular vector", "H_n = Vt[-1].reshape(3, 3)",
+      "H_n = Vt[0].reshape(3, 3)"),
     M("P1 (ii) estimateHomography", "transposed", "H_n = Vt[-1].reshape(3, 3)", "H_n = Vt[-1].reshape(3, 3).T"),
     M("P1 (iii) getCameraIntrinsics", "largest singular vector", "b = Vt[-1] if Vt[-1][0] >= 0 else -Vt[-1]",
       "b = Vt[0] if Vt[0][0] >= 0 else -Vt[0]"),
     M("P1 (iii) getCameraIntrinsics", "gamma's sign", "gamma = -B12 * alpha ** 2 * beta / lam",
       "gamma = B12 * alpha ** 2 * beta / lam"),
-    M("P1 (iii) getCameraIntrinsics", "v11 + v22", "v_ij(Hn, 0, 0) - v_ij(Hn, 1, 1)", "v_ij(Hn, 0, 0) + v_ij(Hn, 1, 1)"),
-    M("P1 (iii) getCameraIntrinsics", "A transposed", "return np.linalg.solve(N, A_n)", "return np.linalg.solve(N, A_n).T"),
+    M("P1 (iii) getCameraIntrinsics", "v11 + v22", "v_ij(Hn, 0, 0) - v_ij(Hn, 1, 1)",
+      "v_ij(Hn, 0, 0) + v_ij(Hn, 1, 1)"),
+    M("P1 (iii) getCameraIntrinsics", "A transposed", "return np.linalg.solve(N, A_n)",
+      "return np.linalg.solve(N, A_n).T"),
     M("P1 (iv) getExtrinsics", "lambda's sign not chosen", "        lam = -lam\n", "        pass\n"),
-    M("P1 (iv) getExtrinsics", "R not projected onto SO(3)", "R = U @ Vt\n", "R = np.column_stack([r1, r2, np.cross(r1, r2)])\n"),
+    M("P1 (iv) getExtrinsics", "R not projected onto SO(3)", "R = U @ Vt\n",
+      "R = np.column_stack([r1, r2, np.cross(r1, r2)])\n"),
     M("P1 (iv) getExtrinsics", "t not scaled by lambda", "lam * Ainv_H[:, 2]", "Ainv_H[:, 2]"),
     M("P1 (iv) getExtrinsics", "R transposed", "return R, t", "return R.T, t"),
     M("P1 (v) transformWorld2NormImageUndist", "R not transposed", "P @ np.asarray(R).T", "P @ np.asarray(R)"),
@@ -147,7 +153,8 @@ MUTANTS = [
     M("P2 (i) FitLine", "alpha not wrapped", "    if alpha > np.pi:\n", "    if False:\n"),
     M("P2 (i) FindSplit", "signed distance", "dist = np.abs(rho * np.cos(theta - alpha) - r)",
       "dist = rho * np.cos(theta - alpha) - r"),
-    M("P2 (i) FindSplit", "off by one", "k = int(dist[m:n - m + 1].argmax()) + m", "k = int(dist[m:n - m + 1].argmax()) + m - 1"),
+    M("P2 (i) FindSplit", "off by one", "k = int(dist[m:n - m + 1].argmax()) + m",
+      "k = int(dist[m:n - m + 1].argmax()) + m - 1"),
     M("P2 (i) FindSplit", "threshold ignored", "if dist[k] > threshold:", "if dist[k] > 0:"),
     M("P2 (i) FindSplit", "sin for cos", "np.cos(theta - alpha)", "np.sin(theta - alpha)"),
     M("P2 (i) SplitLinesRecursive", "indices of the piece, not of the scan", "np.array([[startIdx, endIdx]])",
@@ -165,7 +172,8 @@ MUTANTS = [
     M("P2 (i) MergeColinearNeighbors", "keeps the first piece's line", "lines[-1] = [i, end, a_union, r_union]",
       "lines[-1] = [i, end, lines[-1][2], lines[-1][3]]"),
     M("P2 (ii) parameters", "the handout's parameters on every scan",
-      'line_params({**HANDOUT_PARAMS, "MIN_POINTS_PER_SEGMENT": 3, "MAX_P2P_DIST": 0.4})', "line_params(HANDOUT_PARAMS)"),
+      'line_params({**HANDOUT_PARAMS, "MIN_POINTS_PER_SEGMENT": 3, "MAX_P2P_DIST": 0.4})',
+      "line_params(HANDOUT_PARAMS)"),
     M("P2 (ii) parameters", "one dict short", ',\n         line_params({**HANDOUT_PARAMS, "MIN_POINTS_PER_SEGMENT": 3, '
       '"MAX_P2P_DIST": 0.4})]', "]"),
     M("P2 (ii) parameters", "a knob outside the handout's", '"MIN_POINTS_PER_SEGMENT": 3, "MAX_P2P_DIST": 0.4',
@@ -193,8 +201,10 @@ MUTANTS = [
       "votes.reshape(n, H // p, W // p, p, p, B).sum(dim=(3, 4))"),
     M("P3 (v) hog", "squared magnitude", "magnitude = torch.sqrt(g_row**2 + g_col**2)  # (N, H, W, 3)",
       "magnitude = g_row**2 + g_col**2"),
-    M("P3 (v) hog", "bins in degrees", "position = theta * B / math.pi", "position = torch.rad2deg(theta) * B / math.pi"),
-    M("P3 (vi) get_hog_data", "negatives first", "np.concatenate([pos, neg]), variant", "np.concatenate([neg, pos]), variant"),
+    M("P3 (v) hog", "bins in degrees", "position = theta * B / math.pi",
+      "position = torch.rad2deg(theta) * B / math.pi"),
+    M("P3 (vi) get_hog_data", "negatives first", "np.concatenate([pos, neg]), variant",
+      "np.concatenate([neg, pos]), variant"),
     M("P3 (vi) get_hog_data", "labels (N,)", ".astype(np.float32)[:, None]", ".astype(np.float32)"),
     M("P3 (vi) get_hog_data", "labels 1 / 0", "-np.ones(len(neg))", "np.zeros(len(neg))"),
     # -- P4 ---------------------------------------------------------------------------------------
@@ -217,22 +227,27 @@ MUTANTS = [
       "pad_y, pad_x = int(np.ceil(ch)), int(np.ceil(cw))"),
     M("P4 (iv) brute force", "arranged column-major", "return probs.reshape(nH, nW, -1)",
       "return probs.reshape(nW, nH, -1).transpose(1, 0, 2)"),
-    M("P4 (iv) brute force", "one call per window", "list(windows[k:k + BATCH])) for k in range(0, len(windows), BATCH)",
+    M("P4 (iv) brute force", "one call per window",
+      "list(windows[k:k + BATCH])) for k in range(0, len(windows), BATCH)",
       "list(windows[k:k + 1])) for k in range(len(windows))"),
     M("P4 (iv) brute force", "labels, not probabilities", "return probs.reshape(nH, nW, -1)",
       "return probs.reshape(nH, nW, -1).argmax(-1)"),
     M("P4 (vi) saliency", "no absolute value", "x.grad[0].abs().amax(dim=0)", "x.grad[0].amax(dim=0)"),
     M("P4 (vi) saliency", "channels averaged", "x.grad[0].abs().amax(dim=0)", "x.grad[0].abs().mean(dim=0)"),
-    M("P4 (vi) saliency", "the softmax, not the score", "scores[c].backward()", "torch.softmax(scores, 0)[c].backward()"),
+    M("P4 (vi) saliency", "the softmax, not the score", "scores[c].backward()",
+      "torch.softmax(scores, 0)[c].backward()"),
     M("P4 (vi) saliency", "the lowest class", "c = int(scores.argmax())", "c = int(scores.argmin())"),
     # -- P5 ---------------------------------------------------------------------------------------
     M("P5 (ii) controller subscription", "the navigation goal's topic", '"/cmd_pose", self.on_goal',
       '"/nav_pose", self.on_goal'),
     M("P5 (ii) controller subscription", "ROS 1 type name", '"geometry_msgs/msg/Pose2D"', '"geometry_msgs/Pose2D"'),
-    M("P5 (ii) controller subscription", "a Pose, not a Pose2D", '"geometry_msgs/msg/Pose2D"', '"geometry_msgs/msg/Pose"'),
+    M("P5 (ii) controller subscription", "a Pose, not a Pose2D", '"geometry_msgs/msg/Pose2D"',
+      '"geometry_msgs/msg/Pose"'),
     M("P5 (iii) camera_info_callback", "ROS 1 field names", "np.asarray(msg.k, float)", "np.asarray(msg.K, float)"),
-    M("P5 (iii) camera_info_callback", "K transposed", "float(K[0, 2]), float(K[1, 2])", "float(K[2, 0]), float(K[2, 1])"),
-    M("P5 (iii) camera_info_callback", "fx and fy swapped", "float(K[0, 0]), float(K[1, 1])", "float(K[1, 1]), float(K[0, 0])"),
+    M("P5 (iii) camera_info_callback", "K transposed", "float(K[0, 2]), float(K[1, 2])",
+      "float(K[2, 0]), float(K[2, 1])"),
+    M("P5 (iii) camera_info_callback", "fx and fy swapped", "float(K[0, 0]), float(K[1, 1])",
+      "float(K[1, 1]), float(K[0, 0])"),
     M("P5 (iii) camera_info_callback", "P read as K", "np.asarray(msg.k, float).reshape(3, 3)",
       "np.asarray(msg.p, float)[:9].reshape(3, 3)"),
     M("P5 (iv) project_pixel_to_ray", "not normalised", "return ray / np.linalg.norm(ray)", "return ray"),
@@ -241,19 +256,25 @@ MUTANTS = [
     M("P5 (iv) project_pixel_to_ray", "u's sign", "(u - self.cx)", "(self.cx - u)"),
     M("P5 (iv) project_pixel_to_ray", "u and v swapped", "(u - self.cx) / self.fx, (v - self.cy) / self.fy",
       "(v - self.cy) / self.fy, (u - self.cx) / self.fx"),
-    M("P5 (vi) stop sign close", "negative distances obeyed", "0.0 < distance < stop_min_dist", "distance < stop_min_dist"),
+    M("P5 (vi) stop sign close", "negative distances obeyed", "0.0 < distance < stop_min_dist",
+      "distance < stop_min_dist"),
     M("P5 (vi) stop sign close", "at STOP_MIN_DIST too", "0.0 < distance < stop_min_dist",
       "0.0 < distance <= stop_min_dist"),
-    M("P5 (vi) stop sign close", "absolute distance", "0.0 < distance < stop_min_dist", "0.0 < abs(distance) < stop_min_dist"),
-    M("P5 (vi) stop sign close", "farther than, not closer", "0.0 < distance < stop_min_dist", "distance > stop_min_dist"),
+    M("P5 (vi) stop sign close", "absolute distance", "0.0 < distance < stop_min_dist",
+      "0.0 < abs(distance) < stop_min_dist"),
+    M("P5 (vi) stop sign close", "farther than, not closer", "0.0 < distance < stop_min_dist",
+      "distance > stop_min_dist"),
     M("P5 (vi) transition table", "MANUAL never left", "        Transition(MAN, E.MANUAL_OFF, I),\n", ""),
     M("P5 (vi) transition table", "an extra row: a sign in STOP restarts it", "Transition(S, E.STOPPED, C),",
       "Transition(S, E.STOPPED, C), Transition(S, E.STOP_SIGN, S),"),
-    M("P5 (vi) transition table", "MANUAL only from IDLE, POSE and NAV", "for m in (I, P, S, C, N)", "for m in (I, P, N)"),
+    M("P5 (vi) transition table", "MANUAL only from IDLE, POSE and NAV", "for m in (I, P, S, C, N)",
+      "for m in (I, P, N)"),
     M("P5 (vi) transition table", "CROSS back to IDLE", "Transition(C, E.CROSSED, N)", "Transition(C, E.CROSSED, I)"),
-    M("P5 (vi) transition table", "STOP straight back to NAV", "Transition(S, E.STOPPED, C)", "Transition(S, E.STOPPED, N)"),
+    M("P5 (vi) transition table", "STOP straight back to NAV", "Transition(S, E.STOPPED, C)",
+      "Transition(S, E.STOPPED, N)"),
     M("P5 (vi) transition table", "no new goal during POSE", " Transition(P, E.POSE_GOAL, P),\n", "\n"),
-    M("P5 (vi) transition table", "MANUAL left to NAV", "Transition(MAN, E.MANUAL_OFF, I)", "Transition(MAN, E.MANUAL_OFF, N)"),
+    M("P5 (vi) transition table", "MANUAL left to NAV", "Transition(MAN, E.MANUAL_OFF, I)",
+      "Transition(MAN, E.MANUAL_OFF, N)"),
 ]
 
 
@@ -394,12 +415,13 @@ def test_a_written_part_over_a_stub_is_blocked(handout, solved, tmp_path):
     root, built = handout
     _, texts = solved
     written = ["P3 (vi) get_hog_data", "P5 (ii) controller subscription", "P5 (vi) transition table"]
+    files = {name: (built.out / name).read_text(encoding="utf-8") for name in texts}   # the student's files
     for part in written:
         path = file_of(part)
-        student = (tmp_path / path) if (tmp_path / path).exists() else (built.out / path)
-        text = student.read_text(encoding="utf-8")
-        (tmp_path / path).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / path).write_text(text.replace(region(text, part), region(texts[path], part)), encoding="utf-8")
+        files[path] = files[path].replace(region(files[path], part), region(texts[path], part))
+    for name, text in files.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(text, encoding="utf-8")
     result = grade.grade_submission(tmp_path, ["P3", "P5"], timeout=PART_SECONDS)
     parts = {r.part: r for r in result.parts}
     assert {p: (parts[p].status, parts[p].blocked_by) for p in written} == {
