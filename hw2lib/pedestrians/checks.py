@@ -241,7 +241,7 @@ def check_get_hog_data() -> str:
 @check("P3 (iii) score", hidden=True)
 def hidden_score_other_shapes() -> str:
     """Another batch size and dimension: one point of 7 features."""
-    from hw2lib.pedestrians import svm
+    import hw2lib.pedestrians.svm as svm
 
     rng = np.random.default_rng(31)
     x, W, b = rng.normal(size=(1, 7)), rng.normal(size=(7, 1)), rng.normal(size=1)
@@ -258,12 +258,12 @@ def hidden_score_other_shapes() -> str:
 @check("P3 (iii) loss", hidden=True)
 def hidden_loss_no_violation() -> str:
     """Every margin met: the hinge is 0, and so is its gradient; lambda = 0 leaves the hinge alone."""
-    from hw2lib.handout import probes
+    from hw2lib.handout import probes as worker_probes
 
     y = np.array([[1.0], [-1.0], [1.0]], np.float32)
     y_est = np.array([[1.5], [-2.0], [1.2]], np.float32)   # y * y_est > 1 everywhere
     W = np.array([[0.3], [-0.4]], np.float32)
-    loss, hinge, d_y, _ = probes.svm_loss_gradients(y_est, y, W, 0.0)
+    loss, hinge, d_y, _ = worker_probes.svm_loss_gradients(y_est, y, W, 0.0)
     if not (abs(hinge) < 1e-7 and abs(loss) < 1e-7):
         raise CheckFailed("every margin met, lambda = 0: the loss and its hinge part should be 0 (hidden test)")
     if d_y is not None and np.abs(d_y).max() > 1e-7:
@@ -274,7 +274,7 @@ def hidden_loss_no_violation() -> str:
 @check("P3 (iii) labels", hidden=True)
 def hidden_labels_zeros() -> str:
     """All scores exactly 0 (an untrained SVM with b = 0): all +1."""
-    from hw2lib.pedestrians import svm
+    import hw2lib.pedestrians.svm as svm
 
     labels = np.asarray(svm.predict_labels(torch.zeros(6, 1))).reshape(-1)
     if not np.array_equal(labels, np.ones(6)):
@@ -286,21 +286,21 @@ def hidden_labels_zeros() -> str:
 def hidden_hog_flat_and_one_cell() -> str:
     """A flat window (zero gradient) votes nothing; a one-cell ramp (8 x 8) and a 2 x 3-cell window
     (16 x 24) of other slopes vote as geometry says, border pixels included in the one cell."""
-    from hw2lib.pedestrians.hog import cell_histograms
+    from hw2lib.pedestrians.hog import cell_histograms as histograms
 
-    flat = np.asarray(cell_histograms(np.full((2, 16, 16, 3), 77, np.uint8)))
+    flat = np.asarray(histograms(np.full((2, 16, 16, 3), 77, np.uint8)))
     if flat.shape != (2, 2, 2, BINS) or not np.all(np.isfinite(flat)) or np.abs(flat).max() > 1e-6:
         raise CheckFailed(f"a flat window (zero gradient) should give all-zero histograms (2, 2, 2, 9); got shape "
                           f"{flat.shape}, largest {np.nanmax(np.abs(flat)) if flat.size else 0:.3g} (hidden test)")
     for a, b in [(1, -6), (-5, -2)]:
-        one = np.asarray(cell_histograms(_ramp(a, b, 8)))
+        one = np.asarray(histograms(_ramp(a, b, 8)))
         # interior 6 x 6 pixels see (2a, 2b); the 12 top / bottom ones (0, 2b), the 12 left / right ones (2a, 0)
         expected = _votes(2 * a, 2 * b, 36) + _votes(0, 2 * b, 12) + _votes(2 * a, 0, 12)
         if one.shape != (1, 1, 1, BINS) or not np.allclose(one[0, 0, 0], expected, rtol=1e-3, atol=1e-2):
             got = _bins(one.reshape(-1)) if one.size == BINS else f"shape {one.shape}"
             raise CheckFailed(f"a one-cell (8 x 8) ramp of gradient ({2 * a}, {2 * b}): got {got}; expected "
                               f"{_bins(expected)} (the window border's pixels have g = 0 across it) (hidden test)")
-    wide = np.asarray(cell_histograms(_ramp(6, 1, 32)[None, :16, :24]))
+    wide = np.asarray(histograms(_ramp(6, 1, 32)[None, :16, :24]))
     if wide.shape != (1, 2, 3, BINS):
         raise CheckFailed(f"a 16 x 24 window should give (1, 2, 3, 9) cell histograms; got {wide.shape} (hidden test)")
     return "zero gradient, one cell and 2 x 3 cells (hidden)"
@@ -309,19 +309,19 @@ def hidden_hog_flat_and_one_cell() -> str:
 @check("P3 (vi) get_hog_data", hidden=True)
 def hidden_hog_data_other_sizes() -> str:
     """Other split sizes and seed: one positive and three negatives."""
-    from hw2lib.pedestrians.hog import hog_descriptor
-    from hw2lib.pedestrians.svm import get_hog_data
+    from hw2lib.pedestrians.hog import hog_descriptor as descriptors
+    from hw2lib.pedestrians.svm import get_hog_data as hog_rows
 
     rng = np.random.default_rng(41)
     dataset = {}
     for split in ("train", "eval", "test"):
         dataset[f"{split}_pos"] = _striped_windows(rng, 1, horizontal=True)
         dataset[f"{split}_neg"] = _striped_windows(rng, 3, horizontal=False)
-    data = get_hog_data(dataset)
-    x, y = np.asarray(data["x_test"]), np.asarray(data["y_test"])
-    windows = np.concatenate([dataset["test_pos"], dataset["test_neg"]])
+    rows = hog_rows(dataset)
+    x, y = np.asarray(rows["x_test"]), np.asarray(rows["y_test"])
+    four = np.concatenate([dataset["test_pos"], dataset["test_neg"]])  # one positive, three negatives
     if (x.shape != (4, 1152) or y.shape != (4, 1) or not np.array_equal(y[:, 0], [1, -1, -1, -1])
-            or not np.allclose(x, hog_descriptor(windows), atol=1e-5)):
+            or not np.allclose(x, descriptors(four), atol=1e-5)):
         raise CheckFailed("one positive and three negatives: x_test (4, 1152) their HOG rows, positive first; y_test "
                           "[[1], [-1], [-1], [-1]] (hidden test)")
     return "one positive, three negatives (hidden)"
@@ -331,7 +331,7 @@ def hidden_hog_data_other_sizes() -> str:
 def hidden_features_cross_term_boundary() -> str:
     """Another quadratic boundary, its x1 x2 term the largest (a hyperbola): features in which every
     quadratic boundary is a plane find it too (>= 97% agreement on new points; all monomials: 98%)."""
-    from hw2lib.pedestrians import svm
+    import hw2lib.pedestrians.svm as svm
 
     W_true = np.array([-0.1, 0.05, -0.05, 0.02, -0.02, 0.3])   # weights of [1, x1, x2, x1^2, x2^2, x1 x2]
     rng = np.random.default_rng(7)
@@ -339,7 +339,7 @@ def hidden_features_cross_term_boundary() -> str:
     x1, x2 = x[:, 0], x[:, 1]
     y = np.where(np.stack([np.ones(len(x)), x1, x2, x1**2, x2**2, x1 * x2], 1) @ W_true >= 0, 1, -1)
     trained = svm.train(svm.custom_features(x[:3000]), y[:3000, None].astype(np.float32),
-                        svm.SVMParams(lr=0.1, lam=1e-4, steps=4000))
+                        svm.SVMParams(steps=4000, lr=0.1, lam=1e-4))
     W, b = np.asarray(trained.model.W.detach(), float), np.asarray(trained.model.b.detach(), float)
     phi = np.asarray(svm.custom_features(x[3000:]), float)
     if phi.ndim != 2 or W.shape != (phi.shape[1], 1):

@@ -371,7 +371,7 @@ def hidden_ray_principal_point() -> str:
     det.fx, det.fy, det.cx, det.cy = 300.0, 150.0, 40.0, 25.0
     for (u, v), want in [((40.0, 25.0), [0.0, 0.0, 1.0]), ((340.0, 175.0), [1.0, 1.0, 1.0]),
                          ((-260.0, 25.0), [-1.0, 0.0, 1.0])]:
-        ray = np.asarray(det.project_pixel_to_ray(u, v), float).ravel()
+        ray = np.ravel(np.asarray(det.project_pixel_to_ray(u, v), float))
         want = np.array(want) / np.linalg.norm(want)
         if ray.shape != (3,) or not np.allclose(ray, want, atol=1e-9):
             raise CheckFailed(f"pixel ({u:g}, {v:g}) of fx = 300, fy = 150, cx = 40, cy = 25: expected the unit ray "
@@ -395,22 +395,22 @@ def hidden_stop_sign_close_threshold() -> str:
 @check("P5 (vi) transition table", hidden=True)
 def hidden_manual_ignores_signs_and_goals() -> str:
     """MANUAL from STOP: a sign and a new goal seen in MANUAL change nothing; MANUAL_OFF goes to IDLE."""
-    from hw2lib.robot.supervisor import Mode
+    from hw2lib.robot.supervisor import Mode as Modes
 
-    sched, graph, sup = _scripted_supervisor()
-    graph.publish("/nav_pose", M.pose2d(3.0, 0.0, 0.0))
+    sched, graph, node = _scripted_supervisor()
+    graph.publish("/nav_pose", M.pose2d(3.5, -0.5, 0.0))
     _sign(graph, 0.3)
-    if sup.mode is not Mode.STOP:
+    if node.mode is not Modes.STOP:
         raise CheckFailed("NAV should go to STOP on a close stop sign (hidden test)")
     _manual(graph, True)
     _sign(graph, 0.2)
     graph.publish("/nav_pose", M.pose2d(-2.0, 1.0, 0.0))
     sched.run(0.3)
-    if sup.mode is not Mode.MANUAL:
+    if node.mode is not Modes.MANUAL:
         raise CheckFailed(f"MANUAL entered from STOP should ignore stop signs and new goals; the mode is "
-                          f"{sup.mode.name} (hidden test)")
+                          f"{node.mode.name} (hidden test)")
     _manual(graph, False)
-    if sup.mode is not Mode.IDLE:
-        raise CheckFailed(f"MANUAL left should go to IDLE; the mode is {sup.mode.name} (hidden test)")
+    if node.mode is not Modes.IDLE:
+        raise CheckFailed(f"MANUAL left should go to IDLE; the mode is {node.mode.name} (hidden test)")
     return "MANUAL from STOP ignores signs and goals, and leaves to IDLE (hidden)"
 ### END HIDDEN TESTS

@@ -260,17 +260,17 @@ def check_saliency() -> str:
 @check("P4 (ii) final layer", hidden=True)
 def hidden_final_layer_other_sizes() -> str:
     """Another bottleneck and class count: 7 features, 2 classes, one sample."""
-    from hw2lib.transfer.retrain import FinalLayer
+    import hw2lib.transfer.retrain as retrain_module
 
-    layer = FinalLayer(7, 2)
+    layer = retrain_module.FinalLayer(7, 2)
     rng = np.random.default_rng(51)
     x, W, b = (rng.normal(size=(1, 7)).astype(np.float32), rng.normal(size=(7, 2)).astype(np.float32),
                np.array([-0.3, 0.7], np.float32))
     with torch.no_grad():
-        layer.W.copy_(torch.from_numpy(W))
-        layer.b.copy_(torch.from_numpy(b))
-        out = np.asarray(layer(torch.from_numpy(x)), float)
-    if out.shape != (1, 2) or not np.allclose(out, x @ W + b, atol=1e-5):
+        layer.W.copy_(torch.tensor(W))
+        layer.b.copy_(torch.tensor(b))
+        logits = np.asarray(layer(torch.tensor(x)), float)
+    if logits.shape != (1, 2) or not np.allclose(logits, x @ W + b, atol=1e-5):
         raise CheckFailed("7 features, 2 classes, one sample: the logits should be x W + b, shape (1, 2) (hidden test)")
     return "7 features, 2 classes (hidden)"
 
@@ -279,15 +279,16 @@ def hidden_final_layer_other_sizes() -> str:
 def hidden_train_step_accuracy_before_the_step() -> str:
     """A batch that one large step turns from all wrong to all right: the accuracy is the batch's before
     the step (0), the loss too."""
-    from hw2lib.transfer.retrain import FinalLayer, train_step
+    from hw2lib.transfer.retrain import FinalLayer as Layer
+    from hw2lib.transfer.retrain import train_step as step
 
     x = np.eye(4, dtype=np.float32)
     y = np.array([0, 1, 2, 3])
-    layer = FinalLayer(4, 4)
+    layer = Layer(4, 4)
     with torch.no_grad():
         layer.W.copy_(torch.from_numpy(np.roll(np.eye(4, dtype=np.float32), 1, axis=1)))   # the top logit: y + 1
         layer.b.zero_()
-    loss, acc = train_step(layer, torch.from_numpy(x), torch.from_numpy(y), 50.0)
+    loss, acc = step(layer, torch.from_numpy(x), torch.from_numpy(y), 50.0)
     p = _softmax(np.roll(np.eye(4), 1, axis=1))
     if not (np.isclose(float(acc), 0.0) and np.isclose(float(loss), -np.mean(np.log(p[np.arange(4), y])), rtol=1e-4)):
         raise CheckFailed(f"a batch every sample of which is misclassified before the step: expected accuracy 0 and "
@@ -309,16 +310,16 @@ def hidden_windows_other_grids() -> str:
 @check("P4 (vi) saliency", hidden=True)
 def hidden_saliency_other_class() -> str:
     """The last class on top: c = 2, and M its gradient's channel maximum."""
-    from hw2lib.transfer.detect import saliency_map
+    from hw2lib.transfer.detect import saliency_map as saliency
 
     rng = np.random.default_rng(61)
-    A = rng.normal(size=(4, 3, 224, 224)).astype(np.float32) * 1e-3
-    W = rng.normal(size=(4, 3)).astype(np.float32)
+    A_k = rng.normal(size=(4, 3, 224, 224)).astype(np.float32) / 1000
+    W_k = rng.normal(size=(4, 3)).astype(np.float32)
     b = np.array([0.0, 0.0, 6.0], np.float32)
-    image = rng.integers(0, 256, (224, 224, 3)).astype(np.uint8)
-    M, c = saliency_map(_LinearClassifier(A, W, b), image)
-    M = np.asarray(M.detach() if hasattr(M, "detach") else M)
-    truth = np.abs(np.einsum("kchw,k->chw", A, W[:, 2])).max(axis=0)
+    picture = rng.integers(0, 256, (224, 224, 3)).astype(np.uint8)
+    M, c = saliency(_LinearClassifier(A_k, W_k, b), picture)
+    M = np.asarray(M.detach()) if hasattr(M, "detach") else np.asarray(M)
+    truth = np.abs(np.einsum("kchw,k->chw", A_k, W_k[:, 2])).max(axis=0)
     ratio = float(np.median(M / truth)) if M.shape == truth.shape else 0.0
     scaled = any(np.isclose(ratio, s, rtol=1e-2) for s in (0.5, 1.0, 2.0))   # up to the input scaling, as above
     if int(c) != 2 or M.shape != (224, 224) or not scaled or not np.allclose(M, ratio * truth, atol=1e-3 * truth.max()):
