@@ -51,7 +51,7 @@ def speed(repeat: int) -> dict:
 
 
 def accuracy(size: str) -> dict:
-    from hw2lib.sim.sign_dataset import read_views, write_signs
+    from hw2lib.datasets.stop_signs import read_views, write_signs
     from hw2lib.transfer.classifier import classify, load_classifier
     from hw2lib.transfer.evaluate import accuracy_by_stratum, hit_rates, real_stop_signs_dir, stop_sign_or_not
     from hw2lib.transfer.retrain import retrain

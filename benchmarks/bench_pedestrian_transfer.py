@@ -25,8 +25,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import hog_numpy  # noqa: E402
 
 from hw2lib.cli.data import write_pedestrians  # noqa: E402
+from hw2lib.datasets import pedestrian_windows  # noqa: E402
 from hw2lib.pedestrians import data  # noqa: E402
-from hw2lib.sim import pedestrian_windows  # noqa: E402
 
 C_GRID = (0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
 

@@ -16,7 +16,7 @@ TARGETS = {
     "scans": ("hw2lib.lines.scans", "write_course_scans"),
     "chessboards": ("hw2lib.calibration.boards", "write_dataset"),
     "pedestrians": ("hw2lib.cli.data", "write_pedestrians"),  # below: P3's file format + the sim's renderer
-    "signs": ("hw2lib.sim.sign_dataset", "write_signs"),
+    "signs": ("hw2lib.datasets.stop_signs", "write_signs"),
 }
 
 
@@ -41,8 +41,8 @@ def _generator(target):
 def write_pedestrians(seed: int, **options) -> dict:
     """The pedestrians target: `hw2lib.pedestrians.data`'s file and cache, rendered by `hw2lib.sim` (the
     problem package does not import the simulator, so the two meet here)."""
+    from hw2lib.datasets import pedestrian_windows
     from hw2lib.pedestrians import data
-    from hw2lib.sim import pedestrian_windows
 
     return data.write_pedestrians(seed=seed, render=pedestrian_windows.render_dataset,
                                   version=pedestrian_windows.VERSION, **options)

@@ -2,7 +2,7 @@
 
 Keys and shapes are the original's: train_pos, train_neg, eval_pos, eval_neg, test_pos, test_neg,
 each (N, 128, 64, 3) uint8 RGB. The original file (INRIA crops) cannot be had, so the workbook renders
-one (`hw2lib.sim.pedestrian_windows`; `hw2 data pedestrians` joins renderer and writer, as this
+one (`hw2lib.datasets.pedestrian_windows`; `hw2 data pedestrians` joins renderer and writer, as this
 package does not import the simulator). The seed and renderer version are stored in the npz's zip
 comment (so the file still has exactly the six arrays); `write_pedestrians` skips the work when the
 file on disk was made by the same seed, version and size, and writes atomically. Beside it,
@@ -69,7 +69,7 @@ def env_scale() -> float:
 # --- files -------------------------------------------------------------------------------------------
 
 def _meta(seed, n_scale, version) -> dict:
-    return {"generator": "hw2lib.sim.pedestrian_windows", "version": version, "seed": int(seed),
+    return {"generator": "hw2lib.datasets.pedestrian_windows", "version": version, "seed": int(seed),
             "n_scale": float(n_scale)}
 
 
@@ -136,7 +136,7 @@ def write_pedestrians(seed: int = 0, out=None, n_scale: float | None = None, fro
                       version=None, **render_options) -> dict:
     """`hw2 data pedestrians`: the npz at `out` (default `default_path()`), skipped when up to date.
 
-    Rendered by `render(seed, counts, **render_options)` (`hw2lib.sim.pedestrian_windows.render_dataset`,
+    Rendered by `render(seed, counts, **render_options)` (`hw2lib.datasets.pedestrian_windows.render_dataset`,
     whose VERSION goes in `version`) at sizes(n_scale) (default: `env_scale()`), or converted from the
     INRIA-style folder `from_inria`. Every argument is checked before anything is written.
     """
@@ -151,7 +151,7 @@ def write_pedestrians(seed: int = 0, out=None, n_scale: float | None = None, fro
         return inria_to_npz(from_inria, path, seed=seed)
     if render is None:
         raise ValueError("rendering the pedestrian set needs a renderer: run `hw2 data pedestrians`, or pass "
-                         "render=hw2lib.sim.pedestrian_windows.render_dataset")
+                         "render=hw2lib.datasets.pedestrian_windows.render_dataset")
     workers = render_options.get("workers")
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers {workers!r}: expected at least 1")

@@ -1,6 +1,6 @@
 """The sign dataset's file format (Problem 4): labels, folders and the both/ ground truth.
 
-The images are rendered by `hw2lib.sim.sign_dataset` (`hw2 data signs`; a problem package does not
+The images are rendered by `hw2lib.datasets.stop_signs` (`hw2 data signs`; a problem package does not
 import the simulator) into the original's layout under data/generated/signs/datasets:
 train/<label>/*.jpg, test/<label>/*.jpg and both/*.jpg, each both/ image with a json beside it
 holding the objects' pixel boxes {"boxes": {label: [xmin, ymin, xmax, ymax]}} (pixel edges).

@@ -8,8 +8,8 @@ import pytest
 
 from hw2lib.cli import main
 from hw2lib.cli.data import write_pedestrians
+from hw2lib.datasets import pedestrian_windows
 from hw2lib.pedestrians import data
-from hw2lib.sim import pedestrian_windows
 
 TINY = 0.01  # 20 / 40 train, 4 / 8 eval and test windows
 
@@ -36,7 +36,7 @@ def test_rendered_set_has_the_original_keys_shapes_and_sizes(tiny):
         for split, (n_pos, n_neg) in data.sizes(TINY).items():
             assert z[f"{split}_pos"].shape == (n_pos, 128, 64, 3) and z[f"{split}_neg"].shape == (n_neg, 128, 64, 3)
             assert z[f"{split}_pos"].dtype == np.uint8
-    assert data.read_meta(path) == {"generator": "hw2lib.sim.pedestrian_windows", "seed": 3, "n_scale": TINY,
+    assert data.read_meta(path) == {"generator": "hw2lib.datasets.pedestrian_windows", "seed": 3, "n_scale": TINY,
                                     "version": pedestrian_windows.VERSION}
     assert not figures["cached"] and not list(path.parent.glob("*.tmp"))
     assert data.sizes(1.0) == {"train": (2000, 4000), "eval": (400, 800), "test": (400, 800)}

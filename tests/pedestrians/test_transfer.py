@@ -42,7 +42,7 @@ def rendered(real_path):
 @pytest.mark.parametrize("variant", ["original", "dalal-triggs"])
 def test_hw2_svm_trained_on_rendered_windows_separates_real_pedestrians(variant, rendered, real_path, tmp_path,
                                                                         capsys, monkeypatch):
-    from hw2lib.sim import pedestrian_windows
+    from hw2lib.datasets import pedestrian_windows
 
     def no_rendering(*args, **kwargs):
         raise AssertionError("hw2 svm must not render")

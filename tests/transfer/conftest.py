@@ -9,7 +9,7 @@ torch.set_num_threads(min(2, torch.get_num_threads()))
 @pytest.fixture(scope="session")
 def quick_signs():
     """The quick rendered set (seed 0), generated once and cached in data/generated/signs-quick."""
-    from hw2lib.sim.sign_dataset import write_signs
+    from hw2lib.datasets.stop_signs import write_signs
 
     return write_signs(seed=0, size="quick")["dir"]
 

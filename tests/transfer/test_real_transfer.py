@@ -14,7 +14,7 @@ from hw2lib.transfer.evaluate import REAL_STOP_SIGNS, real_stop_signs_dir
 def full(tmp_path_factory):
     from pathlib import Path
 
-    from hw2lib.sim.sign_dataset import write_signs
+    from hw2lib.datasets.stop_signs import write_signs
     from hw2lib.transfer.classifier import load_classifier
     from hw2lib.transfer.retrain import retrain
 
@@ -48,7 +48,7 @@ def test_rendered_test_accuracy_target(rendered):
 def test_large_signs_and_plain_negatives_are_right(full, rendered):
     """By views.json: stop signs 80 px and wider are right at >= 0.95, negatives with no sign close up at
     >= 0.9 (where the errors are, small signs and close-up look-alikes, is measured, not asserted)."""
-    from hw2lib.sim.sign_dataset import read_views
+    from hw2lib.datasets.stop_signs import read_views
     from hw2lib.transfer.evaluate import accuracy_by_stratum
 
     rows = accuracy_by_stratum(rendered[0], read_views(full[0]))

@@ -1,7 +1,7 @@
 """Rendered INRIA-style pedestrian windows (Problem 3's dataset) from the street scenes.
 
-People (`hw2lib.sim.people`) standing and walking in procedural street, plaza and indoor scenes
-(`hw2lib.sim.streets`), cropped the INRIA way: a 128 x 64 window, person upright and centred, 96 px
+People (`hw2lib.datasets.people`) standing and walking in procedural street, plaza and indoor scenes
+(`hw2lib.datasets.streets`), cropped the INRIA way: a 128 x 64 window, person upright and centred, 96 px
 tall (a 16 px margin above and below), from a view rendered at 1.5 x the window's resolution and
 reduced by area averaging. Negatives are windows of the same scenes with the people hidden, framed
 like a person's: a third aimed at things shaped like a person to a gradient detector (poles, posts,
@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 from tqdm.auto import tqdm
 
-from hw2lib.sim import people, streets
+from hw2lib.datasets import people, streets
 
 WINDOW = (128, 64)  # rows, columns
 PERSON_HEIGHT = 96  # px of a 128 px window (INRIA: 16 px margin above and below)

@@ -41,10 +41,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
+import mujoco
 import numpy as np
+from tqdm.auto import tqdm
 
 from hw2lib import safe_io
+from hw2lib.datasets import people, signs
 from hw2lib.paths import GENERATED_DIR
+from hw2lib.sim.render import Camera
+from hw2lib.sim.scenes import random_scene_spec, scene_world
+from hw2lib.sim.textures import png_bytes
+from hw2lib.sim.worlds import sign_texture_map
 
 LABELS = ("neg", "pedestrian", "stop_sign")
 VERSION = 7
@@ -183,9 +190,7 @@ def background_texture(rng, size: int = 256, red: bool = False) -> np.ndarray:
 
 # ---------------------------------------------------------------- scenes
 def person_parts(name: str, rng, group: int = 0):
-    """An articulated figure (hw2lib.sim.people, shared with Problem 3) named `name`, at the origin."""
-    from hw2lib.sim import people
-
+    """An articulated figure (hw2lib.datasets.people, shared with Problem 3) named `name`, at the origin."""
     return people.person_parts(people.random_person(rng), (0.0, 0.0, 0.0), name, group=group)
 
 
@@ -204,8 +209,6 @@ class Scene:
 
 def is_lookalike(name: str) -> bool:
     """Whether another sign has a red face (no entry, do not enter, ...): small, it passes for a stop sign."""
-    from hw2lib.sim import signs
-
     return signs.OTHER_SIGNS[name][1] == signs.RED
 
 
@@ -213,8 +216,6 @@ def _face_materials(rng, label, n_other, close_other):
     """Sign faces: the stop sign's (stop_sign, both), `n_other` background signs that are never red-faced
     look-alikes (far off they would pass for a stop sign), and the close-up one, a look-alike at
     RED_SIGN_SHARE. Returns ({material: (shape, image)}, whether the close-up sign is a look-alike)."""
-    from hw2lib.sim import signs
-
     faces = {}
     if label in ("stop_sign", "both"):
         faces["stopface"] = ("octagon", signs.stop_face(rng))
@@ -235,8 +236,6 @@ def _face_materials(rng, label, n_other, close_other):
 
 def _scene_parts(rng, label, spec):
     """Extra MJCF (targets, other signs, occluder), sign faces and person assets of a scene of `label`."""
-    from hw2lib.sim import signs
-
     # The same background population in every class: only the stop sign or the person tells them apart.
     n_other = int(rng.integers(1, 4))
     close_other = rng.random() < CLOSE_OTHER_SIGN[label]  # another sign close up, at a stop sign's scale
@@ -280,14 +279,6 @@ def _sky(rng) -> str:
 
 def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Scene:
     """Compile one scene of `label` (stop_sign | pedestrian | neg | both) with its background drawn from the bank."""
-    import hw2lib.sim
-    from hw2lib.sim import signs
-    from hw2lib.sim.render import Camera
-    from hw2lib.sim.scenes import random_scene_spec, scene_world
-    from hw2lib.sim.textures import png_bytes
-    from hw2lib.sim.worlds import sign_texture_map
-
-    mujoco = hw2lib.sim.mujoco  # imported by hw2lib.sim after it chose the GL platform
     rng = np.random.default_rng(scene_seed)
     spec = random_scene_spec(scene_seed, n_signs=(0, 0), n_distractors=(0, 3),
                              n_furniture=(2, 6), n_clutter=(3, 12), warn=False)
@@ -346,8 +337,6 @@ def _facing(x, y, cam):
 
 def _sign_outline_px(scene, role="target_sign"):
     """Pixel polygon (8, 2) of the target sign's board and its depth, from the body pose (mesh re-framing aside)."""
-    from hw2lib.sim import signs
-
     b = scene.bodies[role]
     height = 0.25
     corners = signs.SHAPES["octagon"] * signs.SIGN_RADIUS
@@ -501,10 +490,6 @@ def _place_targets(scene, rng, label, cam, yaw) -> list | None:
 
 def _try_view(scene, rng, label):
     """One random placement of robot, target(s) and occluder; (image, `view_facts`) or None when it fails a check."""
-    import hw2lib.sim
-
-    mujoco = hw2lib.sim.mujoco  # imported by hw2lib.sim after it chose the GL platform
-
     _park(scene)
     yaw = _aim_at_something(scene, rng) if label == "neg" else float(rng.uniform(-np.pi, np.pi))
     scene.data.qpos[:7] = [0, 0, 0.001, *_quat(yaw)]
@@ -662,8 +647,6 @@ def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None,
     `workers` processes render scenes in parallel (default: 2, or 1 on a one-core machine); the bytes do
     not depend on it.
     """
-    from tqdm.auto import tqdm
-
     size = size or default_size()
     if size not in SIZES:
         raise ValueError(f"dataset size {size!r}: expected one of {', '.join(SIZES)}")

@@ -4,7 +4,8 @@
 import numpy as np
 import pytest
 
-from hw2lib.sim import people  # first: hw2lib.sim chooses the OpenGL platform before MuJoCo is imported
+import hw2lib.sim  # noqa: F401  (first: hw2lib.sim chooses the OpenGL platform before MuJoCo is imported)
+from hw2lib.datasets import people
 from hw2lib.sim.render import Camera
 import mujoco
 

@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from hw2lib.sim import sign_dataset as data
+from hw2lib.datasets import stop_signs as data
 
 
 @pytest.fixture(scope="module")
@@ -122,7 +122,7 @@ def test_room_reach_is_the_distance_to_the_margin_inside_the_walls():
 
 def _red_share(shape, face):
     """Share of a sign face (inside its shape) that is strongly red: R > 2 (G + B)."""
-    from hw2lib.sim import signs
+    from hw2lib.datasets import signs
 
     inside = np.zeros(face.shape[:2], np.uint8)
     signs._fill(inside, signs.SHAPES[shape], 1.0, 1)
@@ -132,7 +132,7 @@ def _red_share(shape, face):
 
 def test_background_signs_are_never_red_faced_look_alikes():
     """Far off, a red-faced sign passes for a stop sign: only the close-up sign may be one (and then wide)."""
-    from hw2lib.sim import signs
+    from hw2lib.datasets import signs
 
     red_faced = [n for n in signs.OTHER_SIGNS if data.is_lookalike(n)]
     assert red_faced and all(_red_share(signs.OTHER_SIGNS[n][0], signs.other_face(n, np.random.default_rng(0))) > 0.34

@@ -2,13 +2,13 @@
 
 import numpy as np
 
-from hw2lib.sim import pedestrian_windows as pw
+from hw2lib.datasets import pedestrian_windows as pw
 
 
 def test_positives_have_the_person_centred_and_upright():
     """Render one scene's positives and check, with MuJoCo's own segmentation of the same views, that the
     figure's pixels span about 96 of 128 rows and are centred (independent of the crop arithmetic)."""
-    from hw2lib.sim import people, streets
+    from hw2lib.datasets import people, streets
 
     _needs_opengl()
     rng = np.random.default_rng(0)

@@ -22,7 +22,8 @@ import cv2
 import mujoco
 import numpy as np
 
-from hw2lib.sim import people, textures
+from hw2lib.datasets import people
+from hw2lib.sim import textures
 
 PEOPLE_GROUP = 2
 KINDS = ("street", "plaza", "indoor")
