@@ -24,8 +24,8 @@ SPLITS = ("train", "test")
 
 def _features(root):
     """Bottlenecks and label indices of every image under root/<label>/ (for logistic regression)."""
-    from hw2lib.datasets.stop_signs import LABELS
     from hw2lib.transfer import bottlenecks as bn
+    from hw2lib.transfer.data import LABELS
     from hw2lib.transfer.images import label_folders
 
     folders = label_folders(root)
@@ -95,7 +95,7 @@ def main():
 def _without_hard_cases(results: dict, views: dict) -> None:
     """The retrain head's mean class accuracy on the images left when small stop signs and/or close-up
     look-alikes are taken out."""
-    from hw2lib.datasets.stop_signs import LABELS
+    from hw2lib.transfer.data import LABELS
 
     wrong = {f"{split}/{f}" for split, r in results.items() for f in r["misclassified"]}
     print("\nhw2 retrain's head on the same images without the hard cases (mean of the class accuracies)")

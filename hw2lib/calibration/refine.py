@@ -63,34 +63,6 @@ def estimate_radial_distortion(u_meas, v_meas, X, Y, A, R_list, t_list) -> np.nd
     return k
 
 
-def rodrigues(w: np.ndarray) -> np.ndarray:
-    """Rotation matrices R (n, 3, 3) from rotation vectors w (n, 3): R = exp([w]x)."""
-    w = np.atleast_2d(w)
-    theta = np.linalg.norm(w, axis=1)[:, None, None]
-    safe = np.where(theta > 1e-12, theta, 1.0)
-    K = _skew(w) / safe
-    R = np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * K @ K
-    small = theta[:, 0, 0] <= 1e-12
-    R[small] = np.eye(3) + _skew(w[small])
-    return R
-
-
-def rotation_vector(R: np.ndarray) -> np.ndarray:
-    """Inverse of `rodrigues` for one rotation matrix (angle in [0, pi])."""
-    vee = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # 2 sin(theta) axis
-    theta = np.arctan2(np.linalg.norm(vee) / 2, (np.trace(R) - 1) / 2)
-    if theta < 1e-9:
-        return vee / 2
-    if np.pi - theta < 1e-3:  # near pi sin(theta) vanishes: axis from the symmetric part, sign from vee
-        S = ((R + R.T) / 2 - np.cos(theta) * np.eye(3)) / (1 - np.cos(theta))  # = a a^T
-        axis = S[:, np.argmax(np.diag(S))]
-        axis = axis / np.linalg.norm(axis)
-        if axis @ vee < 0:
-            axis = -axis
-        return theta * axis
-    return theta * vee / (2 * np.sin(theta))
-
-
 def _skew(w: np.ndarray) -> np.ndarray:
     w = np.atleast_2d(w)
     S = np.zeros((len(w), 3, 3))

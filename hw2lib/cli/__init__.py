@@ -108,13 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
         module = _load(name)
-        help_text = module.HELP if not hasattr(module, "help_for") else module.help_for(name)
-        p = sub.add_parser(name, help=help_text, description=help_text,
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP,
                            formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-        if hasattr(module, "add_arguments_for"):
-            module.add_arguments_for(name, p)
-        else:
-            module.add_arguments(p)
+        module.add_arguments(p)
         p.add_argument("--json", action="store_true", help="print one JSON object with the results")
         p.set_defaults(_module=module)
     return parser

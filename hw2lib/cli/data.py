@@ -31,9 +31,7 @@ def add_arguments(parser):
 
 
 def _generator(target):
-    """The generator function of a target, or None while its problem is not built."""
-    if TARGETS[target] is None:
-        return None
+    """The generator function of a target."""
     module_name, func_name = TARGETS[target]
     return getattr(importlib.import_module(module_name), func_name)
 
@@ -67,9 +65,6 @@ def run(args) -> dict:
     results = {}
     for target in targets:
         generate = _generator(target)
-        if generate is None:
-            results[target] = {"status": "not yet built"}
-            continue
         start = time.perf_counter()
         options = _options(target, args)
         if args.data_dir is not None:
@@ -90,9 +85,6 @@ def run(args) -> dict:
 def describe(result) -> str:
     lines = [f"hw2 data (seed {result['seed']})"]
     for target, figures in result["targets"].items():
-        if figures.get("status") == "not yet built":
-            lines.append(f"  {target:<12} not yet built")
-        else:
-            lines.append(f"  {target:<12} {figures.get('files', '?')} files in {figures.get('dir', '?')}"
-                         f" ({figures['seconds']:.1f} s)")
+        lines.append(f"  {target:<12} {figures.get('files', '?')} files in {figures.get('dir', '?')}"
+                     f" ({figures['seconds']:.1f} s)")
     return "\n".join(lines)

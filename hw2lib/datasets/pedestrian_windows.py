@@ -25,10 +25,9 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from hw2lib.datasets import people, streets
+from hw2lib.pedestrians.data import SPLITS, WINDOW
 
-WINDOW = (128, 64)  # rows, columns
 PERSON_HEIGHT = 96  # px of a 128 px window (INRIA: 16 px margin above and below)
-SPLITS = ("train", "eval", "test")
 VERSION = 2  # bump when the renderer or post-processing changes (invalidates the dataset caches)
 POS_PER_SCENE, NEG_PER_SCENE = 12, 24
 RENDER_SCALE = 1.5  # a window is rendered at 1.5 x its size (192 x 96 px), then reduced by area averaging

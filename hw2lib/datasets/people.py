@@ -375,13 +375,3 @@ def person_pixel_box(camera, data: mujoco.MjData, name: str) -> tuple | None:
     """[ymin, xmin, ymax, xmax] pixel box (clipped to the image) of person `name` seen by a
     `hw2lib.sim.render.Camera`, from its surface points; None when it is behind the camera or off-image."""
     return camera.bounding_box(data, person_points(camera.model, data, name))
-
-
-def person_pixel_extent(camera, data: mujoco.MjData, name: str) -> tuple | None:
-    """Like `person_pixel_box` but not clipped: (ymin, xmin, ymax, xmax) of the whole figure, or None
-    when any of it is behind the camera (for cropping windows that run past the image edge)."""
-    uv, z = camera.world_to_pixel(data, person_points(camera.model, data, name))
-    if (z <= 0).any():
-        return None
-    (xmin, ymin), (xmax, ymax) = uv.min(axis=0), uv.max(axis=0)
-    return float(ymin), float(xmin), float(ymax), float(xmax)

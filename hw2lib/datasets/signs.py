@@ -1,6 +1,6 @@
 """Road signs of several shapes for the rendered datasets: stop-sign face variants and other signs.
 
-A sign is a flat prism in its body's x-z plane (face normal -y, like `worlds.stop_sign_mesh_xml`)
+A sign is a flat prism in its body's x-z plane (face normal -y: `hw2lib.sim.worlds.sign_mesh_xml`, the one sign mesh)
 whose front face carries a square texture: a point (x, z) of a sign of circumradius R maps to the
 texture at u = (x/R + 1)/2, w = (1 - z/R)/2, so `worlds.sign_texture_map(R, 0)` serves the ray-cast
 camera for every shape. `sign_assets()` returns the MJCF assets (meshes, textures, materials) and
@@ -11,9 +11,8 @@ import cv2
 import numpy as np
 
 from hw2lib.sim import textures
+from hw2lib.sim.worlds import SIGN_RADIUS, SIGN_THICKNESS, sign_mesh_xml
 
-SIGN_RADIUS = 0.10  # m, circumradius, as worlds.SIGN_RADIUS
-THICKNESS = 0.02
 POST_BELOW = 0.6  # m of post under the floor
 SHAPES = {  # shape -> unit polygon (n, 2), counter-clockwise, in the square [-1, 1]^2
     "octagon": textures.octagon_vertices(1.0),
@@ -106,25 +105,6 @@ def other_face(name: str, rng, size: int = 256) -> np.ndarray:
     return _weathered(image, rng, rng.uniform(0, 0.8))
 
 
-def sign_mesh_xml(name: str, unit_polygon: np.ndarray, radius: float = SIGN_RADIUS,
-                  thickness: float = THICKNESS) -> str:
-    """A prism of a convex polygon (unit coordinates times radius) in the x-z plane, textured on its -y face."""
-    corners = np.vstack([[0, 0], unit_polygon * radius])
-    n = len(unit_polygon)
-    front = np.column_stack([corners[:, 0], np.full(n + 1, -thickness / 2), corners[:, 1]])
-    vertices = np.vstack([front, front * [1, -1, 1]])
-    uv = np.column_stack([(corners[:, 0] / radius + 1) / 2, (1 - corners[:, 1] / radius) / 2])
-    uv_back = np.tile([[0.02, 0.5]], (n + 1, 1))
-    faces = []
-    for i in range(n):
-        a, b = 1 + i, 1 + (i + 1) % n
-        m = n + 1
-        faces += [[0, a, b], [m, m + b, m + a], [a, m + b, b], [a, m + a, m + b]]
-    fmt = lambda arr: " ".join(f"{v:.6f}" for v in np.ravel(arr))  # noqa: E731
-    return (f'<mesh name="{name}" vertex="{fmt(vertices)}" texcoord="{fmt(np.vstack([uv, uv_back]))}" '
-            f'face="{" ".join(map(str, np.ravel(faces)))}"/>')
-
-
 def sign_assets(faces: dict) -> tuple[str, dict]:
     """MJCF assets for signs: `faces` maps a material name to (shape, face image). Returns (xml, png assets)."""
     xml, pngs, shapes = [], {}, set()
@@ -152,6 +132,6 @@ def sign_body_xml(name: str, shape: str, material: str, pose=(0.0, 0.0, 0.0), he
     return (f'<body name="{name}" pos="{x} {y} 0" euler="0 0 {yaw}">'
             f'<geom name="{name}_board" type="mesh" mesh="sign_{shape}" material="{material}" pos="0 0 {height}" '
             f'group="{group}" contype="0" conaffinity="0"/>'
-            f'<geom name="{name}_post" type="cylinder" pos="0 {THICKNESS / 2 + 0.012} {centre}" '
+            f'<geom name="{name}_post" type="cylinder" pos="0 {SIGN_THICKNESS / 2 + 0.012} {centre}" '
             f'size="0.012 {half}" rgba="{" ".join(map(str, post_rgba))}" group="{group}" contype="0" conaffinity="0"/>'
             f'</body>')

@@ -47,16 +47,16 @@ from tqdm.auto import tqdm
 
 from hw2lib import safe_io
 from hw2lib.datasets import people, signs
-from hw2lib.paths import GENERATED_DIR
 from hw2lib.sim.render import Camera
 from hw2lib.sim.scenes import random_scene_spec, scene_world
 from hw2lib.sim.textures import png_bytes
-from hw2lib.sim.worlds import sign_texture_map
+from hw2lib.sim.turtlebot import CAMERA_OFFSET, CAMERA_SIZE
+from hw2lib.sim.worlds import SIGN_RADIUS, SIGN_THICKNESS, sign_texture_map
+from hw2lib.transfer.data import LABELS, dataset_dir
 
-LABELS = ("neg", "pedestrian", "stop_sign")
 VERSION = 7
 VIEWS_PER_SCENE = 4
-IMAGE_SIZE = 300
+IMAGE_SIZE = CAMERA_SIZE  # px, square: the robot camera's
 SIGN_PX = (20, 150)  # sign width in pixels
 MIN_VISIBLE = 0.7  # fraction of a target's pixels left after occlusion
 
@@ -77,11 +77,6 @@ LOOKALIKE_MIN_PX = 70  # a red-faced other sign is only shown this wide or wider
 TARGET_GROUP = 2  # geom group of the target sign and person (drawn alone for their unoccluded silhouettes)
 ROOM_MARGIN = 0.3  # m, targets stay this far inside the room's walls
 PERSON_DISTANCE = (1.2, 2.6)  # m from the camera: about 110 to 250 px tall
-
-
-def dataset_dir(size: str = "full") -> Path:
-    """Where `write_signs` puts a set: data/generated/signs (full) or data/generated/signs-quick."""
-    return GENERATED_DIR / ("signs" if size == "full" else f"signs-{size}")
 
 
 def default_size() -> str:
@@ -293,7 +288,7 @@ def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Sce
         world.assets["floor.png"] = png_bytes(background_texture(rng, 512))
     world.xml = world.xml.replace('rgb1="0.45 0.55 0.7" rgb2="0.8 0.82 0.85"', _sky(rng))
     names = [n for n in ("target_sign", "close_other", *[f"other{k}" for k in range(8)]) if f'name="{n}"' in world.xml]
-    world.texture_maps.update({f"{n}_board": sign_texture_map(signs.SIGN_RADIUS, 0.0) for n in names})
+    world.texture_maps.update({f"{n}_board": sign_texture_map(SIGN_RADIUS, 0.0) for n in names})
     model = world.model()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
@@ -312,7 +307,7 @@ def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Sce
 FOCAL = (IMAGE_SIZE / 2) / np.tan(np.radians(40.0))  # px, the TurtleBot camera (hfov 1.396 rad)
 HALF_FOV = np.radians(40.0)
 BOX_LABEL = {"target_sign": "stop_sign", "target_person": "pedestrian"}
-CAMERA_X = -0.032  # m, camera ahead of base_footprint (turtlebot.CAMERA_OFFSET)
+CAMERA_X = CAMERA_OFFSET[0]  # m, the camera's x offset from base_footprint
 
 
 def _quat(yaw):
@@ -339,8 +334,8 @@ def _sign_outline_px(scene, role="target_sign"):
     """Pixel polygon (8, 2) of the target sign's board and its depth, from the body pose (mesh re-framing aside)."""
     b = scene.bodies[role]
     height = 0.25
-    corners = signs.SHAPES["octagon"] * signs.SIGN_RADIUS
-    local = np.column_stack([corners[:, 0], np.full(len(corners), -signs.THICKNESS / 2), corners[:, 1] + height])
+    corners = signs.SHAPES["octagon"] * SIGN_RADIUS
+    local = np.column_stack([corners[:, 0], np.full(len(corners), -SIGN_THICKNESS / 2), corners[:, 1] + height])
     world = scene.data.xpos[b] + local @ scene.data.xmat[b].reshape(3, 3).T
     return scene.camera.world_to_pixel(scene.data, world)
 
@@ -622,11 +617,6 @@ def _render_both(root: Path, n: int, seed: int, renderer, bar, pool, views: dict
         bar.update(1)
 
 
-def read_boxes(json_path) -> dict:
-    """{label: [xmin, ymin, xmax, ymax]} of a both/ scene's json."""
-    return json.loads(Path(json_path).read_text())["boxes"]
-
-
 VIEWS_FILE = "views.json"
 
 
@@ -651,7 +641,7 @@ def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None,
     if size not in SIZES:
         raise ValueError(f"dataset size {size!r}: expected one of {', '.join(SIZES)}")
     counts = SIZES[size]
-    out = Path(out) if out else dataset_dir(size)
+    out = Path(out) if out else dataset_dir(size).parent
     manifest = {"version": VERSION, "seed": seed, "size": size, "train": counts.train, "test": counts.test,
                 "both": counts.both, "labels": list(LABELS)}
     files = 3 * (counts.train + counts.test) + counts.both

@@ -103,24 +103,30 @@ def wall_on_segment_xml(name: str, segment, interior_xy, material: str, height: 
             f'xyaxes="{x_axis[0]:.6f} {x_axis[1]:.6f} 0 0 0 1" material="{material}" group="0"/>')
 
 
-def stop_sign_mesh_xml(radius: float = SIGN_RADIUS, thickness: float = SIGN_THICKNESS) -> str:
-    """An octagonal prism in the sign's x-z plane whose front face (local -y) carries the texture.
-
-    Texture coordinate of a vertex (x, z): u = (x/R + 1)/2, w = (1 - z/R)/2 (image row 0 at top).
-    """
-    corners = np.vstack([[0, 0], textures.octagon_vertices(radius)])  # centre, then 8 corners
-    front = np.column_stack([corners[:, 0], np.full(9, -thickness / 2), corners[:, 1]])
-    back = front * [1, -1, 1]
-    vertices = np.vstack([front, back])
+def sign_mesh_xml(name: str, unit_polygon: np.ndarray, radius: float = SIGN_RADIUS,
+                  thickness: float = SIGN_THICKNESS) -> str:
+    """A sign board: the prism of a convex polygon (unit coordinates times `radius`) in the body's x-z plane,
+    whose front face (local -y) carries a square texture at u = (x/R + 1)/2, w = (1 - z/R)/2 (image row 0
+    at the top); the back and the edges take the texture's border grey."""
+    corners = np.vstack([[0, 0], unit_polygon * radius])
+    n = len(unit_polygon)
+    front = np.column_stack([corners[:, 0], np.full(n + 1, -thickness / 2), corners[:, 1]])
+    vertices = np.vstack([front, front * [1, -1, 1]])
     uv = np.column_stack([(corners[:, 0] / radius + 1) / 2, (1 - corners[:, 1] / radius) / 2])
-    uv_back = np.tile([[0.02, 0.5]], (9, 1))  # the border grey of the texture
+    uv_back = np.tile([[0.02, 0.5]], (n + 1, 1))
     faces = []
-    for i in range(8):
-        a, b = 1 + i, 1 + (i + 1) % 8
-        faces += [[0, a, b], [9, 9 + b, 9 + a], [a, 9 + b, b], [a, 9 + a, 9 + b]]  # outward normals
+    for i in range(n):
+        a, b = 1 + i, 1 + (i + 1) % n
+        m = n + 1
+        faces += [[0, a, b], [m, m + b, m + a], [a, m + b, b], [a, m + a, m + b]]
     fmt = lambda arr: " ".join(f"{v:.6f}" for v in np.ravel(arr))  # noqa: E731
-    return (f'<mesh name="stop_sign" vertex="{fmt(vertices)}" texcoord="{fmt(np.vstack([uv, uv_back]))}" '
+    return (f'<mesh name="{name}" vertex="{fmt(vertices)}" texcoord="{fmt(np.vstack([uv, uv_back]))}" '
             f'face="{" ".join(map(str, np.ravel(faces)))}"/>')
+
+
+def stop_sign_mesh_xml(radius: float = SIGN_RADIUS, thickness: float = SIGN_THICKNESS) -> str:
+    """The stop sign's board: the octagonal `sign_mesh_xml` named "stop_sign"."""
+    return sign_mesh_xml("stop_sign", textures.octagon_vertices(1.0), radius, thickness)
 
 
 def stop_sign_assets() -> tuple[str, dict]:

@@ -7,16 +7,32 @@ the bottleneck cache, `retrain.retrain` and `detect.detect` (the modules keep th
 (the API Problem 5's CNN detector node uses, see `hw2lib.transfer.classifier`).
 """
 
-from hw2lib.transfer.backbone import BOTTLENECK_DIM, EfficientNetLite0, load_backbone, to_input
-from hw2lib.transfer.classifier import Classifier, ModelError, classify, load_classifier
-from hw2lib.transfer.detect import (
-    brute_force_classification,
-    brute_force_windows,
-    convolutional_classification,
-    saliency_map,
-)
-from hw2lib.transfer.images import DatasetError, label_folders, load_image
-from hw2lib.transfer.retrain import FinalLayer, train_step
+import importlib
+
+_LAZY = {  # name -> module: imported on first use, so the package's constants come without torch
+    "BOTTLENECK_DIM": "hw2lib.transfer.backbone", "EfficientNetLite0": "hw2lib.transfer.backbone",
+    "load_backbone": "hw2lib.transfer.backbone", "to_input": "hw2lib.transfer.backbone",
+    "Classifier": "hw2lib.transfer.classifier", "ModelError": "hw2lib.transfer.classifier",
+    "classify": "hw2lib.transfer.classifier", "load_classifier": "hw2lib.transfer.classifier",
+    "brute_force_classification": "hw2lib.transfer.detect", "brute_force_windows": "hw2lib.transfer.detect",
+    "convolutional_classification": "hw2lib.transfer.detect", "saliency_map": "hw2lib.transfer.detect",
+    "DatasetError": "hw2lib.transfer.images", "label_folders": "hw2lib.transfer.images",
+    "load_image": "hw2lib.transfer.images", "FinalLayer": "hw2lib.transfer.retrain",
+    "train_step": "hw2lib.transfer.retrain"
+}
+
+
+def __getattr__(name):
+    """A name of `_LAZY` or a submodule, imported on first use."""
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    try:
+        return importlib.import_module(f"{__name__}.{name}")
+    except ModuleNotFoundError as err:
+        if err.name != f"{__name__}.{name}":
+            raise
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["BOTTLENECK_DIM", "Classifier", "DatasetError", "EfficientNetLite0", "FinalLayer", "ModelError",
            "brute_force_classification", "brute_force_windows", "classify", "convolutional_classification",

@@ -27,7 +27,6 @@ from torch import nn
 
 INPUT_SIZE = 224
 BOTTLENECK_DIM = 1280
-GRID = 7
 BN_EPS = 1e-3
 # (repeats, kernel, stride, expand ratio, output channels) per stage, Lite0 (width and depth 1.0).
 STAGES = [(1, 3, 1, 1, 16), (2, 3, 2, 6, 24), (2, 5, 2, 6, 40), (3, 3, 2, 6, 80), (3, 5, 1, 6, 112),

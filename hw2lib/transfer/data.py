@@ -15,7 +15,8 @@ LABELS = ("neg", "pedestrian", "stop_sign")
 
 
 def dataset_dir(size: str = "full") -> Path:
-    """data/generated/signs/datasets (full) or data/generated/signs-<size>/datasets."""
+    """data/generated/signs/datasets (full) or data/generated/signs-<size>/datasets (the parent folder holds the
+    set's manifest and views.json)."""
     return GENERATED_DIR / ("signs" if size == "full" else f"signs-{size}") / "datasets"
 
 

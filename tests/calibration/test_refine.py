@@ -1,4 +1,4 @@
-"""refine.py: k by linear least squares (Zhang Sec. 3.3), Rodrigues vectors, and the analytic Jacobian
+"""refine.py: k by linear least squares (Zhang Sec. 3.3), the rotation update, and the analytic Jacobian
 of the maximum-likelihood refinement (Sec. 3.4), against ground truth, OpenCV and finite differences."""
 
 import cv2
@@ -17,21 +17,16 @@ def test_radial_distortion_least_squares_is_exact_given_the_rest(truth, grid):
     np.testing.assert_allclose(k, truth["dist_k"], atol=1e-9)
 
 
-def test_rotation_vector_matches_cv2_rodrigues_on_the_board_poses(truth):
-    for v in truth["views"]:
-        w = refine.rotation_vector(v["R"])
-        np.testing.assert_allclose(w, cv2.Rodrigues(v["R"])[0].ravel(), atol=1e-9)
-        np.testing.assert_allclose(refine.rodrigues(w)[0], v["R"], atol=1e-12)
-
-
-def test_rotation_vector_inverts_rodrigues_up_to_pi():
+def test_exp_so3_matches_cv2_rodrigues_up_to_pi(truth):
+    """The LM's rotation update exp([w]x) against OpenCV's Rodrigues, at the board poses' own rotation
+    vectors and at angles from 0 to pi about random axes."""
+    board = [cv2.Rodrigues(v["R"])[0].ravel() for v in truth["views"]]
     rng = np.random.default_rng(0)
-    for theta in [0.0, 1e-7, 0.5, 3.0, np.pi - 2e-3, np.pi - 1e-5, np.pi]:
-        for _ in range(20):
-            axis = rng.normal(size=3)
-            R = refine.rodrigues(theta * axis / np.linalg.norm(axis))[0]
-            np.testing.assert_allclose(R, cv2.Rodrigues(theta * axis / np.linalg.norm(axis))[0], atol=1e-12)
-            np.testing.assert_allclose(refine.rodrigues(refine.rotation_vector(R))[0], R, atol=1e-11)
+    axes = rng.normal(size=(7 * 20, 3))
+    thetas = np.repeat([0.0, 1e-7, 0.5, 3.0, np.pi - 2e-3, np.pi - 1e-5, np.pi], 20)
+    w = np.vstack([board, thetas[:, None] * axes / np.linalg.norm(axes, axis=1, keepdims=True)])
+    expected = np.array([cv2.Rodrigues(v)[0] for v in w])
+    np.testing.assert_allclose(refine.exp_so3(w), expected, atol=1e-12)
 
 
 @pytest.mark.parametrize("zero_skew,fix_k", [(True, False), (False, False), (True, True)])

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hw2lib.datasets import stop_signs as data
+from hw2lib.transfer.data import read_boxes
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +69,7 @@ def test_views_json_describes_every_image(quick_signs):
             assert facts["sign_width_px"] is None and "stop_sign" not in facts["boxes"], name
         assert ("pedestrian" in facts["boxes"]) == (facts["label"] in ("pedestrian", "both")), name
         if facts["label"] == "both":
-            assert facts["boxes"] == data.read_boxes((root / name).with_suffix(".json")), name
+            assert facts["boxes"] == read_boxes((root / name).with_suffix(".json")), name
     assert any(f["occluder_hides"] >= 0.05 for f in views.values())  # the box does hide targets
     assert any(f["close_lookalike"] and f["label"] == "neg" for f in views.values())
 
