@@ -125,17 +125,21 @@ def test_algorithms_do_not_import_plotting():
 
 
 def test_imports_run_downward():
-    """sim and the shared base (camera, room, angles, paths) import no problem package and no robot code;
-    problem packages import no robot, sim, CLI or handout code."""
+    """sim and the shared base (camera, room, angles, paths) import no problem package, dataset or robot code;
+    the datasets (rendered with sim, written in the problems' file formats) import no robot, CLI or handout
+    code; problem packages import no robot, sim, dataset, CLI or handout code."""
     base = {"hw2lib.camera", "hw2lib.room", "hw2lib.angles", "hw2lib.paths"}
-    upper = {f"hw2lib.{p}" for p in PROBLEM_PACKAGES} | {"hw2lib.robot", "hw2lib.cli", "hw2lib.build"}
+    upper = {f"hw2lib.{p}" for p in PROBLEM_PACKAGES} | {"hw2lib.datasets", "hw2lib.robot", "hw2lib.cli",
+                                                        "hw2lib.build"}
     bad = []
     for path, module in _hw2lib_modules():
         top = ".".join(module.split(".")[:2])
         if top in base or top == "hw2lib.sim":
             forbidden = upper
+        elif top == "hw2lib.datasets":
+            forbidden = {"hw2lib.robot", "hw2lib.cli", "hw2lib.build", "hw2lib.handout"}
         elif top.split(".")[-1] in PROBLEM_PACKAGES:
-            forbidden = {"hw2lib.robot", "hw2lib.sim", "hw2lib.cli", "hw2lib.build"}
+            forbidden = {"hw2lib.robot", "hw2lib.sim", "hw2lib.datasets", "hw2lib.cli", "hw2lib.build"}
             if not module.endswith(".checks"):   # a problem's checks register with the handout's registry
                 forbidden.add("hw2lib.handout")
         else:

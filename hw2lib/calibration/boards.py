@@ -23,6 +23,7 @@ Pixel coordinates follow OpenCV: u right, v down, integer values at pixel centre
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -31,6 +32,7 @@ from tqdm.auto import tqdm
 
 from hw2lib import camera, safe_io, validate
 from hw2lib.paths import CHESSBOARDS_DIR
+from hw2lib.photo import jpeg_like, motion_blur_kernel
 
 N_COLS, N_ROWS = 7, 9  # inner corners as OpenCV counts them: n_cols per row, n_rows rows
 
@@ -73,13 +75,6 @@ SHOT_NOISE_GAIN = 0.25  # shot noise variance per grey level of signal
 
 
 JPEG_QUALITY = 60  # JPEG-like quantisation of 8 x 8 DCT blocks (IJG luminance table)
-
-
-# The JPEG standard's luminance quantisation table (quality 50).
-_JPEG_Q50 = np.array([[16, 11, 10, 16, 24, 40, 51, 61], [12, 12, 14, 19, 26, 58, 60, 55],
-                      [14, 13, 16, 24, 40, 57, 69, 56], [14, 17, 22, 29, 51, 87, 80, 62],
-                      [18, 22, 37, 56, 68, 109, 103, 77], [24, 35, 55, 64, 81, 104, 113, 92],
-                      [49, 64, 78, 87, 103, 121, 120, 101], [72, 92, 95, 98, 112, 100, 103, 99]], float)
 
 
 ALBEDO_BLACK, ALBEDO_WHITE = 0.10, 0.82
@@ -175,47 +170,23 @@ def _smooth_field(rng, image_size, cells=(4, 3), lo=0.0, hi=1.0):
     return cv2.resize(coarse, (w, h), interpolation=cv2.INTER_CUBIC).astype(float)
 
 
-def jpeg_like(image: np.ndarray, quality: int = JPEG_QUALITY) -> np.ndarray:
-    """JPEG's lossy step on a grey float image: 8 x 8 block DCT, coefficients rounded to multiples of
-    the luminance table scaled for `quality` (IJG scaling), inverse DCT. Pure numpy/scipy, so the same
-    on every machine (no libjpeg version in the loop)."""
-    from scipy.fft import dctn, idctn
+@dataclass(frozen=True)
+class Imaging:
+    """How one view is photographed: defocus, sensor noise and JPEG-like quantisation."""
 
-    scale = 5000 / quality if quality < 50 else 200 - 2 * quality
-    q = np.clip(np.floor((_JPEG_Q50 * scale + 50) / 100), 1, 255)
-    h, w = image.shape
-    H, W = -(-h // 8) * 8, -(-w // 8) * 8
-    padded = np.pad(image - 128.0, ((0, H - h), (0, W - w)), mode="edge")
-    blocks = padded.reshape(H // 8, 8, W // 8, 8).transpose(0, 2, 1, 3)
-    c = np.rint(dctn(blocks, axes=(2, 3), norm="ortho") / q) * q
-    out = idctn(c, axes=(2, 3), norm="ortho").transpose(0, 2, 1, 3).reshape(H, W) + 128.0
-    return out[:h, :w]
-
-
-def motion_blur_kernel(length: float, angle: float) -> np.ndarray:
-    """Normalised kernel of a straight streak `length` px long at `angle` (bilinear splats)."""
-    n = 2 * int(np.ceil(length / 2)) + 3
-    kernel = np.zeros((n, n))
-    c = n // 2
-    for s in np.linspace(-length / 2, length / 2, 41):
-        x, y = c + s * np.cos(angle), c + s * np.sin(angle)
-        x0, y0 = int(np.floor(x)), int(np.floor(y))
-        a, b = x - x0, y - y0
-        kernel[y0, x0] += (1 - a) * (1 - b)
-        kernel[y0, x0 + 1] += a * (1 - b)
-        kernel[y0 + 1, x0] += (1 - a) * b
-        kernel[y0 + 1, x0 + 1] += a * b
-    return kernel / kernel.sum()
+    blur_sigma: float = 0.8  # px, Gaussian defocus
+    read_noise: float = READ_NOISE
+    shot_noise_gain: float = SHOT_NOISE_GAIN
+    jpeg_quality: int | None = JPEG_QUALITY  # None: no quantisation
 
 
 def render_view(R, t, rays, rng: np.random.Generator, image_size=IMAGE_SIZE, n_cols=N_COLS,
-                n_rows=N_ROWS, square=SQUARE, blur_sigma=0.8, read_noise=READ_NOISE,
-                shot_noise_gain=SHOT_NOISE_GAIN, jpeg_quality: int | None = JPEG_QUALITY):
+                n_rows=N_ROWS, square=SQUARE, imaging: Imaging = Imaging()):
     """One grey uint8 image of the board at pose (R, t), given the sub-sample rays of the camera.
 
-    Albedo x light (a bright spot, a smooth field, vignetting), defocus (Gaussian, `blur_sigma`),
+    Albedo x light (a bright spot, a smooth field, vignetting), defocus (Gaussian, `imaging.blur_sigma`),
     motion blur (random streak of MOTION_BLUR_PX), noise of variance read_noise^2 + gain x signal,
-    then JPEG-like quantisation (`jpeg_quality`, None to skip).
+    then JPEG-like quantisation (`imaging.jpeg_quality`, None to skip).
     """
     x, y = rays
     Hn = np.column_stack([R[:, 0], R[:, 1], t])  # normalised image <- world plane (Zhang eq. 2)
@@ -233,13 +204,13 @@ def render_view(R, t, rays, rng: np.random.Generator, image_size=IMAGE_SIZE, n_c
     light = 175 + 90 * spot + 30 * (_smooth_field(rng, image_size) - 0.5)
     r2 = ((uu - (w - 1) / 2) ** 2 + (vv - (h - 1) / 2) ** 2) / (((w - 1) / 2) ** 2 + ((h - 1) / 2) ** 2)
     light = LIGHT_SCALE * light * (1 - rng.uniform(*VIGNETTING) * r2)
-    image = cv2.GaussianBlur(albedo * light, (0, 0), blur_sigma)
+    image = cv2.GaussianBlur(albedo * light, (0, 0), imaging.blur_sigma)
     streak = motion_blur_kernel(rng.uniform(*MOTION_BLUR_PX), rng.uniform(0, np.pi))
     image = cv2.filter2D(image, -1, streak, borderType=cv2.BORDER_REFLECT)
-    sigma = np.sqrt(read_noise ** 2 + shot_noise_gain * np.clip(image, 0, None))
+    sigma = np.sqrt(imaging.read_noise ** 2 + imaging.shot_noise_gain * np.clip(image, 0, None))
     image = image + sigma * rng.normal(size=image.shape)
-    if jpeg_quality:
-        image = jpeg_like(np.clip(image, 0, 255), jpeg_quality)
+    if imaging.jpeg_quality:
+        image = jpeg_like(np.clip(image, 0, 255), imaging.jpeg_quality)
     return np.clip(np.rint(image), 0, 255).astype(np.uint8)
 
 
@@ -285,7 +256,8 @@ def _render_dataset(out: Path, seed, n_views, n_cols, n_rows, square) -> int:
     for i, (R, t) in enumerate(tqdm(poses, desc="rendering chessboards", unit="board", leave=False)):
         name = f"board_{i + 1:02d}.png"
         blur = float(rng.uniform(0.6, 1.1))
-        image = render_view(R, t, rays, rng, n_cols=n_cols, n_rows=n_rows, square=square, blur_sigma=blur)
+        image = render_view(R, t, rays, rng, n_cols=n_cols, n_rows=n_rows, square=square,
+                            imaging=Imaging(blur_sigma=blur))
         if not cv2.imwrite(str(out / name), image, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
             raise OSError(f"{out / name}: OpenCV could not write the image")
         uv = camera.project(corners_world, R, t, K_TRUE, DIST_K_TRUE)

@@ -26,6 +26,7 @@ from tqdm.auto import tqdm
 
 from hw2lib.datasets import people, streets
 from hw2lib.pedestrians.data import SPLITS, WINDOW
+from hw2lib.photo import PhotoEffects, photograph
 
 PERSON_HEIGHT = 96  # px of a 128 px window (INRIA: 16 px margin above and below)
 VERSION = 2  # bump when the renderer or post-processing changes (invalidates the dataset caches)
@@ -55,20 +56,10 @@ def crop_window(image: np.ndarray, centre_uv, height_px: float, angle: float = 0
     return cv2.resize(big, (out[1], out[0]), interpolation=cv2.INTER_AREA)
 
 
-def postprocess(window: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Photographic variation of one uint8 window: gamma, contrast, colour balance, blur, noise, JPEG."""
-    x = window.astype(np.float32) / 255
-    x = x ** rng.uniform(0.6, 1.3)
-    x = (x - 0.5) * rng.uniform(0.8, 1.4) + 0.5 + rng.uniform(-0.1, 0.1)
-    x = x * rng.uniform(0.88, 1.12, 3).astype(np.float32)
-    if rng.random() < 0.7:
-        x = cv2.GaussianBlur(x, (0, 0), rng.uniform(0.3, 1.1))
-    x = x + rng.normal(0, rng.uniform(0, 0.025), x.shape).astype(np.float32)
-    out = np.clip(x * 255 + 0.5, 0, 255).astype(np.uint8)
-    if rng.random() < 0.8:
-        ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, int(rng.integers(35, 96))])
-        out = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
-    return out
+# Gamma, contrast and brightness, colour balance, blur, sensor noise and JPEG compression (in 80 % of the windows).
+PHOTO = PhotoEffects(gamma=(0.6, 1.3), contrast=(0.8, 1.4), offset=(-0.1, 0.1), balance_float32=True,
+                     blur_share=0.7, blur_sigma=(0.3, 1.1), noise=(0.0, 0.025), noise_unit=1.0,
+                     round_half_up=True, jpeg_share=0.8, jpeg_quality=(35, 96))
 
 
 # --- rendering -------------------------------------------------------------------------------------------
@@ -184,11 +175,11 @@ def render_scene_windows(scene_seed, bank, n_pos: int, n_neg: int):
                 break
             window = _positive(scene, model, data, cam, scene.people[k % len(scene.people)], rng)
             if window is not None:
-                pos.append(postprocess(window, rng))
+                pos.append(photograph(window, rng, PHOTO)[0])
         for _ in range(n_neg):
             if len(neg) >= n_neg:
                 break
-            neg += [postprocess(window, rng) for window in _negatives(scene, data, cam, rng)]
+            neg += [photograph(window, rng, PHOTO)[0] for window in _negatives(scene, data, cam, rng)]
         neg = neg[:n_neg]
     finally:
         cam.close()

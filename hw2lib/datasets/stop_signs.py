@@ -47,6 +47,7 @@ from tqdm.auto import tqdm
 
 from hw2lib import safe_io
 from hw2lib.datasets import people, signs
+from hw2lib.photo import PhotoEffects, photograph
 from hw2lib.sim.render import Camera
 from hw2lib.sim.scenes import random_scene_spec, scene_world
 from hw2lib.sim.textures import png_bytes
@@ -545,14 +546,9 @@ def render_view(scene, rng, label, tries: int = 40):
     return None
 
 
-def camera_effects(image: np.ndarray, rng) -> tuple[np.ndarray, int]:
-    """Gamma, gain, white balance, blur, sensor noise (seeded); returns (image, JPEG quality to save with)."""
-    x = image.astype(np.float32) / 255
-    x = x ** rng.uniform(0.7, 1.5) * rng.uniform(0.75, 1.25) * rng.uniform(0.88, 1.12, 3)
-    if rng.random() < 0.5:
-        x = cv2.GaussianBlur(x, (0, 0), rng.uniform(0.3, 1.2))
-    x = x + rng.normal(0, rng.uniform(0, 7) / 255, x.shape).astype(np.float32)
-    return (np.clip(x, 0, 1) * 255).round().astype(np.uint8), int(rng.integers(55, 96))
+# Gamma, gain, white balance, blur, sensor noise; the JPEG quality is drawn here and used when the image is saved.
+PHOTO = PhotoEffects(gamma=(0.7, 1.5), gain=(0.75, 1.25), blur_share=0.5, blur_sigma=(0.3, 1.2), noise=(0.0, 7.0),
+                     noise_unit=255.0, jpeg_quality=(55, 96))
 
 
 # ---------------------------------------------------------------- the dataset on disk
@@ -567,7 +563,7 @@ def _scene_images(task) -> list:
             result = render_view(scene, rng, label, tries=80 if label == "both" else 40)
             if result is None:
                 continue
-            image, quality = camera_effects(result[0], rng)
+            image, quality = photograph(result[0], rng, PHOTO)
             ok, jpg = cv2.imencode(".jpg", cv2.cvtColor(image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality])
             out.append((jpg.tobytes(), result[1]))
     finally:
