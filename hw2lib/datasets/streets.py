@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 
 from hw2lib.datasets import people
-from hw2lib.sim import textures
+from hw2lib.sim import render, textures
 
 PEOPLE_GROUP = 2
 KINDS = ("street", "plaza", "indoor")
@@ -525,29 +525,13 @@ def random_street(rng: np.random.Generator, bank: TextureBank, n_people: int = 5
     return StreetScene(xml, assets, kind, persons, b.hard, b.footprints, open_radius)
 
 
-_GL = {}  # one OpenGL context for every ViewCamera of the process (making one costs ~0.15 s)
-
-
-def _gl_context(width, height):
-    from mujoco.rendering.classic import gl_context
-
-    from hw2lib.sim import render
-
-    if "ctx" not in _GL:
-        if render.choose_backend() == "raycast":
-            raise RuntimeError("the street scenes need OpenGL (EGL or OSMesa; see hw2lib.sim.gl), and none "
-                               "can be used here: install Mesa's libegl1 or libosmesa6")
-        _GL["ctx"] = gl_context.GLContext(640, 640)
-    _GL["ctx"].make_current()
-    return _GL["ctx"]
-
-
 class ViewCamera:
     """A free camera posed per view (position, look-at, vertical fov), rendering with or without people.
 
-    Pinhole model as in `hw2lib.sim.render`: u = f X/Z + cx, v = f Y/Z + cy in the optical frame
-    (x right, y down, z forward), f = (H/2)/tan(fovy/2). All ViewCameras share one OpenGL context
-    (OpenGL backends only), so a new scene costs only its texture upload.
+    The shared-context GL camera of `hw2lib.sim.render` (one OpenGL context per process, so a new scene
+    costs only its texture upload) on the model's camera "view", whose pose `look_at` sets. Pinhole
+    model as in `hw2lib.sim.render`: u = f X/Z + cx, v = f Y/Z + cy in the optical frame (x right,
+    y down, z forward), f = (H/2)/tan(fovy/2).
     """
 
     def __init__(self, model, width, height):
@@ -558,22 +542,12 @@ class ViewCamera:
         if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
             raise ValueError(f"view {width}x{height} px is larger than the model's offscreen buffer "
                              f"{model.vis.global_.offwidth}x{model.vis.global_.offheight}")
-        self._gl = _gl_context(width, height)
-        self.scene = mujoco.MjvScene(model, maxgeom=4000)
-        self.context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50.value)
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self.context)
-        self.rect = mujoco.MjrRect(0, 0, width, height)
+        if render.choose_backend() == "raycast":
+            raise RuntimeError("the street scenes need OpenGL (EGL or OSMesa; see hw2lib.sim.gl), and none "
+                               "can be used here: install Mesa's libegl1 or libosmesa6")
+        groups = np.array([g in (0, 1, PEOPLE_GROUP) for g in range(6)], np.uint8)
+        self._gl = render.SharedContextGLCamera(model, self.cam, width, height, groups)
         self.max_size = (width, height)
-        self.vcam = mujoco.MjvCamera()
-        self.vcam.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self.vcam.fixedcamid = self.cam
-        self.pert = mujoco.MjvPerturb()
-        self.options = {}
-        for with_people in (True, False):
-            opt = mujoco.MjvOption()
-            opt.geomgroup[:] = [1, 1, int(with_people), 0, 0, 0]
-            opt.sitegroup[:] = 0
-            self.options[with_people] = opt
         self.pos, self.R = np.zeros(3), np.eye(3)  # R: optical axes (x right, y down, z forward) as columns
         self.f = 1.0
 
@@ -582,7 +556,7 @@ class ViewCamera:
         if width > self.max_size[0] or height > self.max_size[1]:
             raise ValueError(f"view {width}x{height} px is larger than {self.max_size[0]}x{self.max_size[1]}")
         self.width, self.height = width, height
-        self.rect = mujoco.MjrRect(0, 0, width, height)
+        self._gl.resize(width, height)
 
     def look_at(self, data, eye, target, fovy, roll=0.0):
         forward = np.asarray(target, float) - eye
@@ -596,16 +570,11 @@ class ViewCamera:
         self.f = (self.height / 2) / np.tan(fovy / 2)
         self.model.cam_fovy[self.cam] = np.degrees(fovy)
         data.cam_xpos[self.cam] = self.pos
-        data.cam_xmat[self.cam] = (self.R @ np.diag([1.0, -1.0, -1.0])).ravel()  # MuJoCo: x right, y up, -z fwd
+        data.cam_xmat[self.cam] = (self.R @ render.optical_from_mujoco_camera()).ravel()  # MuJoCo camera axes
 
     def render(self, data, with_people=True) -> np.ndarray:
-        self._gl.make_current()
-        mujoco.mjv_updateScene(self.model, data, self.options[with_people], self.pert, self.vcam,
-                               mujoco.mjtCatBit.mjCAT_ALL.value, self.scene)
-        mujoco.mjr_render(self.rect, self.scene, self.context)
-        image = np.empty((self.height, self.width, 3), np.uint8)
-        mujoco.mjr_readPixels(image, None, self.rect, self.context)
-        return image[::-1].copy()
+        self._gl.option.geomgroup[PEOPLE_GROUP] = int(with_people)
+        return self._gl.render(data)
 
     def project(self, points) -> tuple[np.ndarray, np.ndarray]:
         optical = (np.atleast_2d(points) - self.pos) @ self.R
@@ -616,7 +585,4 @@ class ViewCamera:
         return np.column_stack([u, v]), z
 
     def close(self):
-        if self.context is not None:
-            self._gl.make_current()
-            self.context.free()
-            self.context = None
+        self._gl.close()

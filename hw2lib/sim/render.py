@@ -113,7 +113,7 @@ class Camera:
             self._impl = RayCastCamera(model, self.camera_id, self.K, width, height, self.visible_groups,
                                        texture_maps or {}, ray_stride)
         elif shared_context:  # many short-lived cameras (dataset generators): one GL context per process
-            self._impl = _SharedContextGLCamera(model, self.camera_id, width, height, self.visible_groups)
+            self._impl = SharedContextGLCamera(model, self.camera_id, width, height, self.visible_groups)
         else:
             self._impl = _GLCamera(model, self.camera_id, width, height, self.visible_groups)
 
@@ -204,7 +204,7 @@ class _GLCamera:
 _SHARED_GL: dict = {}
 
 
-class _SharedContextGLCamera:
+class SharedContextGLCamera:
     """An OpenGL camera on the process's one shared GL context (made once): only MuJoCo's per-model render
     context is built per camera, which makes a new camera ~10x cheaper than `mujoco.Renderer`."""
 
@@ -225,6 +225,10 @@ class _SharedContextGLCamera:
         self.cam.fixedcamid = camera_id
         self.context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.context)
+        self.resize(width, height)
+
+    def resize(self, width: int, height: int) -> None:
+        """Draw width x height px from now on (within the model's offscreen buffer)."""
         self.rect = mujoco.MjrRect(0, 0, width, height)
         self.shape = (height, width)
 
