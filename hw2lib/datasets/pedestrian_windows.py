@@ -27,6 +27,7 @@ from tqdm.auto import tqdm
 from hw2lib.datasets import people, streets
 from hw2lib.pedestrians.data import SPLITS, WINDOW
 from hw2lib.photo import PhotoEffects, photograph
+from hw2lib.sim import textures
 
 PERSON_HEIGHT = 96  # px of a 128 px window (INRIA: 16 px margin above and below)
 VERSION = 2  # bump when the renderer or post-processing changes (invalidates the dataset caches)
@@ -193,7 +194,7 @@ def _bank(bank_seed: int):
     """The texture bank of a split (one per process: drawing one takes about a second)."""
     if bank_seed not in _BANKS:
         _BANKS.clear()
-        _BANKS[bank_seed] = streets.TextureBank(bank_seed)
+        _BANKS[bank_seed] = textures.TextureBank(bank_seed)
     return _BANKS[bank_seed]
 
 

@@ -50,7 +50,7 @@ from hw2lib.datasets import people, signs
 from hw2lib.photo import PhotoEffects, photograph
 from hw2lib.sim.render import Camera
 from hw2lib.sim.scenes import random_scene_spec, scene_world
-from hw2lib.sim.textures import png_bytes
+from hw2lib.sim.textures import background_texture, png_bytes
 from hw2lib.sim.turtlebot import CAMERA_OFFSET, CAMERA_SIZE
 from hw2lib.sim.worlds import SIGN_RADIUS, SIGN_THICKNESS, sign_texture_map
 from hw2lib.transfer.data import LABELS, dataset_dir
@@ -87,101 +87,6 @@ def default_size() -> str:
 
 def _seed(*parts) -> int:
     return zlib.crc32(json.dumps(parts).encode())
-
-
-# ---------------------------------------------------------------- textures of the background bank
-def _multiscale_noise(rng, size, octaves=4):
-    out = np.zeros((size, size), np.float32)
-    for o in range(octaves):
-        sigma = size / (6 * 2 ** o)
-        layer = cv2.GaussianBlur(rng.normal(0, 1, (size, size)).astype(np.float32), (0, 0), sigma)
-        out += layer / (layer.std() + 1e-6) / (1.6 ** o)
-    return out / (out.std() + 1e-6)
-
-
-def _palette_noise(rng, size, colours):
-    """Smooth noise mapped through a random palette (foliage, camouflage-like, abstract photo-ish)."""
-    t = _multiscale_noise(rng, size)
-    t = (np.clip(t, -2, 2) + 2) / 4 * (len(colours) - 1)
-    lo = np.floor(t).astype(int).clip(0, len(colours) - 2)
-    f = (t - lo)[..., None]
-    colours = np.asarray(colours, np.float32)
-    return colours[lo] * (1 - f) + colours[lo + 1] * f
-
-
-def _facade(rng, size):
-    wall = rng.uniform(60, 220, 3)
-    image = np.ones((size, size, 3), np.float32) * wall
-    nx, ny = rng.integers(3, 8), rng.integers(2, 6)
-    glass = rng.uniform(20, 120, 3)
-    for i in range(nx):
-        for j in range(ny):
-            x0, y0 = int((i + 0.2) * size / nx), int((j + 0.2) * size / ny)
-            x1, y1 = int((i + 0.8) * size / nx), int((j + 0.75) * size / ny)
-            image[y0:y1, x0:x1] = glass + rng.normal(0, 15, 3)
-    return image
-
-
-def _bricks(rng, size):
-    base = np.array([rng.uniform(120, 190), rng.uniform(50, 90), rng.uniform(30, 70)])
-    image = np.zeros((size, size, 3), np.float32)
-    rows = rng.integers(8, 20)
-    h = size / rows
-    for r in range(rows):
-        w = h * rng.uniform(1.8, 2.6)
-        offset = (r % 2) * w / 2
-        for c in range(int(size / w) + 2):
-            x0 = int(c * w - offset)
-            image[int(r * h):int((r + 1) * h), max(x0, 0):max(int(x0 + w), 0)] = base * rng.uniform(0.75, 1.15)
-    grout = np.zeros((size, size), bool)
-    grout[(np.arange(size) % h) < max(1, h / 8)] = True
-    image[grout] = rng.uniform(150, 210)
-    return image
-
-
-def _posters(rng, size):
-    image = np.ones((size, size, 3), np.float32) * rng.uniform(80, 220, 3)
-    for _ in range(rng.integers(3, 12)):
-        x0, y0 = rng.integers(0, size, 2)
-        w, h = rng.integers(size // 12, size // 3, 2)
-        image[y0:y0 + h, x0:x0 + w] = rng.uniform(0, 255, 3)
-    return image
-
-
-def background_texture(rng, size: int = 256, red: bool = False) -> np.ndarray:
-    """A wall or ground texture from the bank (seeded); `red`: a red wall (brick or painted)."""
-    if red:
-        kind = ("bricks", "red_paint")[rng.integers(2)]
-    else:
-        kind = ("facade", "foliage", "bricks", "asphalt", "posters", "palette", "plain", "sky_trees")[rng.integers(8)]
-    if kind == "facade":
-        image = _facade(rng, size)
-    elif kind == "foliage":
-        image = _palette_noise(rng, size, [(20, 40, 15), (50, 90, 30), (90, 140, 50), (150, 170, 90)])
-    elif kind == "bricks":
-        image = _bricks(rng, size)
-    elif kind == "asphalt":
-        image = _palette_noise(rng, size, [(50, 50, 52), (90, 90, 92), (130, 128, 125)])
-    elif kind == "posters":
-        image = _posters(rng, size)
-    elif kind == "palette":
-        hues = rng.uniform(0, 180, int(rng.integers(2, 5)))
-        hsv = np.stack([hues, rng.uniform(30, 160, len(hues)), rng.uniform(60, 230, len(hues))], 1)
-        colours = cv2.cvtColor(hsv[None].astype(np.uint8), cv2.COLOR_HSV2RGB)[0]
-        image = _palette_noise(rng, size, colours)
-    elif kind == "red_paint":
-        image = np.ones((size, size, 3), np.float32) * [rng.uniform(150, 220), rng.uniform(10, 60),
-                                                        rng.uniform(10, 60)]
-    elif kind == "sky_trees":
-        image = np.ones((size, size, 3), np.float32) * [rng.uniform(120, 200), rng.uniform(160, 210), 235]
-        trees = _palette_noise(rng, size, [(20, 50, 20), (60, 100, 40), (90, 130, 60)])
-        line = (size * rng.uniform(0.3, 0.7) + 20 * _multiscale_noise(rng, size)[0]).astype(int)
-        mask = np.arange(size)[:, None] > line[None, :]
-        image[mask] = trees[mask]
-    else:
-        image = np.ones((size, size, 3), np.float32) * rng.uniform(60, 230, 3)
-    image += rng.normal(0, rng.uniform(1, 8), image.shape[:2])[..., None]
-    return np.clip(image, 0, 255).astype(np.uint8)
 
 
 # ---------------------------------------------------------------- scenes

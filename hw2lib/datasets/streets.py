@@ -6,7 +6,7 @@ parked cars, trees and hedges, poles with signs and lamps, fences, benches, tabl
 bins, bollards and flat shadow-like patches on textured pavement, asphalt or grass; or, indoors,
 walls with doors, columns, shelves and furniture. Everything is matte (specular <= 0.2).
 
-    bank = TextureBank(seed)                          # the procedural textures, drawn once
+    bank = textures.TextureBank(seed)                 # the procedural textures, drawn once
     scene = random_street(rng, bank, n_people=5)      # a StreetScene: MJCF + assets + where things are
     model = scene.model()                             # people are in geom group PEOPLE_GROUP
     cam = ViewCamera(model, width, height)            # a free camera: pose it, render with/without people
@@ -18,7 +18,6 @@ at them. Same rng state and bank, same scene, same pixels.
 
 from dataclasses import dataclass, field
 
-import cv2
 import mujoco
 import numpy as np
 
@@ -27,127 +26,6 @@ from hw2lib.sim import render, textures
 
 PEOPLE_GROUP = 2
 KINDS = ("street", "plaza", "indoor")
-
-
-# --- textures -------------------------------------------------------------------------------------------
-
-def _noise(rng, size, sigma, octaves=3):
-    """Zero-mean unit-std multi-octave noise (blurred white noise summed over scales)."""
-    out = np.zeros((size, size))
-    for k in range(octaves):
-        s = max(sigma / 2 ** k, 0.5)
-        out += cv2.GaussianBlur(rng.normal(0, 1, (size, size)), (0, 0), s) * (0.6 ** k)
-    return (out - out.mean()) / (out.std() + 1e-9)
-
-
-def _muted(rng, lo, hi, hue=0.12):
-    """A colour of brightness lo..hi (0-255) with at most `hue` relative difference between channels."""
-    return rng.uniform(lo, hi) * rng.uniform(1 - hue, 1 + hue, 3)
-
-
-def _facade(rng, size=256):
-    """A building face: wall (plaster or brick), rows of windows with frames, a ground floor with doors."""
-    wall = _muted(rng, 110, 220)
-    image = wall[None, None, :] * (1 + 0.06 * _noise(rng, size, 6))[..., None]
-    if rng.random() < 0.4:  # brick courses
-        rows = np.arange(size) % int(rng.integers(5, 9)) == 0
-        image[rows] *= 0.75
-    floors, cols = int(rng.integers(3, 7)), int(rng.integers(2, 6))
-    fh, cw = size / floors, size / cols
-    glass = rng.uniform(20, 90, 3) * rng.uniform(0.7, 1.3)
-    frame = rng.choice([rng.uniform(200, 250, 3), rng.uniform(30, 80, 3)])
-    wf, hf = rng.uniform(0.35, 0.7), rng.uniform(0.4, 0.7)
-    for r in range(floors - 1):
-        for c in range(cols):
-            x0, y0 = int(c * cw + cw * (1 - wf) / 2), int(r * fh + fh * (1 - hf) / 2)
-            x1, y1 = int(x0 + cw * wf), int(y0 + fh * hf)
-            cv2.rectangle(image, (x0 - 2, y0 - 2), (x1 + 2, y1 + 2), frame.tolist(), -1)
-            shade = glass * rng.uniform(0.6, 1.6)
-            cv2.rectangle(image, (x0, y0), (x1, y1), shade.tolist(), -1)
-            if rng.random() < 0.5:  # mullion
-                cv2.line(image, ((x0 + x1) // 2, y0), ((x0 + x1) // 2, y1), frame.tolist(), 2)
-    y_ground = int((floors - 1) * fh)
-    cv2.line(image, (0, y_ground), (size, y_ground), (wall * 0.6).tolist(), 3)
-    for c in range(cols):  # doors and shop windows on the ground floor
-        x0 = int(c * cw + cw * 0.15)
-        if rng.random() < 0.5:
-            dw = int(cw * rng.uniform(0.25, 0.4))
-            cv2.rectangle(image, (x0 - 3, int(y_ground + fh * 0.2) - 3), (x0 + dw + 3, size), frame.tolist(), -1)
-            cv2.rectangle(image, (x0, int(y_ground + fh * 0.2)), (x0 + dw, size), (glass * 0.8).tolist(), -1)
-        else:
-            cv2.rectangle(image, (x0, int(y_ground + fh * 0.25)), (int(x0 + cw * 0.7), int(size - fh * 0.2)),
-                          (glass * rng.uniform(0.8, 2.0)).tolist(), -1)
-    return np.clip(image, 0, 255).astype(np.uint8)
-
-
-def _foliage(rng, size=128):
-    green = np.array([rng.uniform(40, 90), rng.uniform(70, 130), rng.uniform(20, 60)])
-    n = _noise(rng, size, 3, octaves=4)
-    speck = rng.random((size, size)) < 0.08
-    image = green[None, None, :] * (1 + 0.35 * n + 0.4 * speck)[..., None]
-    return np.clip(image, 0, 255).astype(np.uint8)
-
-
-def _ground(rng, kind, size=256):
-    if kind == "asphalt":
-        base = np.full(3, rng.uniform(60, 120))
-        image = base * (1 + 0.12 * _noise(rng, size, 1.5) + 0.05 * _noise(rng, size, 20))[..., None]
-        if rng.random() < 0.5:  # lane / kerb line
-            x = int(rng.integers(size))
-            image[:, x:x + 6] = rng.uniform(180, 230)
-        return np.clip(image, 0, 255).astype(np.uint8)
-    if kind == "paving":
-        base = _muted(rng, 110, 200)
-        n = int(rng.integers(4, 12))
-        image = base * (1 + 0.07 * _noise(rng, size, 2))[..., None]
-        tiles = rng.uniform(0.85, 1.1, (n, n))
-        idx = np.arange(size) * n // size
-        image *= tiles[idx[:, None], idx[None, :]][..., None]
-        grout = (np.arange(size) % (size // n)) < 2
-        image[grout] *= 0.6
-        image[:, grout] *= 0.6
-        return np.clip(image, 0, 255).astype(np.uint8)
-    if kind == "grass":
-        return _foliage(rng, size)
-    # indoor floor: wood or tiles
-    if rng.random() < 0.5:
-        return textures.wood_texture(size, _muted(rng, 90, 200) * [1.1, 0.9, 0.7], seed=int(rng.integers(1 << 30)))
-    return textures.checker_texture(size, int(rng.integers(4, 10)), _muted(rng, 120, 230), _muted(rng, 80, 200),
-                                    seed=int(rng.integers(1 << 30)), grain=4)
-
-
-def _plaster(rng, size=128):
-    base = _muted(rng, 120, 235, 0.2)
-    image = base * (1 + 0.05 * _noise(rng, size, 8) + 0.03 * rng.normal(0, 1, (size, size)))[..., None]
-    if rng.random() < 0.3:
-        stripes = (np.arange(size) // int(rng.integers(6, 20))) % 2 == 0
-        image[:, stripes] *= 0.88
-    return np.clip(image, 0, 255).astype(np.uint8)
-
-
-def _bark(rng, size=64):
-    base = rng.uniform(50, 110) * np.array([1.0, 0.8, 0.6])
-    streaks = cv2.GaussianBlur(rng.normal(0, 1, (size, size)), (0, 0), sigmaX=0.8, sigmaY=6)
-    image = base * (1 + 0.5 * streaks / (streaks.std() + 1e-9))[..., None]
-    return np.clip(image, 0, 255).astype(np.uint8)
-
-
-class TextureBank:
-    """Procedural textures drawn once per generator run (seeded) and shared by all its scenes."""
-
-    def __init__(self, seed: int = 0, n: int = 8):
-        rng = np.random.default_rng(seed)
-        self.images = {"facade": [_facade(rng) for _ in range(2 * n)], "foliage": [_foliage(rng) for _ in range(n)],
-                       "asphalt": [_ground(rng, "asphalt") for _ in range(n)],
-                       "paving": [_ground(rng, "paving") for _ in range(n)],
-                       "grass": [_ground(rng, "grass") for _ in range(n // 2)],
-                       "floor": [_ground(rng, "floor") for _ in range(n)],
-                       "plaster": [_plaster(rng) for _ in range(n)], "bark": [_bark(rng) for _ in range(n // 2)]}
-        self.png = {f"{kind}{i}.png": textures.png_bytes(im) for kind, ims in self.images.items()
-                    for i, im in enumerate(ims)}
-
-    def pick(self, rng, kind) -> str:
-        return f"{kind}{int(rng.integers(len(self.images[kind])))}"
 
 
 # --- scene --------------------------------------------------------------------------------------------
@@ -191,7 +69,7 @@ class _Builder:
 
     def colour(self, lo, hi, hue=0.2):
         """A muted rgba: brightness lo..hi, channels within `hue` of each other."""
-        return (*np.round(np.clip(_muted(self.rng, lo, hi, hue), 0, 1), 3), 1.0)
+        return (*np.round(np.clip(textures.muted_colour(self.rng, lo, hi, hue), 0, 1), 3), 1.0)
 
     def tint(self, lo=0.75, hi=1.15):
         """A material colour that scales a texture: mostly brightness, a little hue."""
@@ -475,7 +353,7 @@ def _surroundings(b: _Builder, kind, open_radius):
     return b.material(b.bank.pick(rng, ground), b.tint(0.8, 1.15), (rng.uniform(0.3, 1.0),) * 2)
 
 
-def random_street(rng: np.random.Generator, bank: TextureBank, n_people: int = 5, kind: str | None = None,
+def random_street(rng: np.random.Generator, bank: textures.TextureBank, n_people: int = 5, kind: str | None = None,
                   open_radius: float = 8.0) -> StreetScene:
     """Draw a scene with `n_people` random people (geom group PEOPLE_GROUP) and its clutter."""
     kind = kind or str(rng.choice(KINDS, p=[0.45, 0.3, 0.25]))

@@ -9,10 +9,11 @@ def test_positives_have_the_person_centred_and_upright():
     """Render one scene's positives and check, with MuJoCo's own segmentation of the same views, that the
     figure's pixels span about 96 of 128 rows and are centred (independent of the crop arithmetic)."""
     from hw2lib.datasets import people, streets
+    from hw2lib.sim import textures
 
     _needs_opengl()
     rng = np.random.default_rng(0)
-    bank = streets.TextureBank(0, n=2)
+    bank = textures.TextureBank(0, n=2)
     scene = streets.random_street(rng, bank, n_people=3, kind="plaza")
     import mujoco
 

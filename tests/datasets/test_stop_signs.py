@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hw2lib.datasets import stop_signs as data
+from hw2lib.sim.textures import background_texture
 from hw2lib.transfer.data import read_boxes
 
 
@@ -106,9 +107,9 @@ def test_cache_and_atomic_write(tmp_path, monkeypatch):
 
 def test_background_bank_varies():
     rng = np.random.default_rng(0)
-    images = [data.background_texture(rng, 64) for _ in range(12)]
+    images = [background_texture(rng, 64) for _ in range(12)]
     assert len({im.tobytes() for im in images}) == 12
-    red = data.background_texture(np.random.default_rng(1), 64, red=True).reshape(-1, 3).mean(0)
+    red = background_texture(np.random.default_rng(1), 64, red=True).reshape(-1, 3).mean(0)
     assert red[0] > red[1] + 20
 
 
