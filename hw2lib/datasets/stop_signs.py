@@ -8,13 +8,13 @@ robot's 300x300 camera into the original's folder layout:
     data/generated/signs/datasets/both/*.jpg + *.json   (a stop sign and a pedestrian apart, pixel boxes)
     data/generated/signs/views.json                      (what each image shows: `read_views`)
 
-What makes it transfer to real photos (DESIGN.md, Problem 4): the STOP lettering on varied sign faces;
+What makes it transfer to real photos: the STOP lettering on varied sign faces;
 in every class textured walls and floors drawn from a bank (facades, foliage, brick, asphalt,
 posters, red walls), coloured sky, random lights, furniture and clutter, red distractor objects and
 other sign shapes (yield, no entry, speed, ...; more of them in neg); partial occlusion by boxes; and
-camera effects (gamma, white balance, blur, noise, JPEG).
+camera effects (`PHOTO`: gamma, gain, white balance, blur, noise, JPEG).
 
-Every label is unambiguous (version 6): the person shows at least MIN_VISIBLE of its silhouette drawn
+Every label is unambiguous: the person shows at least MIN_VISIBLE of its silhouette drawn
 alone (so a wall, a piece of furniture or a sign in front of it counts, not only the occluder box),
 targets stand inside the room (not behind a low wall), and the signs in the background are never
 red-faced look-alikes (no entry, do not enter, ...): far off, a red disc or square on a post passes for
@@ -27,7 +27,7 @@ label, index), so the same seed gives the same bytes; train and test scenes are 
 is written to a temporary sibling and renamed into place (atomic), and skipped when a manifest of
 the same seed, size and generator version is already there (cached).
 
-views.json (version 7; the images are those of version 6, byte for byte) records per image what the
+views.json records per image what the
 classifier is up against (`view_facts`): the target boxes, the stop sign's width in pixels, whether
 another sign stands close up and whether it is a red-faced look-alike, how much of the target the
 occluder box hides. It sits beside datasets/, so that datasets/ keeps the original layout exactly.
@@ -55,7 +55,7 @@ from hw2lib.sim.turtlebot import CAMERA_OFFSET, CAMERA_SIZE
 from hw2lib.sim.worlds import SIGN_RADIUS, SIGN_THICKNESS, sign_texture_map
 from hw2lib.transfer.data import LABELS, dataset_dir
 
-VERSION = 7
+VERSION = 7  # of the generator, in the manifest: a set made by another version is rendered again
 VIEWS_PER_SCENE = 4
 IMAGE_SIZE = CAMERA_SIZE  # px, square: the robot camera's
 SIGN_PX = (20, 150)  # sign width in pixels

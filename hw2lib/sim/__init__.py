@@ -1,8 +1,9 @@
-"""The MuJoCo TurtleBot world: robot model, worlds, sensors and rendering.
+"""The MuJoCo TurtleBot world: the robot model, worlds, sensors, textures and the renderer.
 
 Importing this package chooses the OpenGL platform *before* MuJoCo is imported (MuJoCo reads
 MUJOCO_GL once, at import): see `hw2lib.sim.gl`. Every hw2lib module that imports mujoco lives in
-this package, so this file has always run first. The simulator never imports perception code.
+this package or in `hw2lib.datasets` (which imports this package first), so this file has always run
+first. The simulator imports no perception code and no dataset.
 """
 
 from hw2lib.sim.gl import choose_gl_platform

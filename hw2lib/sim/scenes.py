@@ -27,7 +27,7 @@ from hw2lib.sim.worlds import (
 )
 
 SIGN_TRIES = 200  # draws of (bearing, distance) per sign before giving up
-SIGN_CLEARANCE = 0.35  # m, a sign's keep-out radius (the old 0.15 + 0.2 m gap)
+SIGN_CLEARANCE = 0.35  # m, a sign's keep-out radius
 
 FLOOR_KINDS = ("wood", "checker", "tiles", "carpet")
 WALL_KINDS = ("plaster", "stripes", "checker")
