@@ -92,8 +92,8 @@ STRATA_OF = {"stop_sign": list(STRATA), "pedestrian": [*CLOSE_UP, "occluder box 
 
 def accuracy_by_stratum(result: dict, views: dict, split: str = "test") -> list[dict]:
     """Accuracy of a `classify` result on a rendered set, per class and per stratum of what the images show
-    (`hw2lib.datasets.stop_signs.read_views`): every class by the sign close up (none, a plain one, a red-faced look-alike),
-    stop signs also by width band, stop signs and pedestrians also when the occluder box hides some of them
+    (`hw2lib.datasets.stop_signs.read_views`): every class by the sign close up (none, a plain one, a red-faced
+    look-alike), stop signs also by width band, stop signs and pedestrians also when the occluder box hides some of them
     (>= OCCLUDER_HIDES). An image counts in each of its strata; empty strata are left out. Rows {"label", "stratum",
     "n", "correct", "accuracy", "called": {label: n} of the wrong ones, "width_px": [lo, hi) of a width band
     or None} in STRATA's order, class by class."""
