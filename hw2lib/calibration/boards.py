@@ -35,54 +35,28 @@ from hw2lib.paths import CHESSBOARDS_DIR
 from hw2lib.photo import jpeg_like, motion_blur_kernel
 
 N_COLS, N_ROWS = 7, 9  # inner corners as OpenCV counts them: n_cols per row, n_rows rows
-
-
 SQUARE = 0.0205  # metres
-
-
 IMAGE_SIZE = (640, 480)  # (width, height)
-
 
 # The synthetic camera (Astra-like): fx != fy, principal point off centre, pincushion distortion.
 K_TRUE = np.array([[512.0, 0.0, 328.5],
                    [0.0, 478.0, 236.0],
                    [0.0, 0.0, 1.0]])
-
-
 DIST_K_TRUE = np.array([0.12, -0.03])
-
-
 N_VIEWS = 20
-
-
 SUPERSAMPLE = 3  # sub-samples per pixel side
-
 
 # Imaging defects, tuned so that the detected corners are ~0.2 px RMS from the truth.
 LIGHT_SCALE = 0.6  # exposure: white paper at about 100-160 grey levels, black at 10-20
-
-
 VIGNETTING = (0.2, 0.4)  # fraction of light lost in the image corners, per view uniform in this range
-
-
 MOTION_BLUR_PX = (1.0, 2.5)  # length of a straight motion-blur streak, any direction
-
-
 READ_NOISE = 6.0  # grey levels, Gaussian
-
-
 SHOT_NOISE_GAIN = 0.25  # shot noise variance per grey level of signal
-
-
 JPEG_QUALITY = 60  # JPEG-like quantisation of 8 x 8 DCT blocks (IJG luminance table)
 
-
+# The printed sheet.
 ALBEDO_BLACK, ALBEDO_WHITE = 0.10, 0.82
-
-
 MARKER_RADIUS = 0.16  # in squares
-
-
 PAPER_MARGIN = 0.7  # white paper beyond the outer squares, in squares
 
 

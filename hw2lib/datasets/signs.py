@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 
 from hw2lib.sim import textures
-from hw2lib.sim.worlds import SIGN_RADIUS, SIGN_THICKNESS, sign_mesh_xml
+from hw2lib.sim.worlds import SIGN_CENTRE_HEIGHT, SIGN_RADIUS, SIGN_THICKNESS, sign_mesh_xml
 
 POST_BELOW = 0.6  # m of post under the floor
 SHAPES = {  # shape -> unit polygon (n, 2), counter-clockwise, in the square [-1, 1]^2
@@ -25,7 +25,7 @@ SHAPES = {  # shape -> unit polygon (n, 2), counter-clockwise, in the square [-1
     "tall": np.array([[-0.6, -0.95], [0.6, -0.95], [0.6, 0.95], [-0.6, 0.95]]),
 }
 FONTS = (cv2.FONT_HERSHEY_DUPLEX, cv2.FONT_HERSHEY_SIMPLEX, cv2.FONT_HERSHEY_TRIPLEX, cv2.FONT_HERSHEY_COMPLEX)
-RED, WHITE, BLACK = (196, 18, 30), (255, 255, 255), (20, 20, 20)
+RED, WHITE, BLACK = textures.STOP_RED, textures.WHITE, (20, 20, 20)
 YELLOW, BLUE, GREEN, ORANGE = (240, 190, 20), (20, 70, 170), (20, 110, 60), (235, 110, 20)
 
 
@@ -118,7 +118,7 @@ def sign_assets(faces: dict) -> tuple[str, dict]:
     return "".join(xml), pngs
 
 
-def sign_body_xml(name: str, shape: str, material: str, pose=(0.0, 0.0, 0.0), height: float = 0.25,
+def sign_body_xml(name: str, shape: str, material: str, pose=(0.0, 0.0, 0.0), height: float = SIGN_CENTRE_HEIGHT,
                   post_rgba=(0.55, 0.55, 0.57, 1), group: int = 0) -> str:
     """A sign of `shape` with `material` on a post, face normal the body's -y axis, centre `height` up.
 

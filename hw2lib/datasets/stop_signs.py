@@ -52,7 +52,7 @@ from hw2lib.sim.render import Camera
 from hw2lib.sim.scenes import random_scene_spec, scene_world
 from hw2lib.sim.textures import background_texture, png_bytes
 from hw2lib.sim.turtlebot import CAMERA_OFFSET, CAMERA_SIZE
-from hw2lib.sim.worlds import SIGN_RADIUS, SIGN_THICKNESS, sign_texture_map
+from hw2lib.sim.worlds import SIGN_CENTRE_HEIGHT, SIGN_RADIUS, SIGN_THICKNESS, sign_texture_map
 from hw2lib.transfer.data import LABELS, dataset_dir
 
 VERSION = 7  # of the generator, in the manifest: a set made by another version is rendered again
@@ -239,7 +239,7 @@ def _facing(x, y, cam):
 def _sign_outline_px(scene, role="target_sign"):
     """Pixel polygon (8, 2) of the target sign's board and its depth, from the body pose (mesh re-framing aside)."""
     b = scene.bodies[role]
-    height = 0.25
+    height = SIGN_CENTRE_HEIGHT
     corners = signs.SHAPES["octagon"] * SIGN_RADIUS
     local = np.column_stack([corners[:, 0], np.full(len(corners), -SIGN_THICKNESS / 2), corners[:, 1] + height])
     world = scene.data.xpos[b] + local @ scene.data.xmat[b].reshape(3, 3).T
