@@ -5,7 +5,10 @@
     streets              street, plaza and indoor scenes at human scale (the pedestrian windows' scenes)
     people               articulated human figures (both datasets)
     signs                sign faces and sign bodies (the stop sign and the other signs of Problem 4)
-    photo                the camera effects every rendered photo goes through
+    workers              the rendering processes (HW2_WORKERS) and their ordered pool
+
+The photo effects every rendered image goes through are `hw2lib.photo`'s, the textures
+`hw2lib.sim.textures`'.
 
 They render with `hw2lib.sim` (its renderer, worlds and textures) and write the file formats the
 problem packages read (`hw2lib.transfer.data`, `hw2lib.pedestrians.data`). Importing this package

@@ -16,8 +16,6 @@ seed gives the same arrays on any number of worker processes. The file format, c
 are `hw2lib.pedestrians.data`'s (`hw2 data pedestrians` joins the two).
 """
 
-import multiprocessing
-import os
 
 import cv2
 import mujoco
@@ -25,6 +23,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from hw2lib.datasets import people, streets
+from hw2lib.datasets.workers import worker_pool
 from hw2lib.pedestrians.data import SPLITS, WINDOW
 from hw2lib.photo import PhotoEffects, photograph
 from hw2lib.sim import textures
@@ -212,17 +211,7 @@ def _plan(seed, split, n_pos, n_neg, first=0):
              min(NEG_PER_SCENE, max(0, n_neg - k * NEG_PER_SCENE))) for k in range(n_scenes)]
 
 
-def default_workers() -> int:
-    """Rendering processes: HW2_WORKERS, else 2 when the machine has 2 or more cores."""
-    value = os.environ.get("HW2_WORKERS", "")
-    if value:
-        if not value.isdigit() or int(value) < 1:
-            raise ValueError(f"HW2_WORKERS={value!r}: expected a positive integer")
-        return int(value)
-    return min(2, os.cpu_count() or 1)
-
-
-def render_split(seed: int, split: str, n_pos: int, n_neg: int, progress=None, pool=None):
+def render_split(seed: int, split: str, n_pos: int, n_neg: int, progress=None, ordered_map=map):
     """(pos, neg) uint8 arrays of one split, from scenes seeded by (seed, split, k).
 
     The scenes are planned up front (and topped up in order when views fail), so the arrays do not
@@ -232,8 +221,7 @@ def render_split(seed: int, split: str, n_pos: int, n_neg: int, progress=None, p
     jobs, next_scene = _plan(seed, split, n_pos, n_neg), 0
     while jobs:
         next_scene += len(jobs)
-        results = pool.imap(_scene_job, jobs) if pool is not None else map(_scene_job, jobs)
-        for p, n in results:
+        for p, n in ordered_map(_scene_job, jobs):
             pos += p
             neg += n
             if progress is not None:
@@ -247,20 +235,12 @@ def render_split(seed: int, split: str, n_pos: int, n_neg: int, progress=None, p
 
 def render_dataset(seed: int, counts: dict, show_progress: bool = True, workers: int | None = None) -> dict:
     """The arrays (train_pos, ..., test_neg) of the splits in counts {split: (n_pos, n_neg)}; same seed, same arrays
-    for any number of `workers` (rendering processes, default `default_workers()`)."""
-    workers = default_workers() if workers is None else workers
-    if workers < 1:
-        raise ValueError(f"workers {workers!r}: expected at least 1")
+    for any number of `workers` (rendering processes, default `workers.default_workers()`)."""
     total = sum(p + n for p, n in counts.values())
     arrays = {}
-    pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
-    try:
-        with tqdm(total=total, desc=f"rendering pedestrians (seed {seed})", unit="window",
-                  disable=not show_progress) as bar:
-            for split in [s for s in SPLITS if s in counts]:  # (a subset of the splits, in their order)
-                arrays[f"{split}_pos"], arrays[f"{split}_neg"] = render_split(seed, split, *counts[split], bar, pool)
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
+    with worker_pool(workers) as ordered_map, tqdm(total=total, desc=f"rendering pedestrians (seed {seed})",
+                                                   unit="window", disable=not show_progress) as bar:
+        for split in [s for s in SPLITS if s in counts]:  # (a subset of the splits, in their order)
+            arrays[f"{split}_pos"], arrays[f"{split}_neg"] = render_split(seed, split, *counts[split], bar,
+                                                                          ordered_map)
     return arrays

@@ -34,7 +34,6 @@ occluder box hides. It sits beside datasets/, so that datasets/ keeps the origin
 """
 
 import json
-import multiprocessing
 import os
 import zlib
 from dataclasses import dataclass
@@ -47,12 +46,13 @@ from tqdm.auto import tqdm
 
 from hw2lib import safe_io
 from hw2lib.datasets import people, signs
+from hw2lib.datasets.workers import worker_pool
 from hw2lib.photo import PhotoEffects, photograph
 from hw2lib.sim.render import Camera
 from hw2lib.sim.scenes import random_scene_spec, scene_world
 from hw2lib.sim.textures import background_texture, png_bytes
 from hw2lib.sim.turtlebot import CAMERA_OFFSET, CAMERA_SIZE
-from hw2lib.sim.worlds import SIGN_CENTRE_HEIGHT, SIGN_RADIUS, SIGN_THICKNESS, sign_texture_map
+from hw2lib.sim.worlds import SIGN_RADIUS, sign_texture_map, stop_sign_face
 from hw2lib.transfer.data import LABELS, dataset_dir
 
 VERSION = 7  # of the generator, in the manifest: a set made by another version is rendered again
@@ -239,10 +239,7 @@ def _facing(x, y, cam):
 def _sign_outline_px(scene, role="target_sign"):
     """Pixel polygon (8, 2) of the target sign's board and its depth, from the body pose (mesh re-framing aside)."""
     b = scene.bodies[role]
-    height = SIGN_CENTRE_HEIGHT
-    corners = signs.SHAPES["octagon"] * SIGN_RADIUS
-    local = np.column_stack([corners[:, 0], np.full(len(corners), -SIGN_THICKNESS / 2), corners[:, 1] + height])
-    world = scene.data.xpos[b] + local @ scene.data.xmat[b].reshape(3, 3).T
+    world = scene.data.xpos[b] + stop_sign_face() @ scene.data.xmat[b].reshape(3, 3).T
     return scene.camera.world_to_pixel(scene.data, world)
 
 
@@ -476,14 +473,13 @@ def _scene_images(task) -> list:
     return out
 
 
-def _rendered(pool, label, n, views, seed_of, renderer):
+def _rendered(ordered_map, label, n, views, seed_of, renderer):
     """Yield (scene index, view index, JPEG, facts) until n images, scenes rendered in order (deterministic)."""
     written, s = 0, 0
     while written < n:
         batch = range(s, s + max(2, int(np.ceil((n - written) / views)) + 1))
         tasks = [(label, seed_of(k), views, renderer) for k in batch]
-        for k, images in zip(batch, pool.imap(_scene_images, tasks) if pool else map(_scene_images, tasks),
-                             strict=True):
+        for k, images in zip(batch, ordered_map(_scene_images, tasks), strict=True):
             for v, (jpg, facts) in enumerate(images):
                 if written < n:
                     written += 1
@@ -491,24 +487,25 @@ def _rendered(pool, label, n, views, seed_of, renderer):
         s = batch.stop
 
 
-def _render_class(root: Path, split: str, label: str, n: int, seed: int, renderer, bar, pool, views: dict) -> None:
+def _render_class(root: Path, split: str, label: str, n: int, seed: int, renderer, bar, ordered_map,
+                  views: dict) -> None:
     """n images of `label` into root/<split>/<label>/, VIEWS_PER_SCENE views per scene; their facts into views."""
     folder = root / split / label
     folder.mkdir(parents=True, exist_ok=True)
     seed_of = lambda k: _seed(seed, split, label, k)  # noqa: E731
-    for k, v, jpg, facts in _rendered(pool, label, n, VIEWS_PER_SCENE, seed_of, renderer):
+    for k, v, jpg, facts in _rendered(ordered_map, label, n, VIEWS_PER_SCENE, seed_of, renderer):
         name = f"{label}_{k:04d}_nohash_{v}.jpg"  # one scene's views stay in one split
         (folder / name).write_bytes(jpg)
         views[f"{split}/{label}/{name}"] = {"label": label, "scene_seed": seed_of(k), **facts}
         bar.update(1)
 
 
-def _render_both(root: Path, n: int, seed: int, renderer, bar, pool, views: dict) -> None:
+def _render_both(root: Path, n: int, seed: int, renderer, bar, ordered_map, views: dict) -> None:
     """n scenes with a stop sign and a pedestrian apart: both/<k>.jpg and both/<k>.json (pixel boxes)."""
     folder = root / "both"
     folder.mkdir(parents=True, exist_ok=True)
     seed_of = lambda k: _seed(seed, "both", k)  # noqa: E731
-    for written, (k, _, jpg, facts) in enumerate(_rendered(pool, "both", n, 1, seed_of, renderer)):
+    for written, (k, _, jpg, facts) in enumerate(_rendered(ordered_map, "both", n, 1, seed_of, renderer)):
         name = f"both_{written:03d}"
         (folder / f"{name}.jpg").write_bytes(jpg)
         views[f"both/{name}.jpg"] = {"label": "both", "scene_seed": seed_of(k), **facts}
@@ -535,8 +532,8 @@ def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None,
                 renderer: str | None = None, workers: int | None = None) -> dict:
     """Render the dataset (see the module docstring); cached by (seed, size, VERSION), written atomically.
 
-    `workers` processes render scenes in parallel (default: 2, or 1 on a one-core machine); the bytes do
-    not depend on it.
+    `workers` processes render scenes in parallel (default `workers.default_workers()`); the bytes do not
+    depend on it.
     """
     size = size or default_size()
     if size not in SIZES:
@@ -549,20 +546,15 @@ def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None,
     done = out / "manifest.json"
     if not force and done.exists() and json.loads(done.read_text()) == manifest and (out / VIEWS_FILE).exists():
         return {"files": files, "dir": str(out / "datasets"), "cached": True}
-    with safe_io.atomic_dir(out, owned=("datasets", "manifest.json", VIEWS_FILE)) as tmp:
+    with worker_pool(workers) as ordered_map, safe_io.atomic_dir(out, owned=("datasets", "manifest.json",
+                                                                             VIEWS_FILE)) as tmp:
         root = tmp / "datasets"
-        workers = workers or min(2, os.cpu_count() or 1)
-        pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
         views = {}
-        try:
-            with tqdm(total=files, desc=f"signs ({size}, seed {seed})", unit="img") as bar:
-                for split, n in (("train", counts.train), ("test", counts.test)):
-                    for label in LABELS:
-                        _render_class(root, split, label, n, seed, renderer, bar, pool, views)
-                _render_both(root, counts.both, seed, renderer, bar, pool, views)
-        finally:
-            if pool:
-                pool.terminate()
+        with tqdm(total=files, desc=f"signs ({size}, seed {seed})", unit="img") as bar:
+            for split, n in (("train", counts.train), ("test", counts.test)):
+                for label in LABELS:
+                    _render_class(root, split, label, n, seed, renderer, bar, ordered_map, views)
+            _render_both(root, counts.both, seed, renderer, bar, ordered_map, views)
         entries = ",\n".join(f"{json.dumps(k)}: {json.dumps(v)}" for k, v in views.items())  # a line per image
         (tmp / VIEWS_FILE).write_text('{"box_format": "[xmin, ymin, xmax, ymax] pixel edges of the visible pixels",\n'
                                       f'"views": {{\n{entries}\n}}}}\n')

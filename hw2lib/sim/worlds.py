@@ -146,12 +146,18 @@ def stop_sign_body_xml(pose=STOP_SIGN_POSE, name: str = "stop_sign") -> str:
     </body>"""
 
 
+def stop_sign_face(radius: float = SIGN_RADIUS, height: float = SIGN_CENTRE_HEIGHT,
+                   thickness: float = SIGN_THICKNESS) -> np.ndarray:
+    """(8, 3) corners of a stop sign's front face in its body frame (the board `height` up)."""
+    corners = textures.octagon_vertices(radius)
+    return np.column_stack([corners[:, 0], np.full(8, -thickness / 2), corners[:, 1] + height])
+
+
 def stop_sign_outline(pose=STOP_SIGN_POSE, radius: float = SIGN_RADIUS, height: float = SIGN_CENTRE_HEIGHT,
                       thickness: float = SIGN_THICKNESS) -> np.ndarray:
     """(8, 3) world corners of a sign's front face (for labels: project them to get its image box)."""
     x, y, yaw = pose
-    corners = textures.octagon_vertices(radius)
-    local = np.column_stack([corners[:, 0], np.full(8, -thickness / 2), corners[:, 1] + height])
+    local = stop_sign_face(radius, height, thickness)
     c, s = np.cos(yaw), np.sin(yaw)
     R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
     return local @ R.T + [x, y, 0]
