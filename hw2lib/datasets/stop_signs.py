@@ -1,4 +1,4 @@
-"""The rendered sign dataset of Problem 4 (its file format: hw2lib.transfer.data): stop_sign / pedestrian / neg.
+"""The rendered sign dataset of Problem 4: stop_sign / pedestrian / neg (its file format: hw2lib.transfer.data).
 
 `write_signs(seed)` (`hw2 data signs`) renders procedural MuJoCo scenes (`hw2lib.sim.scenes`) from the
 robot's 300x300 camera into the original's folder layout:
@@ -8,29 +8,29 @@ robot's 300x300 camera into the original's folder layout:
     data/generated/signs/datasets/both/*.jpg + *.json   (a stop sign and a pedestrian apart, pixel boxes)
     data/generated/signs/views.json                      (what each image shows: `read_views`)
 
-What makes it transfer to real photos: the STOP lettering on varied sign faces;
-in every class textured walls and floors drawn from a bank (facades, foliage, brick, asphalt,
-posters, red walls), coloured sky, random lights, furniture and clutter, red distractor objects and
-other sign shapes (yield, no entry, speed, ...; more of them in neg); partial occlusion by boxes; and
-camera effects (`PHOTO`: gamma, gain, white balance, blur, noise, JPEG).
+What makes it transfer to real photos: the STOP lettering on varied sign faces; in every class textured
+walls and floors drawn from a bank (facades, foliage, brick, asphalt, posters, red walls), coloured sky,
+random lights, furniture and clutter, red distractor objects and other sign shapes (yield, no entry,
+speed, ...; more of them in neg); partial occlusion by boxes; and camera effects (`PHOTO`: gamma, gain,
+white balance, blur, noise, JPEG).
 
-Every label is unambiguous: the person shows at least MIN_VISIBLE of its silhouette drawn
-alone (so a wall, a piece of furniture or a sign in front of it counts, not only the occluder box),
-targets stand inside the room (not behind a low wall), and the signs in the background are never
-red-faced look-alikes (no entry, do not enter, ...): far off, a red disc or square on a post passes for
-a small stop sign, so a look-alike is only shown close up, LOOKALIKE_MIN_PX wide or more, where its
-shape and lettering tell it apart. The hardest cases are rebalanced: a sign close up stands in
-CLOSE_OTHER_SIGN of the scenes, most in neg (so a sign close up does not by itself say stop_sign);
-SMALL_SIGN[0] of the stop signs are 20-40 px wide, the rest 45-140 px, turned up to SIGN_TURN from
-facing the camera; people stand PERSON_DISTANCE from it. Each image is seeded by (seed, split,
-label, index), so the same seed gives the same bytes; train and test scenes are disjoint. The folder
-is written to a temporary sibling and renamed into place (atomic), and skipped when a manifest of
-the same seed, size and generator version is already there (cached).
+Every label is unambiguous: the person shows at least MIN_VISIBLE of its silhouette drawn alone (so a
+wall, a piece of furniture or a sign in front of it counts, not only the occluder box), targets stand
+inside the room (not behind a low wall), and the signs in the background are never red-faced look-alikes
+(no entry, do not enter, ...): far off, a red disc or square on a post passes for a small stop sign, so
+a look-alike is only shown close up, LOOKALIKE_MIN_PX wide or more, where its shape and lettering tell
+it apart. The hardest cases are rebalanced: a sign close up stands in CLOSE_OTHER_SIGN of the scenes,
+most in neg (so a sign close up does not by itself say stop_sign); SMALL_SIGN[0] of the stop signs are
+20-40 px wide, the rest 45-140 px, turned up to SIGN_TURN from facing the camera; people stand
+PERSON_DISTANCE from it. Each image is seeded by (seed, split, label, index), so the same seed gives the
+same bytes; train and test scenes are disjoint. The folder is written to a temporary sibling and renamed
+into place (atomic), and skipped when a manifest of the same seed, size and generator version is already
+there (cached).
 
-views.json records per image what the
-classifier is up against (`view_facts`): the target boxes, the stop sign's width in pixels, whether
-another sign stands close up and whether it is a red-faced look-alike, how much of the target the
-occluder box hides. It sits beside datasets/, so that datasets/ keeps the original layout exactly.
+views.json records per image what the classifier is up against (`view_facts`): the target boxes, the
+stop sign's width in pixels, whether another sign stands close up and whether it is a red-faced
+look-alike, how much of the target the occluder box hides. It sits beside datasets/, so that datasets/ keeps
+the original layout exactly.
 """
 
 import json
