@@ -16,7 +16,7 @@ TARGETS = {
     "scans": ("hw2lib.lines.scans", "write_course_scans"),
     "chessboards": ("hw2lib.calibration.boards", "write_dataset"),
     "pedestrians": ("hw2lib.cli.data", "write_pedestrians"),  # below: P3's file format + the sim's renderer
-    "signs": ("hw2lib.sim.sign_dataset", "write_signs"),
+    "signs": ("hw2lib.datasets.stop_signs", "write_signs"),
 }
 
 
@@ -31,9 +31,7 @@ def add_arguments(parser):
 
 
 def _generator(target):
-    """The generator function of a target, or None while its problem is not built."""
-    if TARGETS[target] is None:
-        return None
+    """The generator function of a target."""
     module_name, func_name = TARGETS[target]
     return getattr(importlib.import_module(module_name), func_name)
 
@@ -41,8 +39,8 @@ def _generator(target):
 def write_pedestrians(seed: int, **options) -> dict:
     """The pedestrians target: `hw2lib.pedestrians.data`'s file and cache, rendered by `hw2lib.sim` (the
     problem package does not import the simulator, so the two meet here)."""
+    from hw2lib.datasets import pedestrian_windows
     from hw2lib.pedestrians import data
-    from hw2lib.sim import pedestrian_windows
 
     return data.write_pedestrians(seed=seed, render=pedestrian_windows.render_dataset,
                                   version=pedestrian_windows.VERSION, **options)
@@ -67,9 +65,6 @@ def run(args) -> dict:
     results = {}
     for target in targets:
         generate = _generator(target)
-        if generate is None:
-            results[target] = {"status": "not yet built"}
-            continue
         start = time.perf_counter()
         options = _options(target, args)
         if args.data_dir is not None:
@@ -90,9 +85,6 @@ def run(args) -> dict:
 def describe(result) -> str:
     lines = [f"hw2 data (seed {result['seed']})"]
     for target, figures in result["targets"].items():
-        if figures.get("status") == "not yet built":
-            lines.append(f"  {target:<12} not yet built")
-        else:
-            lines.append(f"  {target:<12} {figures.get('files', '?')} files in {figures.get('dir', '?')}"
-                         f" ({figures['seconds']:.1f} s)")
+        lines.append(f"  {target:<12} {figures.get('files', '?')} files in {figures.get('dir', '?')}"
+                     f" ({figures['seconds']:.1f} s)")
     return "\n".join(lines)

@@ -6,7 +6,7 @@ parked cars, trees and hedges, poles with signs and lamps, fences, benches, tabl
 bins, bollards and flat shadow-like patches on textured pavement, asphalt or grass; or, indoors,
 walls with doors, columns, shelves and furniture. Everything is matte (specular <= 0.2).
 
-    bank = TextureBank(seed)                          # the procedural textures, drawn once
+    bank = textures.TextureBank(seed)                 # the procedural textures, drawn once
     scene = random_street(rng, bank, n_people=5)      # a StreetScene: MJCF + assets + where things are
     model = scene.model()                             # people are in geom group PEOPLE_GROUP
     cam = ViewCamera(model, width, height)            # a free camera: pose it, render with/without people
@@ -18,135 +18,14 @@ at them. Same rng state and bank, same scene, same pixels.
 
 from dataclasses import dataclass, field
 
-import cv2
 import mujoco
 import numpy as np
 
-from hw2lib.sim import people, textures
+from hw2lib.datasets import people
+from hw2lib.sim import render, textures
 
 PEOPLE_GROUP = 2
 KINDS = ("street", "plaza", "indoor")
-
-
-# --- textures -------------------------------------------------------------------------------------------
-
-def _noise(rng, size, sigma, octaves=3):
-    """Zero-mean unit-std multi-octave noise (blurred white noise summed over scales)."""
-    out = np.zeros((size, size))
-    for k in range(octaves):
-        s = max(sigma / 2 ** k, 0.5)
-        out += cv2.GaussianBlur(rng.normal(0, 1, (size, size)), (0, 0), s) * (0.6 ** k)
-    return (out - out.mean()) / (out.std() + 1e-9)
-
-
-def _muted(rng, lo, hi, hue=0.12):
-    """A colour of brightness lo..hi (0-255) with at most `hue` relative difference between channels."""
-    return rng.uniform(lo, hi) * rng.uniform(1 - hue, 1 + hue, 3)
-
-
-def _facade(rng, size=256):
-    """A building face: wall (plaster or brick), rows of windows with frames, a ground floor with doors."""
-    wall = _muted(rng, 110, 220)
-    image = wall[None, None, :] * (1 + 0.06 * _noise(rng, size, 6))[..., None]
-    if rng.random() < 0.4:  # brick courses
-        rows = np.arange(size) % int(rng.integers(5, 9)) == 0
-        image[rows] *= 0.75
-    floors, cols = int(rng.integers(3, 7)), int(rng.integers(2, 6))
-    fh, cw = size / floors, size / cols
-    glass = rng.uniform(20, 90, 3) * rng.uniform(0.7, 1.3)
-    frame = rng.choice([rng.uniform(200, 250, 3), rng.uniform(30, 80, 3)])
-    wf, hf = rng.uniform(0.35, 0.7), rng.uniform(0.4, 0.7)
-    for r in range(floors - 1):
-        for c in range(cols):
-            x0, y0 = int(c * cw + cw * (1 - wf) / 2), int(r * fh + fh * (1 - hf) / 2)
-            x1, y1 = int(x0 + cw * wf), int(y0 + fh * hf)
-            cv2.rectangle(image, (x0 - 2, y0 - 2), (x1 + 2, y1 + 2), frame.tolist(), -1)
-            shade = glass * rng.uniform(0.6, 1.6)
-            cv2.rectangle(image, (x0, y0), (x1, y1), shade.tolist(), -1)
-            if rng.random() < 0.5:  # mullion
-                cv2.line(image, ((x0 + x1) // 2, y0), ((x0 + x1) // 2, y1), frame.tolist(), 2)
-    y_ground = int((floors - 1) * fh)
-    cv2.line(image, (0, y_ground), (size, y_ground), (wall * 0.6).tolist(), 3)
-    for c in range(cols):  # doors and shop windows on the ground floor
-        x0 = int(c * cw + cw * 0.15)
-        if rng.random() < 0.5:
-            dw = int(cw * rng.uniform(0.25, 0.4))
-            cv2.rectangle(image, (x0 - 3, int(y_ground + fh * 0.2) - 3), (x0 + dw + 3, size), frame.tolist(), -1)
-            cv2.rectangle(image, (x0, int(y_ground + fh * 0.2)), (x0 + dw, size), (glass * 0.8).tolist(), -1)
-        else:
-            cv2.rectangle(image, (x0, int(y_ground + fh * 0.25)), (int(x0 + cw * 0.7), int(size - fh * 0.2)),
-                          (glass * rng.uniform(0.8, 2.0)).tolist(), -1)
-    return np.clip(image, 0, 255).astype(np.uint8)
-
-
-def _foliage(rng, size=128):
-    green = np.array([rng.uniform(40, 90), rng.uniform(70, 130), rng.uniform(20, 60)])
-    n = _noise(rng, size, 3, octaves=4)
-    speck = rng.random((size, size)) < 0.08
-    image = green[None, None, :] * (1 + 0.35 * n + 0.4 * speck)[..., None]
-    return np.clip(image, 0, 255).astype(np.uint8)
-
-
-def _ground(rng, kind, size=256):
-    if kind == "asphalt":
-        base = np.full(3, rng.uniform(60, 120))
-        image = base * (1 + 0.12 * _noise(rng, size, 1.5) + 0.05 * _noise(rng, size, 20))[..., None]
-        if rng.random() < 0.5:  # lane / kerb line
-            x = int(rng.integers(size))
-            image[:, x:x + 6] = rng.uniform(180, 230)
-        return np.clip(image, 0, 255).astype(np.uint8)
-    if kind == "paving":
-        base = _muted(rng, 110, 200)
-        n = int(rng.integers(4, 12))
-        image = base * (1 + 0.07 * _noise(rng, size, 2))[..., None]
-        tiles = rng.uniform(0.85, 1.1, (n, n))
-        idx = np.arange(size) * n // size
-        image *= tiles[idx[:, None], idx[None, :]][..., None]
-        grout = (np.arange(size) % (size // n)) < 2
-        image[grout] *= 0.6
-        image[:, grout] *= 0.6
-        return np.clip(image, 0, 255).astype(np.uint8)
-    if kind == "grass":
-        return _foliage(rng, size)
-    # indoor floor: wood or tiles
-    if rng.random() < 0.5:
-        return textures.wood_texture(size, _muted(rng, 90, 200) * [1.1, 0.9, 0.7], seed=int(rng.integers(1 << 30)))
-    return textures.checker_texture(size, int(rng.integers(4, 10)), _muted(rng, 120, 230), _muted(rng, 80, 200),
-                                    seed=int(rng.integers(1 << 30)), grain=4)
-
-
-def _plaster(rng, size=128):
-    base = _muted(rng, 120, 235, 0.2)
-    image = base * (1 + 0.05 * _noise(rng, size, 8) + 0.03 * rng.normal(0, 1, (size, size)))[..., None]
-    if rng.random() < 0.3:
-        stripes = (np.arange(size) // int(rng.integers(6, 20))) % 2 == 0
-        image[:, stripes] *= 0.88
-    return np.clip(image, 0, 255).astype(np.uint8)
-
-
-def _bark(rng, size=64):
-    base = rng.uniform(50, 110) * np.array([1.0, 0.8, 0.6])
-    streaks = cv2.GaussianBlur(rng.normal(0, 1, (size, size)), (0, 0), sigmaX=0.8, sigmaY=6)
-    image = base * (1 + 0.5 * streaks / (streaks.std() + 1e-9))[..., None]
-    return np.clip(image, 0, 255).astype(np.uint8)
-
-
-class TextureBank:
-    """Procedural textures drawn once per generator run (seeded) and shared by all its scenes."""
-
-    def __init__(self, seed: int = 0, n: int = 8):
-        rng = np.random.default_rng(seed)
-        self.images = {"facade": [_facade(rng) for _ in range(2 * n)], "foliage": [_foliage(rng) for _ in range(n)],
-                       "asphalt": [_ground(rng, "asphalt") for _ in range(n)],
-                       "paving": [_ground(rng, "paving") for _ in range(n)],
-                       "grass": [_ground(rng, "grass") for _ in range(n // 2)],
-                       "floor": [_ground(rng, "floor") for _ in range(n)],
-                       "plaster": [_plaster(rng) for _ in range(n)], "bark": [_bark(rng) for _ in range(n // 2)]}
-        self.png = {f"{kind}{i}.png": textures.png_bytes(im) for kind, ims in self.images.items()
-                    for i, im in enumerate(ims)}
-
-    def pick(self, rng, kind) -> str:
-        return f"{kind}{int(rng.integers(len(self.images[kind])))}"
 
 
 # --- scene --------------------------------------------------------------------------------------------
@@ -190,7 +69,7 @@ class _Builder:
 
     def colour(self, lo, hi, hue=0.2):
         """A muted rgba: brightness lo..hi, channels within `hue` of each other."""
-        return (*np.round(np.clip(_muted(self.rng, lo, hi, hue), 0, 1), 3), 1.0)
+        return (*np.round(np.clip(textures.muted_colour(self.rng, lo, hi, hue), 0, 1), 3), 1.0)
 
     def tint(self, lo=0.75, hi=1.15):
         """A material colour that scales a texture: mostly brightness, a little hue."""
@@ -474,7 +353,7 @@ def _surroundings(b: _Builder, kind, open_radius):
     return b.material(b.bank.pick(rng, ground), b.tint(0.8, 1.15), (rng.uniform(0.3, 1.0),) * 2)
 
 
-def random_street(rng: np.random.Generator, bank: TextureBank, n_people: int = 5, kind: str | None = None,
+def random_street(rng: np.random.Generator, bank: textures.TextureBank, n_people: int = 5, kind: str | None = None,
                   open_radius: float = 8.0) -> StreetScene:
     """Draw a scene with `n_people` random people (geom group PEOPLE_GROUP) and its clutter."""
     kind = kind or str(rng.choice(KINDS, p=[0.45, 0.3, 0.25]))
@@ -524,29 +403,13 @@ def random_street(rng: np.random.Generator, bank: TextureBank, n_people: int = 5
     return StreetScene(xml, assets, kind, persons, b.hard, b.footprints, open_radius)
 
 
-_GL = {}  # one OpenGL context for every ViewCamera of the process (making one costs ~0.15 s)
-
-
-def _gl_context(width, height):
-    from mujoco.rendering.classic import gl_context
-
-    from hw2lib.sim import render
-
-    if "ctx" not in _GL:
-        if render.choose_backend() == "raycast":
-            raise RuntimeError("the street scenes need OpenGL (EGL or OSMesa; see hw2lib.sim.gl), and none "
-                               "can be used here: install Mesa's libegl1 or libosmesa6")
-        _GL["ctx"] = gl_context.GLContext(640, 640)
-    _GL["ctx"].make_current()
-    return _GL["ctx"]
-
-
 class ViewCamera:
     """A free camera posed per view (position, look-at, vertical fov), rendering with or without people.
 
-    Pinhole model as in `hw2lib.sim.render`: u = f X/Z + cx, v = f Y/Z + cy in the optical frame
-    (x right, y down, z forward), f = (H/2)/tan(fovy/2). All ViewCameras share one OpenGL context
-    (OpenGL backends only), so a new scene costs only its texture upload.
+    The shared-context GL camera of `hw2lib.sim.render` (one OpenGL context per process, so a new scene
+    costs only its texture upload) on the model's camera "view", whose pose `look_at` sets. Pinhole
+    model as in `hw2lib.sim.render`: u = f X/Z + cx, v = f Y/Z + cy in the optical frame (x right,
+    y down, z forward), f = (H/2)/tan(fovy/2).
     """
 
     def __init__(self, model, width, height):
@@ -557,22 +420,12 @@ class ViewCamera:
         if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
             raise ValueError(f"view {width}x{height} px is larger than the model's offscreen buffer "
                              f"{model.vis.global_.offwidth}x{model.vis.global_.offheight}")
-        self._gl = _gl_context(width, height)
-        self.scene = mujoco.MjvScene(model, maxgeom=4000)
-        self.context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50.value)
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self.context)
-        self.rect = mujoco.MjrRect(0, 0, width, height)
+        if render.choose_backend() == "raycast":
+            raise RuntimeError("the street scenes need OpenGL (EGL or OSMesa; see hw2lib.sim.gl), and none "
+                               "can be used here: install Mesa's libegl1 or libosmesa6")
+        groups = np.array([g in (0, 1, PEOPLE_GROUP) for g in range(6)], np.uint8)
+        self._gl = render.SharedContextGLCamera(model, self.cam, width, height, groups)
         self.max_size = (width, height)
-        self.vcam = mujoco.MjvCamera()
-        self.vcam.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self.vcam.fixedcamid = self.cam
-        self.pert = mujoco.MjvPerturb()
-        self.options = {}
-        for with_people in (True, False):
-            opt = mujoco.MjvOption()
-            opt.geomgroup[:] = [1, 1, int(with_people), 0, 0, 0]
-            opt.sitegroup[:] = 0
-            self.options[with_people] = opt
         self.pos, self.R = np.zeros(3), np.eye(3)  # R: optical axes (x right, y down, z forward) as columns
         self.f = 1.0
 
@@ -581,7 +434,7 @@ class ViewCamera:
         if width > self.max_size[0] or height > self.max_size[1]:
             raise ValueError(f"view {width}x{height} px is larger than {self.max_size[0]}x{self.max_size[1]}")
         self.width, self.height = width, height
-        self.rect = mujoco.MjrRect(0, 0, width, height)
+        self._gl.resize(width, height)
 
     def look_at(self, data, eye, target, fovy, roll=0.0):
         forward = np.asarray(target, float) - eye
@@ -595,16 +448,11 @@ class ViewCamera:
         self.f = (self.height / 2) / np.tan(fovy / 2)
         self.model.cam_fovy[self.cam] = np.degrees(fovy)
         data.cam_xpos[self.cam] = self.pos
-        data.cam_xmat[self.cam] = (self.R @ np.diag([1.0, -1.0, -1.0])).ravel()  # MuJoCo: x right, y up, -z fwd
+        data.cam_xmat[self.cam] = (self.R @ render.optical_from_mujoco_camera()).ravel()  # MuJoCo camera axes
 
     def render(self, data, with_people=True) -> np.ndarray:
-        self._gl.make_current()
-        mujoco.mjv_updateScene(self.model, data, self.options[with_people], self.pert, self.vcam,
-                               mujoco.mjtCatBit.mjCAT_ALL.value, self.scene)
-        mujoco.mjr_render(self.rect, self.scene, self.context)
-        image = np.empty((self.height, self.width, 3), np.uint8)
-        mujoco.mjr_readPixels(image, None, self.rect, self.context)
-        return image[::-1].copy()
+        self._gl.option.geomgroup[PEOPLE_GROUP] = int(with_people)
+        return self._gl.render(data)
 
     def project(self, points) -> tuple[np.ndarray, np.ndarray]:
         optical = (np.atleast_2d(points) - self.pos) @ self.R
@@ -615,7 +463,4 @@ class ViewCamera:
         return np.column_stack([u, v]), z
 
     def close(self):
-        if self.context is not None:
-            self._gl.make_current()
-            self.context.free()
-            self.context = None
+        self._gl.close()

@@ -1,4 +1,4 @@
-"""The rendered sign dataset of Problem 4 (its file format: hw2lib.transfer.data): stop_sign / pedestrian / neg.
+"""The rendered sign dataset of Problem 4: stop_sign / pedestrian / neg (its file format: hw2lib.transfer.data).
 
 `write_signs(seed)` (`hw2 data signs`) renders procedural MuJoCo scenes (`hw2lib.sim.scenes`) from the
 robot's 300x300 camera into the original's folder layout:
@@ -8,48 +8,56 @@ robot's 300x300 camera into the original's folder layout:
     data/generated/signs/datasets/both/*.jpg + *.json   (a stop sign and a pedestrian apart, pixel boxes)
     data/generated/signs/views.json                      (what each image shows: `read_views`)
 
-What makes it transfer to real photos (DESIGN.md, Problem 4): the STOP lettering on varied sign faces;
-in every class textured walls and floors drawn from a bank (facades, foliage, brick, asphalt,
-posters, red walls), coloured sky, random lights, furniture and clutter, red distractor objects and
-other sign shapes (yield, no entry, speed, ...; more of them in neg); partial occlusion by boxes; and
-camera effects (gamma, white balance, blur, noise, JPEG).
+What makes it transfer to real photos: the STOP lettering on varied sign faces; in every class textured
+walls and floors drawn from a bank (facades, foliage, brick, asphalt, posters, red walls), coloured sky,
+random lights, furniture and clutter, red distractor objects and other sign shapes (yield, no entry,
+speed, ...; more of them in neg); partial occlusion by boxes; and camera effects (`PHOTO`: gamma, gain,
+white balance, blur, noise, JPEG).
 
-Every label is unambiguous (version 6): the person shows at least MIN_VISIBLE of its silhouette drawn
-alone (so a wall, a piece of furniture or a sign in front of it counts, not only the occluder box),
-targets stand inside the room (not behind a low wall), and the signs in the background are never
-red-faced look-alikes (no entry, do not enter, ...): far off, a red disc or square on a post passes for
-a small stop sign, so a look-alike is only shown close up, LOOKALIKE_MIN_PX wide or more, where its
-shape and lettering tell it apart. The hardest cases are rebalanced: a sign close up stands in
-CLOSE_OTHER_SIGN of the scenes, most in neg (so a sign close up does not by itself say stop_sign);
-SMALL_SIGN[0] of the stop signs are 20-40 px wide, the rest 45-140 px, turned up to SIGN_TURN from
-facing the camera; people stand PERSON_DISTANCE from it. Each image is seeded by (seed, split,
-label, index), so the same seed gives the same bytes; train and test scenes are disjoint. The folder
-is written to a temporary sibling and renamed into place (atomic), and skipped when a manifest of
-the same seed, size and generator version is already there (cached).
+Every label is unambiguous: the person shows at least MIN_VISIBLE of its silhouette drawn alone (so a
+wall, a piece of furniture or a sign in front of it counts, not only the occluder box), targets stand
+inside the room (not behind a low wall), and the signs in the background are never red-faced look-alikes
+(no entry, do not enter, ...): far off, a red disc or square on a post passes for a small stop sign, so
+a look-alike is only shown close up, LOOKALIKE_MIN_PX wide or more, where its shape and lettering tell
+it apart. The hardest cases are rebalanced: a sign close up stands in CLOSE_OTHER_SIGN of the scenes,
+most in neg (so a sign close up does not by itself say stop_sign); SMALL_SIGN[0] of the stop signs are
+20-40 px wide, the rest 45-140 px, turned up to SIGN_TURN from facing the camera; people stand
+PERSON_DISTANCE from it. Each image is seeded by (seed, split, label, index), so the same seed gives the
+same bytes; train and test scenes are disjoint. The folder is written to a temporary sibling and renamed
+into place (atomic), and skipped when a manifest of the same seed, size and generator version is already
+there (cached).
 
-views.json (version 7; the images are those of version 6, byte for byte) records per image what the
-classifier is up against (`view_facts`): the target boxes, the stop sign's width in pixels, whether
-another sign stands close up and whether it is a red-faced look-alike, how much of the target the
-occluder box hides. It sits beside datasets/, so that datasets/ keeps the original layout exactly.
+views.json records per image what the classifier is up against (`view_facts`): the target boxes, the
+stop sign's width in pixels, whether another sign stands close up and whether it is a red-faced
+look-alike, how much of the target the occluder box hides. It sits beside datasets/, so that datasets/ keeps
+the original layout exactly.
 """
 
 import json
-import multiprocessing
 import os
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
+import mujoco
 import numpy as np
+from tqdm.auto import tqdm
 
 from hw2lib import safe_io
-from hw2lib.paths import GENERATED_DIR
+from hw2lib.datasets import people, signs
+from hw2lib.datasets.workers import worker_pool
+from hw2lib.photo import PhotoEffects, photograph
+from hw2lib.sim.render import Camera
+from hw2lib.sim.scenes import random_scene_spec, scene_world
+from hw2lib.sim.textures import background_texture, png_bytes
+from hw2lib.sim.turtlebot import CAMERA_OFFSET, CAMERA_SIZE
+from hw2lib.sim.worlds import SIGN_RADIUS, sign_texture_map, stop_sign_face
+from hw2lib.transfer.data import LABELS, dataset_dir
 
-LABELS = ("neg", "pedestrian", "stop_sign")
-VERSION = 7
+VERSION = 7  # of the generator, in the manifest: a set made by another version is rendered again
 VIEWS_PER_SCENE = 4
-IMAGE_SIZE = 300
+IMAGE_SIZE = CAMERA_SIZE  # px, square: the robot camera's
 SIGN_PX = (20, 150)  # sign width in pixels
 MIN_VISIBLE = 0.7  # fraction of a target's pixels left after occlusion
 
@@ -72,11 +80,6 @@ ROOM_MARGIN = 0.3  # m, targets stay this far inside the room's walls
 PERSON_DISTANCE = (1.2, 2.6)  # m from the camera: about 110 to 250 px tall
 
 
-def dataset_dir(size: str = "full") -> Path:
-    """Where `write_signs` puts a set: data/generated/signs (full) or data/generated/signs-quick."""
-    return GENERATED_DIR / ("signs" if size == "full" else f"signs-{size}")
-
-
 def default_size() -> str:
     """'quick' when HW2_QUICK=1 (tests, CI), else 'full'."""
     return "quick" if os.environ.get("HW2_QUICK", "") not in ("", "0") else "full"
@@ -86,106 +89,9 @@ def _seed(*parts) -> int:
     return zlib.crc32(json.dumps(parts).encode())
 
 
-# ---------------------------------------------------------------- textures of the background bank
-def _multiscale_noise(rng, size, octaves=4):
-    out = np.zeros((size, size), np.float32)
-    for o in range(octaves):
-        sigma = size / (6 * 2 ** o)
-        layer = cv2.GaussianBlur(rng.normal(0, 1, (size, size)).astype(np.float32), (0, 0), sigma)
-        out += layer / (layer.std() + 1e-6) / (1.6 ** o)
-    return out / (out.std() + 1e-6)
-
-
-def _palette_noise(rng, size, colours):
-    """Smooth noise mapped through a random palette (foliage, camouflage-like, abstract photo-ish)."""
-    t = _multiscale_noise(rng, size)
-    t = (np.clip(t, -2, 2) + 2) / 4 * (len(colours) - 1)
-    lo = np.floor(t).astype(int).clip(0, len(colours) - 2)
-    f = (t - lo)[..., None]
-    colours = np.asarray(colours, np.float32)
-    return colours[lo] * (1 - f) + colours[lo + 1] * f
-
-
-def _facade(rng, size):
-    wall = rng.uniform(60, 220, 3)
-    image = np.ones((size, size, 3), np.float32) * wall
-    nx, ny = rng.integers(3, 8), rng.integers(2, 6)
-    glass = rng.uniform(20, 120, 3)
-    for i in range(nx):
-        for j in range(ny):
-            x0, y0 = int((i + 0.2) * size / nx), int((j + 0.2) * size / ny)
-            x1, y1 = int((i + 0.8) * size / nx), int((j + 0.75) * size / ny)
-            image[y0:y1, x0:x1] = glass + rng.normal(0, 15, 3)
-    return image
-
-
-def _bricks(rng, size):
-    base = np.array([rng.uniform(120, 190), rng.uniform(50, 90), rng.uniform(30, 70)])
-    image = np.zeros((size, size, 3), np.float32)
-    rows = rng.integers(8, 20)
-    h = size / rows
-    for r in range(rows):
-        w = h * rng.uniform(1.8, 2.6)
-        offset = (r % 2) * w / 2
-        for c in range(int(size / w) + 2):
-            x0 = int(c * w - offset)
-            image[int(r * h):int((r + 1) * h), max(x0, 0):max(int(x0 + w), 0)] = base * rng.uniform(0.75, 1.15)
-    grout = np.zeros((size, size), bool)
-    grout[(np.arange(size) % h) < max(1, h / 8)] = True
-    image[grout] = rng.uniform(150, 210)
-    return image
-
-
-def _posters(rng, size):
-    image = np.ones((size, size, 3), np.float32) * rng.uniform(80, 220, 3)
-    for _ in range(rng.integers(3, 12)):
-        x0, y0 = rng.integers(0, size, 2)
-        w, h = rng.integers(size // 12, size // 3, 2)
-        image[y0:y0 + h, x0:x0 + w] = rng.uniform(0, 255, 3)
-    return image
-
-
-def background_texture(rng, size: int = 256, red: bool = False) -> np.ndarray:
-    """A wall or ground texture from the bank (seeded); `red`: a red wall (brick or painted)."""
-    if red:
-        kind = ("bricks", "red_paint")[rng.integers(2)]
-    else:
-        kind = ("facade", "foliage", "bricks", "asphalt", "posters", "palette", "plain", "sky_trees")[rng.integers(8)]
-    if kind == "facade":
-        image = _facade(rng, size)
-    elif kind == "foliage":
-        image = _palette_noise(rng, size, [(20, 40, 15), (50, 90, 30), (90, 140, 50), (150, 170, 90)])
-    elif kind == "bricks":
-        image = _bricks(rng, size)
-    elif kind == "asphalt":
-        image = _palette_noise(rng, size, [(50, 50, 52), (90, 90, 92), (130, 128, 125)])
-    elif kind == "posters":
-        image = _posters(rng, size)
-    elif kind == "palette":
-        hues = rng.uniform(0, 180, int(rng.integers(2, 5)))
-        hsv = np.stack([hues, rng.uniform(30, 160, len(hues)), rng.uniform(60, 230, len(hues))], 1)
-        colours = cv2.cvtColor(hsv[None].astype(np.uint8), cv2.COLOR_HSV2RGB)[0]
-        image = _palette_noise(rng, size, colours)
-    elif kind == "red_paint":
-        image = np.ones((size, size, 3), np.float32) * [rng.uniform(150, 220), rng.uniform(10, 60),
-                                                        rng.uniform(10, 60)]
-    elif kind == "sky_trees":
-        image = np.ones((size, size, 3), np.float32) * [rng.uniform(120, 200), rng.uniform(160, 210), 235]
-        trees = _palette_noise(rng, size, [(20, 50, 20), (60, 100, 40), (90, 130, 60)])
-        line = (size * rng.uniform(0.3, 0.7) + 20 * _multiscale_noise(rng, size)[0]).astype(int)
-        mask = np.arange(size)[:, None] > line[None, :]
-        image[mask] = trees[mask]
-    else:
-        image = np.ones((size, size, 3), np.float32) * rng.uniform(60, 230, 3)
-    image += rng.normal(0, rng.uniform(1, 8), image.shape[:2])[..., None]
-    return np.clip(image, 0, 255).astype(np.uint8)
-
-
 # ---------------------------------------------------------------- scenes
 def person_parts(name: str, rng, group: int = 0):
-    """An articulated figure (hw2lib.sim.people, shared with Problem 3) named `name`, at the origin."""
-    from hw2lib.sim import people
-
+    """An articulated figure (hw2lib.datasets.people, shared with Problem 3) named `name`, at the origin."""
     return people.person_parts(people.random_person(rng), (0.0, 0.0, 0.0), name, group=group)
 
 
@@ -204,8 +110,6 @@ class Scene:
 
 def is_lookalike(name: str) -> bool:
     """Whether another sign has a red face (no entry, do not enter, ...): small, it passes for a stop sign."""
-    from hw2lib.sim import signs
-
     return signs.OTHER_SIGNS[name][1] == signs.RED
 
 
@@ -213,8 +117,6 @@ def _face_materials(rng, label, n_other, close_other):
     """Sign faces: the stop sign's (stop_sign, both), `n_other` background signs that are never red-faced
     look-alikes (far off they would pass for a stop sign), and the close-up one, a look-alike at
     RED_SIGN_SHARE. Returns ({material: (shape, image)}, whether the close-up sign is a look-alike)."""
-    from hw2lib.sim import signs
-
     faces = {}
     if label in ("stop_sign", "both"):
         faces["stopface"] = ("octagon", signs.stop_face(rng))
@@ -235,8 +137,6 @@ def _face_materials(rng, label, n_other, close_other):
 
 def _scene_parts(rng, label, spec):
     """Extra MJCF (targets, other signs, occluder), sign faces and person assets of a scene of `label`."""
-    from hw2lib.sim import signs
-
     # The same background population in every class: only the stop sign or the person tells them apart.
     n_other = int(rng.integers(1, 4))
     close_other = rng.random() < CLOSE_OTHER_SIGN[label]  # another sign close up, at a stop sign's scale
@@ -280,14 +180,6 @@ def _sky(rng) -> str:
 
 def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Scene:
     """Compile one scene of `label` (stop_sign | pedestrian | neg | both) with its background drawn from the bank."""
-    import hw2lib.sim
-    from hw2lib.sim import signs
-    from hw2lib.sim.render import Camera
-    from hw2lib.sim.scenes import random_scene_spec, scene_world
-    from hw2lib.sim.textures import png_bytes
-    from hw2lib.sim.worlds import sign_texture_map
-
-    mujoco = hw2lib.sim.mujoco  # imported by hw2lib.sim after it chose the GL platform
     rng = np.random.default_rng(scene_seed)
     spec = random_scene_spec(scene_seed, n_signs=(0, 0), n_distractors=(0, 3),
                              n_furniture=(2, 6), n_clutter=(3, 12), warn=False)
@@ -302,7 +194,7 @@ def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Sce
         world.assets["floor.png"] = png_bytes(background_texture(rng, 512))
     world.xml = world.xml.replace('rgb1="0.45 0.55 0.7" rgb2="0.8 0.82 0.85"', _sky(rng))
     names = [n for n in ("target_sign", "close_other", *[f"other{k}" for k in range(8)]) if f'name="{n}"' in world.xml]
-    world.texture_maps.update({f"{n}_board": sign_texture_map(signs.SIGN_RADIUS, 0.0) for n in names})
+    world.texture_maps.update({f"{n}_board": sign_texture_map(SIGN_RADIUS, 0.0) for n in names})
     model = world.model()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
@@ -321,7 +213,7 @@ def build_scene(scene_seed: int, label: str, renderer: str | None = None) -> Sce
 FOCAL = (IMAGE_SIZE / 2) / np.tan(np.radians(40.0))  # px, the TurtleBot camera (hfov 1.396 rad)
 HALF_FOV = np.radians(40.0)
 BOX_LABEL = {"target_sign": "stop_sign", "target_person": "pedestrian"}
-CAMERA_X = -0.032  # m, camera ahead of base_footprint (turtlebot.CAMERA_OFFSET)
+CAMERA_X = CAMERA_OFFSET[0]  # m, the camera's x offset from base_footprint
 
 
 def _quat(yaw):
@@ -346,13 +238,8 @@ def _facing(x, y, cam):
 
 def _sign_outline_px(scene, role="target_sign"):
     """Pixel polygon (8, 2) of the target sign's board and its depth, from the body pose (mesh re-framing aside)."""
-    from hw2lib.sim import signs
-
     b = scene.bodies[role]
-    height = 0.25
-    corners = signs.SHAPES["octagon"] * signs.SIGN_RADIUS
-    local = np.column_stack([corners[:, 0], np.full(len(corners), -signs.THICKNESS / 2), corners[:, 1] + height])
-    world = scene.data.xpos[b] + local @ scene.data.xmat[b].reshape(3, 3).T
+    world = scene.data.xpos[b] + stop_sign_face() @ scene.data.xmat[b].reshape(3, 3).T
     return scene.camera.world_to_pixel(scene.data, world)
 
 
@@ -501,10 +388,6 @@ def _place_targets(scene, rng, label, cam, yaw) -> list | None:
 
 def _try_view(scene, rng, label):
     """One random placement of robot, target(s) and occluder; (image, `view_facts`) or None when it fails a check."""
-    import hw2lib.sim
-
-    mujoco = hw2lib.sim.mujoco  # imported by hw2lib.sim after it chose the GL platform
-
     _park(scene)
     yaw = _aim_at_something(scene, rng) if label == "neg" else float(rng.uniform(-np.pi, np.pi))
     scene.data.qpos[:7] = [0, 0, 0.001, *_quat(yaw)]
@@ -565,14 +448,9 @@ def render_view(scene, rng, label, tries: int = 40):
     return None
 
 
-def camera_effects(image: np.ndarray, rng) -> tuple[np.ndarray, int]:
-    """Gamma, gain, white balance, blur, sensor noise (seeded); returns (image, JPEG quality to save with)."""
-    x = image.astype(np.float32) / 255
-    x = x ** rng.uniform(0.7, 1.5) * rng.uniform(0.75, 1.25) * rng.uniform(0.88, 1.12, 3)
-    if rng.random() < 0.5:
-        x = cv2.GaussianBlur(x, (0, 0), rng.uniform(0.3, 1.2))
-    x = x + rng.normal(0, rng.uniform(0, 7) / 255, x.shape).astype(np.float32)
-    return (np.clip(x, 0, 1) * 255).round().astype(np.uint8), int(rng.integers(55, 96))
+# Gamma, gain, white balance, blur, sensor noise; the JPEG quality is drawn here and used when the image is saved.
+PHOTO = PhotoEffects(gamma=(0.7, 1.5), gain=(0.75, 1.25), blur_share=0.5, blur_sigma=(0.3, 1.2), noise=(0.0, 7.0),
+                     noise_unit=255.0, jpeg_quality=(55, 96))
 
 
 # ---------------------------------------------------------------- the dataset on disk
@@ -587,7 +465,7 @@ def _scene_images(task) -> list:
             result = render_view(scene, rng, label, tries=80 if label == "both" else 40)
             if result is None:
                 continue
-            image, quality = camera_effects(result[0], rng)
+            image, quality = photograph(result[0], rng, PHOTO)
             ok, jpg = cv2.imencode(".jpg", cv2.cvtColor(image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality])
             out.append((jpg.tobytes(), result[1]))
     finally:
@@ -595,14 +473,13 @@ def _scene_images(task) -> list:
     return out
 
 
-def _rendered(pool, label, n, views, seed_of, renderer):
+def _rendered(ordered_map, label, n, views, seed_of, renderer):
     """Yield (scene index, view index, JPEG, facts) until n images, scenes rendered in order (deterministic)."""
     written, s = 0, 0
     while written < n:
         batch = range(s, s + max(2, int(np.ceil((n - written) / views)) + 1))
         tasks = [(label, seed_of(k), views, renderer) for k in batch]
-        for k, images in zip(batch, pool.imap(_scene_images, tasks) if pool else map(_scene_images, tasks),
-                             strict=True):
+        for k, images in zip(batch, ordered_map(_scene_images, tasks), strict=True):
             for v, (jpg, facts) in enumerate(images):
                 if written < n:
                     written += 1
@@ -610,24 +487,25 @@ def _rendered(pool, label, n, views, seed_of, renderer):
         s = batch.stop
 
 
-def _render_class(root: Path, split: str, label: str, n: int, seed: int, renderer, bar, pool, views: dict) -> None:
+def _render_class(root: Path, split: str, label: str, n: int, seed: int, renderer, bar, ordered_map,
+                  views: dict) -> None:
     """n images of `label` into root/<split>/<label>/, VIEWS_PER_SCENE views per scene; their facts into views."""
     folder = root / split / label
     folder.mkdir(parents=True, exist_ok=True)
     seed_of = lambda k: _seed(seed, split, label, k)  # noqa: E731
-    for k, v, jpg, facts in _rendered(pool, label, n, VIEWS_PER_SCENE, seed_of, renderer):
+    for k, v, jpg, facts in _rendered(ordered_map, label, n, VIEWS_PER_SCENE, seed_of, renderer):
         name = f"{label}_{k:04d}_nohash_{v}.jpg"  # one scene's views stay in one split
         (folder / name).write_bytes(jpg)
         views[f"{split}/{label}/{name}"] = {"label": label, "scene_seed": seed_of(k), **facts}
         bar.update(1)
 
 
-def _render_both(root: Path, n: int, seed: int, renderer, bar, pool, views: dict) -> None:
+def _render_both(root: Path, n: int, seed: int, renderer, bar, ordered_map, views: dict) -> None:
     """n scenes with a stop sign and a pedestrian apart: both/<k>.jpg and both/<k>.json (pixel boxes)."""
     folder = root / "both"
     folder.mkdir(parents=True, exist_ok=True)
     seed_of = lambda k: _seed(seed, "both", k)  # noqa: E731
-    for written, (k, _, jpg, facts) in enumerate(_rendered(pool, "both", n, 1, seed_of, renderer)):
+    for written, (k, _, jpg, facts) in enumerate(_rendered(ordered_map, "both", n, 1, seed_of, renderer)):
         name = f"both_{written:03d}"
         (folder / f"{name}.jpg").write_bytes(jpg)
         views[f"both/{name}.jpg"] = {"label": "both", "scene_seed": seed_of(k), **facts}
@@ -635,11 +513,6 @@ def _render_both(root: Path, n: int, seed: int, renderer, bar, pool, views: dict
                 "box_format": "[xmin, ymin, xmax, ymax] pixel edges of the visible pixels", "boxes": facts["boxes"]}
         (folder / f"{name}.json").write_text(json.dumps(meta, indent=1))
         bar.update(1)
-
-
-def read_boxes(json_path) -> dict:
-    """{label: [xmin, ymin, xmax, ymax]} of a both/ scene's json."""
-    return json.loads(Path(json_path).read_text())["boxes"]
 
 
 VIEWS_FILE = "views.json"
@@ -659,36 +532,29 @@ def write_signs(seed: int = 0, size: str | None = None, out: Path | None = None,
                 renderer: str | None = None, workers: int | None = None) -> dict:
     """Render the dataset (see the module docstring); cached by (seed, size, VERSION), written atomically.
 
-    `workers` processes render scenes in parallel (default: 2, or 1 on a one-core machine); the bytes do
-    not depend on it.
+    `workers` processes render scenes in parallel (default `workers.default_workers()`); the bytes do not
+    depend on it.
     """
-    from tqdm.auto import tqdm
-
     size = size or default_size()
     if size not in SIZES:
         raise ValueError(f"dataset size {size!r}: expected one of {', '.join(SIZES)}")
     counts = SIZES[size]
-    out = Path(out) if out else dataset_dir(size)
+    out = Path(out) if out else dataset_dir(size).parent
     manifest = {"version": VERSION, "seed": seed, "size": size, "train": counts.train, "test": counts.test,
                 "both": counts.both, "labels": list(LABELS)}
     files = 3 * (counts.train + counts.test) + counts.both
     done = out / "manifest.json"
     if not force and done.exists() and json.loads(done.read_text()) == manifest and (out / VIEWS_FILE).exists():
         return {"files": files, "dir": str(out / "datasets"), "cached": True}
-    with safe_io.atomic_dir(out, owned=("datasets", "manifest.json", VIEWS_FILE)) as tmp:
+    with worker_pool(workers) as ordered_map, safe_io.atomic_dir(out, owned=("datasets", "manifest.json",
+                                                                             VIEWS_FILE)) as tmp:
         root = tmp / "datasets"
-        workers = workers or min(2, os.cpu_count() or 1)
-        pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
         views = {}
-        try:
-            with tqdm(total=files, desc=f"signs ({size}, seed {seed})", unit="img") as bar:
-                for split, n in (("train", counts.train), ("test", counts.test)):
-                    for label in LABELS:
-                        _render_class(root, split, label, n, seed, renderer, bar, pool, views)
-                _render_both(root, counts.both, seed, renderer, bar, pool, views)
-        finally:
-            if pool:
-                pool.terminate()
+        with tqdm(total=files, desc=f"signs ({size}, seed {seed})", unit="img") as bar:
+            for split, n in (("train", counts.train), ("test", counts.test)):
+                for label in LABELS:
+                    _render_class(root, split, label, n, seed, renderer, bar, ordered_map, views)
+            _render_both(root, counts.both, seed, renderer, bar, ordered_map, views)
         entries = ",\n".join(f"{json.dumps(k)}: {json.dumps(v)}" for k, v in views.items())  # a line per image
         (tmp / VIEWS_FILE).write_text('{"box_format": "[xmin, ymin, xmax, ymax] pixel edges of the visible pixels",\n'
                                       f'"views": {{\n{entries}\n}}}}\n')

@@ -1,7 +1,7 @@
 """Rendered INRIA-style pedestrian windows (Problem 3's dataset) from the street scenes.
 
-People (`hw2lib.sim.people`) standing and walking in procedural street, plaza and indoor scenes
-(`hw2lib.sim.streets`), cropped the INRIA way: a 128 x 64 window, person upright and centred, 96 px
+People (`hw2lib.datasets.people`) standing and walking in procedural street, plaza and indoor scenes
+(`hw2lib.datasets.streets`), cropped the INRIA way: a 128 x 64 window, person upright and centred, 96 px
 tall (a 16 px margin above and below), from a view rendered at 1.5 x the window's resolution and
 reduced by area averaging. Negatives are windows of the same scenes with the people hidden, framed
 like a person's: a third aimed at things shaped like a person to a gradient detector (poles, posts,
@@ -16,19 +16,19 @@ seed gives the same arrays on any number of worker processes. The file format, c
 are `hw2lib.pedestrians.data`'s (`hw2 data pedestrians` joins the two).
 """
 
-import multiprocessing
-import os
 
 import cv2
 import mujoco
 import numpy as np
 from tqdm.auto import tqdm
 
-from hw2lib.sim import people, streets
+from hw2lib.datasets import people, streets
+from hw2lib.datasets.workers import worker_pool
+from hw2lib.pedestrians.data import SPLITS, WINDOW
+from hw2lib.photo import PhotoEffects, photograph
+from hw2lib.sim import textures
 
-WINDOW = (128, 64)  # rows, columns
 PERSON_HEIGHT = 96  # px of a 128 px window (INRIA: 16 px margin above and below)
-SPLITS = ("train", "eval", "test")
 VERSION = 2  # bump when the renderer or post-processing changes (invalidates the dataset caches)
 POS_PER_SCENE, NEG_PER_SCENE = 12, 24
 RENDER_SCALE = 1.5  # a window is rendered at 1.5 x its size (192 x 96 px), then reduced by area averaging
@@ -56,20 +56,10 @@ def crop_window(image: np.ndarray, centre_uv, height_px: float, angle: float = 0
     return cv2.resize(big, (out[1], out[0]), interpolation=cv2.INTER_AREA)
 
 
-def postprocess(window: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Photographic variation of one uint8 window: gamma, contrast, colour balance, blur, noise, JPEG."""
-    x = window.astype(np.float32) / 255
-    x = x ** rng.uniform(0.6, 1.3)
-    x = (x - 0.5) * rng.uniform(0.8, 1.4) + 0.5 + rng.uniform(-0.1, 0.1)
-    x = x * rng.uniform(0.88, 1.12, 3).astype(np.float32)
-    if rng.random() < 0.7:
-        x = cv2.GaussianBlur(x, (0, 0), rng.uniform(0.3, 1.1))
-    x = x + rng.normal(0, rng.uniform(0, 0.025), x.shape).astype(np.float32)
-    out = np.clip(x * 255 + 0.5, 0, 255).astype(np.uint8)
-    if rng.random() < 0.8:
-        ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, int(rng.integers(35, 96))])
-        out = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
-    return out
+# Gamma, contrast and brightness, colour balance, blur, sensor noise and JPEG compression (in 80 % of the windows).
+PHOTO = PhotoEffects(gamma=(0.6, 1.3), contrast=(0.8, 1.4), offset=(-0.1, 0.1), balance_float32=True,
+                     blur_share=0.7, blur_sigma=(0.3, 1.1), noise=(0.0, 0.025), noise_unit=1.0,
+                     round_half_up=True, jpeg_share=0.8, jpeg_quality=(35, 96))
 
 
 # --- rendering -------------------------------------------------------------------------------------------
@@ -185,11 +175,11 @@ def render_scene_windows(scene_seed, bank, n_pos: int, n_neg: int):
                 break
             window = _positive(scene, model, data, cam, scene.people[k % len(scene.people)], rng)
             if window is not None:
-                pos.append(postprocess(window, rng))
+                pos.append(photograph(window, rng, PHOTO)[0])
         for _ in range(n_neg):
             if len(neg) >= n_neg:
                 break
-            neg += [postprocess(window, rng) for window in _negatives(scene, data, cam, rng)]
+            neg += [photograph(window, rng, PHOTO)[0] for window in _negatives(scene, data, cam, rng)]
         neg = neg[:n_neg]
     finally:
         cam.close()
@@ -203,7 +193,7 @@ def _bank(bank_seed: int):
     """The texture bank of a split (one per process: drawing one takes about a second)."""
     if bank_seed not in _BANKS:
         _BANKS.clear()
-        _BANKS[bank_seed] = streets.TextureBank(bank_seed)
+        _BANKS[bank_seed] = textures.TextureBank(bank_seed)
     return _BANKS[bank_seed]
 
 
@@ -221,17 +211,7 @@ def _plan(seed, split, n_pos, n_neg, first=0):
              min(NEG_PER_SCENE, max(0, n_neg - k * NEG_PER_SCENE))) for k in range(n_scenes)]
 
 
-def default_workers() -> int:
-    """Rendering processes: HW2_WORKERS, else 2 when the machine has 2 or more cores."""
-    value = os.environ.get("HW2_WORKERS", "")
-    if value:
-        if not value.isdigit() or int(value) < 1:
-            raise ValueError(f"HW2_WORKERS={value!r}: expected a positive integer")
-        return int(value)
-    return min(2, os.cpu_count() or 1)
-
-
-def render_split(seed: int, split: str, n_pos: int, n_neg: int, progress=None, pool=None):
+def render_split(seed: int, split: str, n_pos: int, n_neg: int, progress=None, ordered_map=map):
     """(pos, neg) uint8 arrays of one split, from scenes seeded by (seed, split, k).
 
     The scenes are planned up front (and topped up in order when views fail), so the arrays do not
@@ -241,8 +221,7 @@ def render_split(seed: int, split: str, n_pos: int, n_neg: int, progress=None, p
     jobs, next_scene = _plan(seed, split, n_pos, n_neg), 0
     while jobs:
         next_scene += len(jobs)
-        results = pool.imap(_scene_job, jobs) if pool is not None else map(_scene_job, jobs)
-        for p, n in results:
+        for p, n in ordered_map(_scene_job, jobs):
             pos += p
             neg += n
             if progress is not None:
@@ -256,20 +235,12 @@ def render_split(seed: int, split: str, n_pos: int, n_neg: int, progress=None, p
 
 def render_dataset(seed: int, counts: dict, show_progress: bool = True, workers: int | None = None) -> dict:
     """The arrays (train_pos, ..., test_neg) of the splits in counts {split: (n_pos, n_neg)}; same seed, same arrays
-    for any number of `workers` (rendering processes, default `default_workers()`)."""
-    workers = default_workers() if workers is None else workers
-    if workers < 1:
-        raise ValueError(f"workers {workers!r}: expected at least 1")
+    for any number of `workers` (rendering processes, default `workers.default_workers()`)."""
     total = sum(p + n for p, n in counts.values())
     arrays = {}
-    pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
-    try:
-        with tqdm(total=total, desc=f"rendering pedestrians (seed {seed})", unit="window",
-                  disable=not show_progress) as bar:
-            for split in [s for s in SPLITS if s in counts]:  # (a subset of the splits, in their order)
-                arrays[f"{split}_pos"], arrays[f"{split}_neg"] = render_split(seed, split, *counts[split], bar, pool)
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
+    with worker_pool(workers) as ordered_map, tqdm(total=total, desc=f"rendering pedestrians (seed {seed})",
+                                                   unit="window", disable=not show_progress) as bar:
+        for split in [s for s in SPLITS if s in counts]:  # (a subset of the splits, in their order)
+            arrays[f"{split}_pos"], arrays[f"{split}_neg"] = render_split(seed, split, *counts[split], bar,
+                                                                          ordered_map)
     return arrays

@@ -7,7 +7,9 @@ import cv2
 import numpy as np
 import pytest
 
-from hw2lib.sim import sign_dataset as data
+from hw2lib.datasets import stop_signs as data
+from hw2lib.sim.textures import background_texture
+from hw2lib.transfer.data import read_boxes
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +70,7 @@ def test_views_json_describes_every_image(quick_signs):
             assert facts["sign_width_px"] is None and "stop_sign" not in facts["boxes"], name
         assert ("pedestrian" in facts["boxes"]) == (facts["label"] in ("pedestrian", "both")), name
         if facts["label"] == "both":
-            assert facts["boxes"] == data.read_boxes((root / name).with_suffix(".json")), name
+            assert facts["boxes"] == read_boxes((root / name).with_suffix(".json")), name
     assert any(f["occluder_hides"] >= 0.05 for f in views.values())  # the box does hide targets
     assert any(f["close_lookalike"] and f["label"] == "neg" for f in views.values())
 
@@ -105,9 +107,9 @@ def test_cache_and_atomic_write(tmp_path, monkeypatch):
 
 def test_background_bank_varies():
     rng = np.random.default_rng(0)
-    images = [data.background_texture(rng, 64) for _ in range(12)]
+    images = [background_texture(rng, 64) for _ in range(12)]
     assert len({im.tobytes() for im in images}) == 12
-    red = data.background_texture(np.random.default_rng(1), 64, red=True).reshape(-1, 3).mean(0)
+    red = background_texture(np.random.default_rng(1), 64, red=True).reshape(-1, 3).mean(0)
     assert red[0] > red[1] + 20
 
 
@@ -122,7 +124,7 @@ def test_room_reach_is_the_distance_to_the_margin_inside_the_walls():
 
 def _red_share(shape, face):
     """Share of a sign face (inside its shape) that is strongly red: R > 2 (G + B)."""
-    from hw2lib.sim import signs
+    from hw2lib.datasets import signs
 
     inside = np.zeros(face.shape[:2], np.uint8)
     signs._fill(inside, signs.SHAPES[shape], 1.0, 1)
@@ -132,7 +134,7 @@ def _red_share(shape, face):
 
 def test_background_signs_are_never_red_faced_look_alikes():
     """Far off, a red-faced sign passes for a stop sign: only the close-up sign may be one (and then wide)."""
-    from hw2lib.sim import signs
+    from hw2lib.datasets import signs
 
     red_faced = [n for n in signs.OTHER_SIGNS if data.is_lookalike(n)]
     assert red_faced and all(_red_share(signs.OTHER_SIGNS[n][0], signs.other_face(n, np.random.default_rng(0))) > 0.34
