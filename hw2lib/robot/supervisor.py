@@ -11,7 +11,9 @@ changes nothing (a stop sign seen in IDLE or MANUAL, a detection during CROSS). 
   finite distance; NaN, no lidar return between the box edges, is not a detection) that is not one
   the robot has already stopped at (see below).
 - STOPPED: STOP_TIME has passed in STOP; CROSSED: CROSSING_TIME has passed in CROSS; AT_GOAL: within
-  POS_EPS and THETA_EPS of the goal.
+  POS_EPS and THETA_EPS of the goal and standing still (the pose moved less than SETTLED_STEP and
+  SETTLED_TURN since the last tick), so the pose controller finishes its approach and its final turn
+  to the goal heading before the supervisor stops sending the goal.
 
 Per mode, at 10 Hz: NAV, CROSS and POSE publish the goal on /cmd_pose (the pose controller drives
 to it); IDLE and STOP publish a zero twist on /cmd_vel; MANUAL publishes nothing. A goal that arrives
@@ -39,6 +41,8 @@ STOP_MIN_DIST = 0.5  # m
 CROSSING_TIME = 3.0  # s
 RATE = 10.0  # Hz
 SAME_SIGN_RADIUS = 0.5  # m: a detection this close to a sign already obeyed is that sign
+SETTLED_STEP = 1e-3  # m per tick: below it (and below SETTLED_TURN) the robot stands still
+SETTLED_TURN = 2e-3  # rad per tick
 
 
 class Mode(Enum):
@@ -127,6 +131,7 @@ class Supervisor(Node):
         self.verbose = verbose
         self.goal = None
         self.pose = None
+        self.previous_pose = None  # the pose at the previous tick
         self.entered = 0.0  # sim time the current mode began
         self.log: list[tuple[float, Mode]] = [(0.0, mode)]
         self.stops: list[list[float]] = []
@@ -215,6 +220,13 @@ class Supervisor(Node):
         xg, yg, thg = self.goal
         return bool(np.hypot(x - xg, y - yg) < POS_EPS and abs(wrap_angle(th - thg)) < THETA_EPS)
 
+    def settled(self) -> bool:
+        """Whether the pose moved less than SETTLED_STEP and SETTLED_TURN since the previous tick."""
+        if self.pose is None or self.previous_pose is None:
+            return False
+        (x, y, th), (x0, y0, th0) = self.pose, self.previous_pose
+        return bool(np.hypot(x - x0, y - y0) < SETTLED_STEP and abs(wrap_angle(th - th0)) < SETTLED_TURN)
+
     def timed_events(self, t: float) -> list[Event]:
         """The events that hold at time t: STOPPED, CROSSED (time in the mode) and AT_GOAL."""
         events = []
@@ -222,7 +234,7 @@ class Supervisor(Node):
             events.append(Event.STOPPED)
         if self.mode is Mode.CROSS and t - self.entered >= self.crossing_time - 1e-9:
             events.append(Event.CROSSED)
-        if self.close_to_goal():
+        if self.close_to_goal() and self.settled():
             events.append(Event.AT_GOAL)
         return events
 
@@ -232,6 +244,7 @@ class Supervisor(Node):
             self.publish("/supervisor/mode", M.String(data=self.mode.name))
         for event in self.timed_events(t):
             self.fire(event)
+        self.previous_pose = self.pose
         self.act()
 
     def act(self) -> None:
