@@ -3,7 +3,9 @@
     python -m hw2lib.build [--out build] [--only P2]
 
 Each notebook records its key figures with `hw2lib.report.key_figures`; they are collected into
-build/summary.json and printed as one table. The HTML pages typeset their equations with a MathJax
+build/summary.json and printed as one table. The notebooks run with NOTEBOOK_ENV in their environment
+(values already set are kept): Problem 3 at full size unless HW2_QUICK is set, and no progress bars
+in the saved outputs. The HTML pages typeset their equations with a MathJax
 copied into build/mathjax/ from the pinned `jupyter-server-mathjax` package, so they show equations
 without a network.
 """
@@ -22,6 +24,16 @@ NOTEBOOK_DIR = REPO_ROOT / "notebooks"
 
 
 MATHJAX_CONFIG = "TeX-AMS-MML_HTMLorMML-full,Safe"
+
+# The executed notebooks' environment: HW2_P3_SCALE=1 runs Problem 3 on the full rendered set (6000
+# training windows); TQDM_DISABLE=1 turns off the progress bars that would be saved in mid-run states.
+NOTEBOOK_ENV = {"HW2_P3_SCALE": "1", "TQDM_DISABLE": "1"}
+
+
+def notebook_environment(environ) -> dict:
+    """The variables of NOTEBOOK_ENV to add to `environ`: those it does not set; no full-size P3 under HW2_QUICK."""
+    quick = environ.get("HW2_QUICK", "") not in ("", "0")
+    return {k: v for k, v in NOTEBOOK_ENV.items() if k not in environ and not (quick and k == "HW2_P3_SCALE")}
 
 
 def bundle_mathjax(out_dir: Path) -> str:
@@ -88,6 +100,7 @@ def main(argv=None) -> int:
     summary_dir = out_dir / "summary"
     summary_dir.mkdir(parents=True, exist_ok=True)
     os.environ["HW2_SUMMARY_DIR"] = str(summary_dir)
+    os.environ.update(notebook_environment(os.environ))
 
     notebooks = sorted(args.notebooks.glob("P*.ipynb"))
     if not notebooks:

@@ -122,7 +122,7 @@ def _board_locations_legend(fig, with_truth: bool, hfov) -> None:
                Line2D([], [], marker="^", ls="none", color="tab:red", label=camera_label)]
     if with_truth:
         handles.insert(1, Line2D([], [], ls="--", color="k", label="ground truth"))
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9, frameon=False)
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
 
 
 def _camera_in_plan(ax, hfov, z_far) -> None:
@@ -131,6 +131,9 @@ def _camera_in_plan(ax, hfov, z_far) -> None:
     if hfov is not None:
         ax.plot([-z_far * np.tan(hfov / 2), 0, z_far * np.tan(hfov / 2)], [z_far, 0, z_far], ":", color="tab:red",
                 lw=0.8)
+
+
+PANEL_WIDTH = 1.55  # in: Figure 3's small multiples, 7 to a row, fit a 11 in page
 
 
 def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, labels=None,
@@ -151,7 +154,7 @@ def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, 
     xlim = (min(allp[:, 0].min(), 0) - 0.03, allp[:, 0].max() + 0.03)
     zlim = (0, allp[:, 2].max() + 0.03)
     nrows = int(np.ceil((n + 1) / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(3.1 * ncols, 2.9 * nrows), squeeze=False,
+    fig, axes = plt.subplots(nrows, ncols, figsize=(PANEL_WIDTH * ncols, 1.9 * nrows + 0.7), squeeze=False,
                              sharex=True, sharey=True)
     for ax in axes.ravel()[n + 1:]:
         ax.axis("off")
@@ -161,7 +164,7 @@ def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, 
     for P in boards:
         ax0.fill(P[:4, 0], P[:4, 2], color="tab:blue", alpha=0.12, lw=0)
         ax0.plot(P[:, 0], P[:, 2], "-", color="tab:blue", lw=0.6)
-    ax0.set_title(f"all {n} boards", fontsize=9)
+    ax0.set_title(f"all {n} boards", fontsize=7.5)
     for i, (P, lab) in enumerate(zip(boards, labels, strict=True)):
         ax = axes.ravel()[i + 1]
         _camera_in_plan(ax, hfov, zlim[1])
@@ -173,23 +176,23 @@ def plotBoardLocations(R_list, t_list, n_cols: int, n_rows: int, square: float, 
             ax.plot(truths[i][:, 0], truths[i][:, 2], "--", color="k", lw=1.0)
             dt, dR = _pose_errors(R_list[i], t_list[i], *true_poses[i])
             title += f": {dt:.1f} mm, {dR:.2f}°"
-        ax.set_title(title, fontsize=9)
+        ax.set_title(title, fontsize=7.5)
     for ax in axes.ravel()[: n + 1]:
         ax.set_xlim(*xlim)
         ax.set_ylim(*zlim)
         ax.set_aspect("equal")
-        ax.tick_params(labelsize=7)
+        ax.tick_params(labelsize=6)
     for i, ax in enumerate(axes.ravel()[: n + 1]):
         if i + ncols > n:  # nothing below it: label its x axis
             ax.xaxis.set_tick_params(labelbottom=True)
-            ax.set_xlabel("x [m] (right)", fontsize=8)
+            ax.set_xlabel("x [m] (right)", fontsize=7)
     for ax in axes[:, 0]:
-        ax.set_ylabel("z [m] (forward)", fontsize=8)
+        ax.set_ylabel("z [m] (forward)", fontsize=7)
     _board_locations_legend(fig, truths is not None, hfov)
     fig.suptitle("Figure 3: board locations relative to the camera, seen from above"
-                 + ("; in each title the board's position and rotation error against the ground truth"
-                    if truths is not None else ""), fontsize=11)
-    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
+                 + ("\nin each title the board's position and rotation error against the ground truth"
+                    if truths is not None else ""), fontsize=9)
+    fig.tight_layout(rect=(0, 0.05, 1, 0.95), pad=0.4, w_pad=0.2, h_pad=0.4)
     return fig
 
 

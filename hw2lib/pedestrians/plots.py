@@ -29,8 +29,10 @@ def plot_toy(data, trained, feature_fn, feature_name="identity", out=None):
     axes[0].scatter(x_tr[:, 0], x_tr[:, 1], c=np.where(y_tr > 0, POS_COLOR, NEG_COLOR), s=12, alpha=0.6)
     axes[0].set_title(f"training set ({len(x_tr)} points), labels")
     axes[1].scatter(x_te[:, 0], x_te[:, 1], c=np.where(pred > 0, POS_COLOR, NEG_COLOR), s=12, alpha=0.6)
-    axes[1].scatter(x_te[wrong, 0], x_te[wrong, 1], c=np.where(pred[wrong] > 0, "red", "blue"), s=18,
-                    label=f"misclassified ({wrong.sum()})")
+    for sign, colour in ((1, "red"), (-1, "blue")):
+        marked = wrong & (pred == sign)
+        axes[1].scatter(x_te[marked, 0], x_te[marked, 1], c=colour, s=18,
+                        label=f"misclassified as {sign:+d} ({marked.sum()})")
     axes[1].set_title(f"test set with {feature_name} features: {100 * (1 - wrong.mean()):.2f}% correct")
     lo, hi = np.percentile(np.vstack([x_tr, x_te]), [0.5, 99.5], axis=0)
     g1, g2 = np.meshgrid(np.linspace(lo[0], hi[0], 300), np.linspace(lo[1], hi[1], 300))
@@ -41,6 +43,11 @@ def plot_toy(data, trained, feature_fn, feature_name="identity", out=None):
         ax.set_ylabel("$x_2$")
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
+    for ax in axes:  # the class colours: labels on the left, predictions on the right
+        ax.scatter([], [], c=POS_COLOR, s=12, label="+1 (label)" if ax is axes[0] else "predicted +1")
+        ax.scatter([], [], c=NEG_COLOR, s=12, label="-1 (label)" if ax is axes[0] else "predicted -1")
+    axes[0].plot([], [], "k-", label="$xW - b = 0$")
+    axes[0].legend(loc="lower right", fontsize=8)
     axes[1].plot([], [], "k-", label="$xW - b = 0$")
     axes[1].plot([], [], "k--", label="margin $xW - b = \\pm 1$")
     axes[1].legend(loc="lower right", fontsize=8)
@@ -101,8 +108,10 @@ def plot_weighted_hog(W, window=None, window_cells=None, shape=(16, 8, 9), out=N
 
 
 def plot_windows(windows, titles=None, out=None, ncols=10, suptitle=None):
-    """A grid of windows (e.g. the misclassified test windows)."""
+    """A grid of windows (e.g. the misclassified test windows): at most `ncols` per row, and no more
+    columns than windows, so no panel is left empty on a single row."""
     n = max(len(windows), 1)
+    ncols = min(ncols, n)
     nrows = -(-n // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(1.2 * ncols, 2.5 * nrows), squeeze=False)
     for i, ax in enumerate(axes.flat):

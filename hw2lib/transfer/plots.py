@@ -37,8 +37,10 @@ def confusion_figure(confusion, labels, title: str = "test confusion"):
 
 
 def images_figure(images, titles, columns: int = 6, size: float = 2.0):
-    """A grid of images with titles (e.g. the misclassified test images, "true -> predicted")."""
+    """A grid of images with titles (e.g. the misclassified test images, "true -> predicted"): at most
+    `columns` per row, and no more columns than images, so no panel is left empty on a single row."""
     n = max(len(images), 1)
+    columns = min(columns, n)
     rows = int(np.ceil(n / columns))
     fig, axes = plt.subplots(rows, columns, figsize=(columns * size, rows * size * 1.1), squeeze=False)
     for ax in axes.ravel():
@@ -82,6 +84,42 @@ def saliency_figure(image, saliency, label: str, title: str = ""):
     b.imshow(cv2.resize(saliency, (image.shape[1], image.shape[0])), cmap="hot")
     b.set_title("saliency max_c |dS/dI|", fontsize=9)
     for ax in (a, b):
+        ax.axis("off")
+    fig.tight_layout()
+    return fig
+
+
+def smoothgrad_figure(image, raw, smooth, box=None, title: str = "", ratios=None):
+    """One row: the image (with the object's box), the raw saliency, its SmoothGrad, and SmoothGrad over the image.
+
+    Each map is resized to the image and scaled to its own 99th percentile (a few large gradients would
+    otherwise leave the rest black); `ratios` (raw, smooth) in-box ratios go into the panel titles."""
+    import cv2
+
+    H, W = image.shape[:2]
+
+    def scaled(saliency):
+        resized = cv2.resize(np.asarray(saliency, np.float32), (W, H), interpolation=cv2.INTER_LINEAR)
+        return np.clip(resized / max(float(np.percentile(resized, 99)), 1e-12), 0, 1)
+
+    raw_title, smooth_title = "raw gradient max_c |dS/dI|", "SmoothGrad"
+    if ratios is not None:
+        raw_title += f"\nin box / box share = {ratios[0]:.1f}"
+        smooth_title += f"\nin box / box share = {ratios[1]:.1f}"
+    fig, axes = plt.subplots(1, 4, figsize=(12, 3.4))
+    axes[0].imshow(image)
+    axes[0].set_title(title, fontsize=9)
+    axes[1].imshow(scaled(raw), cmap="inferno", vmin=0, vmax=1)
+    axes[1].set_title(raw_title, fontsize=9)
+    axes[2].imshow(scaled(smooth), cmap="inferno", vmin=0, vmax=1)
+    axes[2].set_title(smooth_title, fontsize=9)
+    axes[3].imshow((0.35 * image).astype(np.uint8))
+    axes[3].imshow(scaled(smooth), cmap="inferno", alpha=0.65, vmin=0, vmax=1)
+    axes[3].set_title("SmoothGrad over the image", fontsize=9)
+    for ax in axes:
+        if box is not None:
+            x0, y0, x1, y1 = box
+            ax.add_patch(plt.Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0, y1 - y0, fill=False, ec="lime", lw=1.2, ls="--"))
         ax.axis("off")
     fig.tight_layout()
     return fig
