@@ -44,8 +44,8 @@ def noisy_copies(image: np.ndarray, n: int, noise_level: float = NOISE_LEVEL, se
 def smoothgrad(saliency_fn, clf: Classifier, image: np.ndarray, n: int = SAMPLES,
                noise_level: float = NOISE_LEVEL, seed: int = 0) -> np.ndarray:
     """The mean of saliency_fn(clf, noisy image)[0] over n noisy copies of the image (SmoothGrad)."""
-    maps = [np.asarray(saliency_fn(clf, copy)[0], dtype=np.float64) for copy in noisy_copies(image, n, noise_level, seed)]
-    return np.mean(maps, axis=0)
+    copies = noisy_copies(image, n, noise_level, seed)
+    return np.mean([np.asarray(saliency_fn(clf, copy)[0], dtype=np.float64) for copy in copies], axis=0)
 
 
 def box_share(box, shape) -> float:
