@@ -46,3 +46,20 @@ def test_key_figures_without_a_build_only_displays(tmp_path, monkeypatch):
     monkeypatch.setenv("HW2_SUMMARY_DIR", str(tmp_path))
     key_figures("P7", {"rms": 0.5})
     assert json.loads((tmp_path / "P7.json").read_text()) == {"rms": 0.5}
+
+
+def test_notebook_environment_runs_p3_full_size_without_progress_bars_and_keeps_set_values():
+    assert build.notebook_environment({}) == {"HW2_P3_SCALE": "1", "TQDM_DISABLE": "1"}
+    assert build.notebook_environment({"HW2_P3_SCALE": "0.05"}) == {"TQDM_DISABLE": "1"}
+    assert build.notebook_environment({"HW2_QUICK": "1"}) == {"TQDM_DISABLE": "1"}
+    assert build.notebook_environment({"HW2_QUICK": "0"})["HW2_P3_SCALE"] == "1"
+
+
+def test_build_sets_the_notebook_environment_before_running(tmp_path, monkeypatch):
+    import os
+
+    for name in ("HW2_P3_SCALE", "TQDM_DISABLE", "HW2_QUICK", "HW2_SUMMARY_DIR"):
+        monkeypatch.delenv(name, raising=False)  # and restored after the test
+    (tmp_path / "empty").mkdir()
+    assert build.main(["--out", str(tmp_path / "build"), "--notebooks", str(tmp_path / "empty")]) == 2
+    assert os.environ["HW2_P3_SCALE"] == "1" and os.environ["TQDM_DISABLE"] == "1"
