@@ -4,8 +4,8 @@
 
 Each notebook records its key figures with `hw2lib.report.key_figures`; they are collected into
 build/summary.json and printed as one table. The notebooks run with NOTEBOOK_ENV in their environment
-(values already set are kept): Problem 3 at full size unless HW2_QUICK is set, and no progress bars
-in the saved outputs. The HTML pages typeset their equations with a MathJax
+(values already set are kept): Problem 3 at full size unless HW2_QUICK is set; progress bars are
+removed from the saved outputs. The HTML pages typeset their equations with a MathJax
 copied into build/mathjax/ from the pinned `jupyter-server-mathjax` package, so they show equations
 without a network.
 """
@@ -13,6 +13,7 @@ without a network.
 import argparse
 import json
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -26,7 +27,8 @@ NOTEBOOK_DIR = REPO_ROOT / "notebooks"
 MATHJAX_CONFIG = "TeX-AMS-MML_HTMLorMML-full,Safe"
 
 # The executed notebooks' environment: HW2_P3_SCALE=1 runs Problem 3 on the full rendered set (6000
-# training windows); TQDM_DISABLE=1 turns off the progress bars that would be saved in mid-run states.
+# training windows); TQDM_DISABLE=1 turns off the terminal progress bars (tqdm's notebook bars ignore it:
+# `strip_progress_bars` removes those from the executed notebooks).
 NOTEBOOK_ENV = {"HW2_P3_SCALE": "1", "TQDM_DISABLE": "1"}
 
 
@@ -50,6 +52,28 @@ def bundle_mathjax(out_dir: Path) -> str:
     return f"mathjax/MathJax.js?config={MATHJAX_CONFIG}"
 
 
+# The text of a tqdm progress bar ("desc:  40%|####      | 4/10 [00:01<00:02, 3.1it/s]").
+PROGRESS_BAR = re.compile(r"\|[^|]*\| *[\d.]+[kMG]?(/[\d.?]+[kMG]?)? \[")
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+
+
+def is_progress_bar(output) -> bool:
+    """Whether a cell output is a progress-bar widget (tqdm in a notebook): its state is stale once saved."""
+    data = output.get("data", {})
+    return WIDGET_VIEW in data and bool(PROGRESS_BAR.search(str(data.get("text/plain", ""))))
+
+
+def strip_progress_bars(nb) -> int:
+    """Remove the progress-bar widgets from every cell's outputs; returns how many were removed."""
+    removed = 0
+    for cell in nb.cells:
+        if cell.get("cell_type") == "code":
+            kept = [o for o in cell.get("outputs", []) if not is_progress_bar(o)]
+            removed += len(cell["outputs"]) - len(kept)
+            cell["outputs"] = kept
+    return removed
+
+
 def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800, mathjax_url: str | None = None) -> dict:
     import nbformat
     from nbclient import NotebookClient
@@ -68,6 +92,7 @@ def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800, mathjax_url
         else:
             error = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
     seconds = time.perf_counter() - start
+    strip_progress_bars(nb)
     safe_io.write_text(out_dir / path.name, nbformat.writes(nb).rstrip("\n") + "\n")  # as nbformat.write
     exporter = HTMLExporter(embed_images=True)
     exporter.mathjax_url = mathjax_url or bundle_mathjax(out_dir)

@@ -63,3 +63,17 @@ def test_build_sets_the_notebook_environment_before_running(tmp_path, monkeypatc
     (tmp_path / "empty").mkdir()
     assert build.main(["--out", str(tmp_path / "build"), "--notebooks", str(tmp_path / "empty")]) == 2
     assert os.environ["HW2_P3_SCALE"] == "1" and os.environ["TQDM_DISABLE"] == "1"
+
+
+def test_strip_progress_bars_removes_tqdm_widgets_only():
+    bar = nbformat.v4.new_output("display_data", data={
+        "text/plain": "HOG (original):   0%|          | 0/375 [00:00<?, ?batch/s]",
+        "application/vnd.jupyter.widget-view+json": {"model_id": "x", "version_major": 2, "version_minor": 0}})
+    explorer = nbformat.v4.new_output("display_data", data={
+        "text/plain": "interactive(children=(Dropdown(description='split'),))",
+        "application/vnd.jupyter.widget-view+json": {"model_id": "y", "version_major": 2, "version_minor": 0}})
+    text = nbformat.v4.new_output("stream", name="stdout", text="a | b | 1/2 [not a widget]\n")
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell("x", outputs=[bar, explorer, text]), nbformat.v4.new_markdown_cell("m")]
+    assert build.strip_progress_bars(nb) == 1
+    assert nb.cells[0].outputs == [explorer, text]
