@@ -3,13 +3,16 @@
     python -m hw2lib.build [--out build] [--only P2]
 
 Each notebook records its key figures with `hw2lib.report.key_figures`; they are collected into
-build/summary.json and printed as one table. The HTML pages (hw2lib.html_export) work without a
-network: MathJax is copied into build/mathjax/ and widgets are drawn from their saved state.
+build/summary.json and printed as one table. The notebooks run with NOTEBOOK_ENV in their environment
+(values already set are kept): Problem 3 at full size unless HW2_QUICK is set; progress bars are
+removed from the saved outputs. The HTML pages (hw2lib.html_export) work without a network: MathJax
+is copied into build/mathjax/ and widgets are drawn from their saved state.
 """
 
 import argparse
 import json
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -19,6 +22,40 @@ from hw2lib.html_export import bundle_mathjax, export_html
 from hw2lib.paths import REPO_ROOT
 
 NOTEBOOK_DIR = REPO_ROOT / "notebooks"
+
+
+# The executed notebooks' environment: HW2_P3_SCALE=1 runs Problem 3 on the full rendered set (6000
+# training windows); TQDM_DISABLE=1 turns off the terminal progress bars (tqdm's notebook bars ignore it:
+# `strip_progress_bars` removes those from the executed notebooks).
+NOTEBOOK_ENV = {"HW2_P3_SCALE": "1", "TQDM_DISABLE": "1"}
+
+
+def notebook_environment(environ) -> dict:
+    """The variables of NOTEBOOK_ENV to add to `environ`: those it does not set; no full-size P3 under HW2_QUICK."""
+    quick = environ.get("HW2_QUICK", "") not in ("", "0")
+    return {k: v for k, v in NOTEBOOK_ENV.items() if k not in environ and not (quick and k == "HW2_P3_SCALE")}
+
+
+# The text of a tqdm progress bar ("desc:  40%|####      | 4/10 [00:01<00:02, 3.1it/s]").
+PROGRESS_BAR = re.compile(r"\|[^|]*\| *[\d.]+[kMG]?(/[\d.?]+[kMG]?)? \[")
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+
+
+def is_progress_bar(output) -> bool:
+    """Whether a cell output is a progress-bar widget (tqdm in a notebook): its state is stale once saved."""
+    data = output.get("data", {})
+    return WIDGET_VIEW in data and bool(PROGRESS_BAR.search(str(data.get("text/plain", ""))))
+
+
+def strip_progress_bars(nb) -> int:
+    """Remove the progress-bar widgets from every cell's outputs; returns how many were removed."""
+    removed = 0
+    for cell in nb.cells:
+        if cell.get("cell_type") == "code":
+            kept = [o for o in cell.get("outputs", []) if not is_progress_bar(o)]
+            removed += len(cell["outputs"]) - len(kept)
+            cell["outputs"] = kept
+    return removed
 
 
 def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800, mathjax_url: str | None = None) -> dict:
@@ -38,6 +75,7 @@ def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800, mathjax_url
         else:
             error = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
     seconds = time.perf_counter() - start
+    strip_progress_bars(nb)
     safe_io.write_text(out_dir / path.name, nbformat.writes(nb).rstrip("\n") + "\n")  # as nbformat.write
     html = export_html(nb, mathjax_url or bundle_mathjax(out_dir))
     safe_io.write_text(out_dir / path.with_suffix(".html").name, html)
@@ -68,6 +106,7 @@ def main(argv=None) -> int:
     summary_dir = out_dir / "summary"
     summary_dir.mkdir(parents=True, exist_ok=True)
     os.environ["HW2_SUMMARY_DIR"] = str(summary_dir)
+    os.environ.update(notebook_environment(os.environ))
 
     notebooks = sorted(args.notebooks.glob("P*.ipynb"))
     if not notebooks:
