@@ -72,6 +72,7 @@ def test_smoothgrad_of_the_stop_sign_saliency_sits_on_the_sign(quick_model, quic
     from pathlib import Path
 
     from hw2lib.sim.sign_dataset import read_boxes
+
     from hw2lib.transfer import load_classifier, load_image, saliency_map
 
     view = sg.class_view(load_classifier(quick_model), "stop_sign")
