@@ -9,6 +9,8 @@ toy features, get_hog_data). data.py: the rendered dataset and its loaders (npz,
 """
 
 import importlib
+import sys
+import types
 
 _LAZY = {  # name -> module: imported on first use, so the package's constants come without torch
     "cell_histograms": "hw2lib.pedestrians.hog", "descriptor_size": "hw2lib.pedestrians.hog",
@@ -22,6 +24,20 @@ _LAZY = {  # name -> module: imported on first use, so the package's constants c
     "predict_labels": "hw2lib.pedestrians.svm", "svm_loss": "hw2lib.pedestrians.svm",
     "toy_data": "hw2lib.pedestrians.svm", "train": "hw2lib.pedestrians.svm"
 }
+
+
+class _Package(types.ModuleType):
+    """This package, whose `hog` stays the function of hog.py: importing a submodule sets a package
+    attribute of its name, which would hide the function behind the module of the same name."""
+
+    def __setattr__(self, name, value):
+        if name == "hog" and isinstance(value, types.ModuleType):
+            self.__dict__.pop(name, None)   # `hog` keeps resolving through __getattr__, to the function
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
 
 
 def __getattr__(name):

@@ -112,3 +112,14 @@ def test_grey_windows_match_skimage(variant, blocks, norm):
                                    block_norm=norm, feature_vector=True) for g in grey])
     assert ours.shape == theirs.shape
     np.testing.assert_allclose(ours, theirs, atol=2e-4)
+
+
+def test_package_hog_is_the_function_whatever_was_imported_first():
+    import importlib
+
+    import hw2lib.pedestrians as ped
+
+    module = importlib.import_module("hw2lib.pedestrians.hog")
+    assert ped.hog is module.hog and callable(ped.hog)
+    cells, descriptor = ped.hog(np.zeros((1, 16, 16, 3), np.uint8))
+    assert tuple(cells.shape)[:3] == (1, 2, 2)
