@@ -272,7 +272,7 @@ def detect_folder(directory: str | Path, n_cols: int = N_COLS, n_rows: int = N_R
     paths = list_images(directory)
     size, size_from = None, None
     det = Detections(Path(directory), (0, 0), [], [], [], [], len(paths))
-    for path in tqdm(paths, desc=f"corner search ({n_cols}x{n_rows})", unit="image", leave=False):
+    for path in tqdm(paths, desc=f"corner search ({n_cols}x{n_rows})", unit="image", leave=False, disable=None):
         try:
             image = read_grey(path)
         except ChessboardError:
