@@ -96,7 +96,10 @@ def browser(chromium_path):
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as playwright:
-        args = ["--no-sandbox"] if is_root() else []
+        # Pages stay open in the background while later notebooks run: no throttling of their timers
+        # and drawing, or a click test on an earlier page waits on a frozen canvas.
+        args = ["--disable-background-timer-throttling", "--disable-renderer-backgrounding",
+                "--disable-backgrounding-occluded-windows"] + (["--no-sandbox"] if is_root() else [])
         chromium = playwright.chromium.launch(executable_path=chromium_path, headless=True, args=args)
         yield chromium
         chromium.close()

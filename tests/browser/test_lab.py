@@ -63,6 +63,7 @@ def test_notebook_runs_clean_in_jupyterlab(notebooks_run, name):
 def test_p2_explorer_slider_redraws_the_plot(notebooks_run):
     notebook = notebooks_run(P2)["notebook"]
     page = notebook.page
+    page.bring_to_front()  # later notebooks opened pages of their own
     explorer = page.locator(".widget-interact").first
     plot = explorer.locator(".widget-output img").first
     before = plot.get_attribute("src")
@@ -80,6 +81,7 @@ def test_p2_explorer_slider_redraws_the_plot(notebooks_run):
 def test_p0_click_on_the_map_sends_the_robot_to_the_goal(notebooks_run):
     notebook = notebooks_run(P0)["notebook"]
     page = notebook.page
+    page.bring_to_front()  # later notebooks opened pages of their own
     where = printed(notebook.append_and_run(NAV_GOAL_SETUP))
     canvas = page.locator(".jupyter-matplotlib-canvas-div").last
     canvas.scroll_into_view_if_needed()
