@@ -71,11 +71,11 @@ def test_smoothgrad_of_the_stop_sign_saliency_sits_on_the_sign(quick_model, quic
     the box's share of the map inside the renderer's box of the sign (1 would be a map spread evenly)."""
     from pathlib import Path
 
-    from hw2lib.sim.sign_dataset import read_boxes
-
     from hw2lib.transfer import load_classifier, load_image, saliency_map
+    from hw2lib.transfer.data import read_boxes
 
-    view = sg.class_view(load_classifier(quick_model), "stop_sign")
+    model, _ = quick_model
+    view = sg.class_view(load_classifier(model), "stop_sign")
     ratios = []
     for k, path in enumerate(sorted((Path(quick_signs) / "both").glob("*.jpg"))[:3]):
         image, box = load_image(path), read_boxes(path.with_suffix(".json"))["stop_sign"]
