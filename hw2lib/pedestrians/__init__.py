@@ -8,9 +8,7 @@ Student files: hog.py (the cell histograms) and svm.py (the SVM's score, loss an
 toy features, get_hog_data). data.py: the rendered dataset and its loaders (npz, INRIA-style folders).
 """
 
-import importlib
-import sys
-import types
+from hw2lib.lazy import make_lazy
 
 _LAZY = {  # name -> module: imported on first use, so the package's constants come without torch
     "cell_histograms": "hw2lib.pedestrians.hog", "descriptor_size": "hw2lib.pedestrians.hog",
@@ -25,31 +23,7 @@ _LAZY = {  # name -> module: imported on first use, so the package's constants c
     "toy_data": "hw2lib.pedestrians.svm", "train": "hw2lib.pedestrians.svm"
 }
 
-
-class _Package(types.ModuleType):
-    """This package, whose `hog` stays the function of hog.py: importing a submodule sets a package
-    attribute of its name, which would hide the function behind the module of the same name."""
-
-    def __setattr__(self, name, value):
-        if name == "hog" and isinstance(value, types.ModuleType):
-            self.__dict__.pop(name, None)   # `hog` keeps resolving through __getattr__, to the function
-            return
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package
-
-
-def __getattr__(name):
-    """A name of `_LAZY` or a submodule, imported on first use."""
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    try:
-        return importlib.import_module(f"{__name__}.{name}")
-    except ModuleNotFoundError as err:
-        if err.name != f"{__name__}.{name}":
-            raise
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = make_lazy(__name__, _LAZY)
 
 
 __all__ = ["DEFAULTS", "FEATURES", "LinearSVM", "Objective", "SVMParams", "TrainedSVM", "balanced_accuracy",

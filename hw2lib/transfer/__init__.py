@@ -7,7 +7,7 @@ the bottleneck cache, `retrain.retrain` and `detect.detect` (the modules keep th
 (the API Problem 5's CNN detector node uses, see `hw2lib.transfer.classifier`).
 """
 
-import importlib
+from hw2lib.lazy import make_lazy
 
 _LAZY = {  # name -> module: imported on first use, so the package's constants come without torch
     "BOTTLENECK_DIM": "hw2lib.transfer.backbone", "EfficientNetLite0": "hw2lib.transfer.backbone",
@@ -21,17 +21,7 @@ _LAZY = {  # name -> module: imported on first use, so the package's constants c
     "train_step": "hw2lib.transfer.retrain"
 }
 
-
-def __getattr__(name):
-    """A name of `_LAZY` or a submodule, imported on first use."""
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    try:
-        return importlib.import_module(f"{__name__}.{name}")
-    except ModuleNotFoundError as err:
-        if err.name != f"{__name__}.{name}":
-            raise
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = make_lazy(__name__, _LAZY)
 
 
 __all__ = ["BOTTLENECK_DIM", "Classifier", "DatasetError", "EfficientNetLite0", "FinalLayer", "ModelError",
