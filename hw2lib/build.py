@@ -60,10 +60,15 @@ def strip_progress_bars(nb) -> int:
 
 def execute_notebook(path: Path, out_dir: Path, timeout: int = 1800, mathjax_url: str | None = None) -> dict:
     import nbformat
+    import zmq
     from nbclient import NotebookClient
+    from traitlets.config import Config
 
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(nb, timeout=timeout, kernel_name="python3",
+    config = Config()
+    if zmq.has("curve"):  # CurveZMQ to the kernel, which otherwise warns of plain TCP at every start
+        config.KernelManager.transport_encryption = "auto"
+    client = NotebookClient(nb, timeout=timeout, kernel_name="python3", config=config,
                             resources={"metadata": {"path": str(path.parent)}})
     start = time.perf_counter()
     error = None
