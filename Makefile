@@ -20,7 +20,7 @@ run: data
 	$(PY) -m hw2lib.build --out build
 
 lab: venv
-	.venv/bin/jupyter lab --KernelManager.transport_encryption=auto notebooks/
+	.venv/bin/jupyter lab notebooks/ --KernelManager.transport_encryption=auto
 
 test: venv
 	MPLBACKEND=Agg $(PY) -m pytest

@@ -37,7 +37,7 @@ data: venv
 \t$(HW2) data signs --seed $(SEED)
 
 lab: venv
-\t$(PY) -m jupyter lab --KernelManager.transport_encryption=auto notebooks/
+\t$(PY) -m jupyter lab notebooks/ --KernelManager.transport_encryption=auto
 
 # Every notebook run top to bottom, then every part graded; fails if either does.
 test: data
