@@ -231,21 +231,44 @@ def check_pix_dist() -> str:
     return _projection_check("transformWorld2PixImageDist", True, True, "distorted pixels, eq. 12")
 
 
+def _half_scale(image: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The image at half its resolution (each output pixel the mean of a 2 x 2 block, cv2.INTER_AREA)
+    and the camera that sees it: the same field of view, fx, fy, gamma halved and the principal point
+    at the same place in the picture (pixel centres: c -> (c + 0.5) / 2 - 0.5)."""
+    import cv2
+
+    h, w = image.shape[:2]
+    small = cv2.resize(image, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
+    A_half = np.asarray(A, float).copy()
+    A_half[:2] *= 0.5
+    A_half[:2, 2] = (np.asarray(A, float)[:2, 2] + 0.5) / 2 - 0.5
+    return small, A_half
+
+
 @check("P1 (vi) undistortImages", timeout=60)
 def check_undistort_images() -> str:
+    """The student's triples against cv2.undistort, on two course images seen at half resolution
+    (320 x 240) by the generator's camera at half resolution. The probe keeps the whole field of view:
+    every normalised point of the full image, the corners where r and the distortion are largest
+    included, is a pixel of the half image, so k bends the same picture over the same radii (about
+    14 px at the corners instead of 27), at a quarter of the pixels. The tolerance is unchanged
+    (1 grey level on average); a correct resampling differs from OpenCV's fixed-point one by about
+    0.45 there, the planted mistakes (panels swapped, k's sign, k1 and k2 swapped) by 4.3 or more."""
     import cv2
 
     from hw2lib.calibration.corners import list_images, read_grey
     from hw2lib.paths import CHESSBOARDS_DIR
 
-    images = [read_grey(p) for p in list_images(CHESSBOARDS_DIR)[:2]]
-    triples = z.undistortImages(images, K, DIST_K)
+    probes = [_half_scale(read_grey(p), K) for p in list_images(CHESSBOARDS_DIR)[:2]]
+    A = probes[0][1]
+    images = [image for image, _ in probes]
+    triples = z.undistortImages(images, A, DIST_K)
     if len(triples) != len(images) or any(len(tr) != 3 for tr in triples):
         raise CheckFailed("undistortImages should return one (original, undistorted with A only, undistorted with A "
                           "and k) triple per image")
-    inner = (slice(8, -8), slice(8, -8))
+    inner = (slice(4, -4), slice(4, -4))   # the 8 px border of the full image
     for image, (original, a_only, a_and_k) in zip(images, triples, strict=True):
-        reference = cv2.undistort(image.astype(np.float32), K, np.array([*DIST_K, 0.0, 0.0])).astype(float)
+        reference = cv2.undistort(image.astype(np.float32), A, np.array([*DIST_K, 0.0, 0.0])).astype(float)
         for panel, truth, label in ((original, image, "the original"), (a_only, image, "undistorted with A only"),
                                     (a_and_k, reference, "undistorted with A and k")):
             panel = np.asarray(panel, float)
@@ -255,7 +278,8 @@ def check_undistort_images() -> str:
             if not diff <= 1.0:
                 raise CheckFailed(f"{label} differs from cv2.undistort (into the same camera A) by {diff:.2f} grey "
                                   "levels on average; expected < 1 (A alone changes nothing: only k bends the image)")
-    return "the triples equal cv2.undistort into the same camera A (A alone leaves the image unchanged)"
+    return ("the triples of two images at 320 x 240 equal cv2.undistort into the same camera A (A alone leaves the "
+            "image unchanged)")
 
 
 @check("P1 (vii) writeCalibrationYaml", timeout=30)

@@ -7,8 +7,9 @@ generator's noise-free boundary. None compares with a copy of the solution.
 Under `hw2 grade` the score, labels, features and HOG run in the grader's worker one call at a
 time; the loss's value and its autograd gradient are computed there by
 `hw2lib.handout.probes.svm_loss_gradients` and judged here against the hinge's own subgradient; the
-toy SVM is trained in the worker (`svm.train`, through the student's loss) and the weights that come
-back are judged here on points the judge draws.
+toy SVM of the features check is trained in the worker (`svm.train` with the hinge's subgradient
+written out, the student's score in every step: the loss has its own checks, so the features are
+judged on their own) and the weights that come back are judged here on points the judge draws.
 """
 
 from __future__ import annotations
@@ -86,6 +87,14 @@ def check_labels() -> str:
     return "sign(y_est) with +1 at 0, as the labels +-1"
 
 
+# The features checks train the toy SVM with the textbook hinge's subgradient written out
+# (`svm.train(gradient="hand-written")`): with a correct loss the very steps autograd takes through
+# the student's svm_loss (tests/pedestrians/test_svm.py holds the two equal), at a quarter of the
+# cost. The scores are still the student's forward, and the loss is still called (a stub loss
+# blocks the part); a wrong loss is the loss check's to catch, not a reason to fail the features.
+FEATURES_GRADIENT = "hand-written"
+
+
 @check("P3 (iv) features", timeout=60)
 def check_features(test_accuracy: float | None = None) -> str:
     from hw2lib.pedestrians import svm
@@ -94,7 +103,7 @@ def check_features(test_accuracy: float | None = None) -> str:
     phi = svm.custom_features(d["x_train"])
     if phi.ndim != 2 or len(phi) != 1500:
         raise CheckFailed(f"custom_features should return an (N, M) array, got shape {np.shape(phi)}")
-    trained = svm.train(phi, d["y_train"], svm.SVMParams(lr=0.1, lam=1e-4, steps=2000))
+    trained = svm.train(phi, d["y_train"], svm.SVMParams(lr=0.1, lam=1e-4, steps=2000), gradient=FEATURES_GRADIENT)
     x = d["x_test"]
     x1, x2 = x[:, 0], x[:, 1]
     truth = np.where(np.stack([np.ones(len(x)), x1, x2, x1**2, x2**2, x1 * x2], 1) @ svm.TOY_W >= 0, 1, -1)
@@ -339,7 +348,7 @@ def hidden_features_cross_term_boundary() -> str:
     x1, x2 = x[:, 0], x[:, 1]
     y = np.where(np.stack([np.ones(len(x)), x1, x2, x1**2, x2**2, x1 * x2], 1) @ W_true >= 0, 1, -1)
     trained = svm.train(svm.custom_features(x[:3000]), y[:3000, None].astype(np.float32),
-                        svm.SVMParams(steps=4000, lr=0.1, lam=1e-4))
+                        svm.SVMParams(steps=4000, lr=0.1, lam=1e-4), gradient=FEATURES_GRADIENT)
     W, b = np.asarray(trained.model.W.detach(), float), np.asarray(trained.model.b.detach(), float)
     phi = np.asarray(svm.custom_features(x[3000:]), float)
     if phi.ndim != 2 or W.shape != (phi.shape[1], 1):
