@@ -94,8 +94,12 @@ def worker_env(root: str) -> dict[str, str]:
             "HW2_DATA": f"{root}/data", "PYTHONDONTWRITEBYTECODE": "1", "TQDM_DISABLE": "1"}
 
 
-# Third-party libraries the student's modules import, imported once by a zygote for its workers.
-WARM = ["numpy", "cv2", "torch", "torch.nn.functional", "rosbags.typesys", "tqdm"]
+# Third-party libraries the student's modules and the functions the checks call in the worker import
+# (every module a full grade's worker has beyond the zygote's own, but hw2lib's: the ROS 2 Humble
+# type store that hw2lib.ros.messages builds on, and yaml for the calibration file), imported once by
+# a zygote for its workers.
+WARM = ["numpy", "cv2", "torch", "torch.nn.functional", "rosbags.typesys", "rosbags.typesys.stores.ros2_humble",
+        "tqdm", "yaml"]
 
 
 class Zygote:
