@@ -207,16 +207,17 @@ def cpu_seconds() -> float:
     return times.user + times.system
 
 
-def judge_submission(args, emit, reg, errors: list[dict], worker, load_cpu: float = 0.0) -> None:
+def judge_submission(args, emit, reg, errors: list[dict], worker, targets: list[str],
+                     load_cpu: float = 0.0) -> None:
     """Judge the submission of ``args`` (its checks loaded in ``reg``, its worker started): the
-    proxies bound to ``worker``, then the parts' events. The last, ``done``, says where the time
+    proxies of ``targets`` (:func:`remote.student_targets` of the judge's tree) bound to ``worker``,
+    then the parts' events. The last, ``done``, says where the time
     went: ``judge_cpu`` (this process, ``load_cpu`` of it loading the checks), ``worker_cpu``,
     ``worker_ready`` (seconds from each worker's start to its first frame read),
     ``worker_starts`` and ``worker_forked`` (those of a zygote)."""
     from hw2lib.handout import remote
 
     errors = list(errors)
-    targets = remote.student_targets(args.judge)
     try:   # a student module not imported yet gets its proxies when it is (no solution runs here)
         remote.install_lazily(remote.Remote(worker), targets + list(reg.REMOTE_LIBRARY))
     except BaseException as err:  # noqa: BLE001
@@ -248,12 +249,12 @@ def judge_submission(args, emit, reg, errors: list[dict], worker, load_cpu: floa
          worker_starts=worker.starts, worker_forked=worker.forked)
 
 
-def new_worker(args, zygote=None):
+def new_worker(args, targets: list[str], zygote=None):
+    """The worker of ``args``' tree, started (unless ``--list``) with the modules of ``targets`` to import."""
     from hw2lib.handout import remote
 
     worker = remote.Worker(args.worker_tree, sandboxed=args.sandbox, hide=json.loads(args.hide), zygote=zygote)
     if not args.list:
-        targets = remote.student_targets(args.judge)
         worker.preload = sorted({t.partition(":")[0] for t in targets})
         worker.start()   # the worker imports the student's modules while the judge goes on
     return worker
@@ -267,11 +268,14 @@ def main() -> None:
     if args.serve:
         serve(args.judge, proto, args.zygote_dir, json.loads(args.hide))
         return
-    worker = new_worker(args)
+    from hw2lib.handout import remote
+
+    targets = remote.student_targets(args.judge)
+    worker = new_worker(args, targets)
     problems = [p for p in args.problems.split(",") if p]
     before = cpu_seconds()
     reg, errors = load(args.judge, problems)
-    judge_submission(args, emitter(proto), reg, errors + origin_errors(args.judge), worker,
+    judge_submission(args, emitter(proto), reg, errors + origin_errors(args.judge), worker, targets,
                      load_cpu=cpu_seconds() - before)
 
 
@@ -300,6 +304,7 @@ def serve(judge: str, proto, zygote_dir: str = "", hide: list[str] = ()) -> None
         zygote.start()   # its imports while the checks load
     reg, errors = load(judge, [])
     errors += origin_errors(judge)
+    targets = remote.student_targets(judge)   # of the judge's own tree, the same for every submission
     if zygote is not None:
         zygote.wait_ready()
     emit(event="ready", load_cpu=round(cpu_seconds(), 3), load_seconds=round(time.monotonic() - started, 3))
@@ -317,13 +322,13 @@ def serve(judge: str, proto, zygote_dir: str = "", hide: list[str] = ()) -> None
             zygote.wait_ready()
         pid = os.fork()
         if pid == 0:
-            os._exit(_child(args, proto, reg, errors, zygote))
+            os._exit(_child(args, proto, reg, errors, targets, zygote))
         _, code = os.waitpid(pid, 0)
         reset = zygote.request("reset") if zygote is not None else None   # whatever the child left in the sandbox
         emit(event="exit", status=os.waitstatus_to_exitcode(code), worker_cpu=(reset or {}).get("cpu", 0.0))
 
 
-def _child(args, proto, reg, errors: list[dict], zygote=None) -> int:
+def _child(args, proto, reg, errors: list[dict], targets: list[str], zygote=None) -> int:
     """One forked judge: its own process group, no stdin, killed when the server dies; 0 once its
     events are all written."""
     try:
@@ -340,9 +345,9 @@ def _child(args, proto, reg, errors: list[dict], zygote=None) -> int:
         emit(event="child", pid=os.getpid())
         problems = [p for p in args.problems.split(",") if p]
         modules = set(wanted_modules(reg, args.judge, problems))
-        worker = new_worker(args, zygote)
+        worker = new_worker(args, targets, zygote)
         judge_submission(args, emit, reg, [e for e in errors if e["module"] not in reg.CHECK_MODULES
-                                           or e["module"] in modules], worker)
+                                           or e["module"] in modules], worker, targets)
         proto.flush()
         sys.stderr.flush()
         return 0

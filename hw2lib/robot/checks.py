@@ -44,6 +44,34 @@ def _command(pose, goal):
     return V, om
 
 
+def _unicycle_steps(poses: np.ndarray, commands: np.ndarray) -> np.ndarray:
+    """Each pose (K, 3) moved by its command (K, 2) held for DT, on the exact arc: the rows of
+    ``probes.unicycle_step`` at once (a straight line where |om| < 1e-9)."""
+    x, y, th = poses.T
+    V, om = commands.T
+    straight = np.abs(om) < 1e-9
+    th2 = th + om * DT
+    with np.errstate(divide="ignore", invalid="ignore"):
+        radius = V / np.where(straight, 1.0, om)
+    arc = np.column_stack([x + radius * (np.sin(th2) - np.sin(th)), y - radius * (np.cos(th2) - np.cos(th)), th2])
+    line = np.column_stack([x + V * DT * np.cos(th), y + V * DT * np.sin(th), th])
+    return np.where(straight[:, None], line, arc)
+
+
+def _first_event(poses: np.ndarray, commands: np.ndarray) -> int | None:
+    """The first step k of a rollout that ends the judging of ``_drive``: a command not finite or not
+    saturated, a next pose that is not the exact unicycle step of pose k under command k (to
+    ``np.allclose(..., atol=1e-9)``), or pose k within RHO_STOP of the goal; None when none is."""
+    V, om = commands.T
+    bad = ~(np.isfinite(V) & np.isfinite(om)) | (np.abs(V) > pc.V_MAX + 1e-9) | (np.abs(om) > pc.OM_MAX + 1e-9)
+    expected = _unicycle_steps(poses[:-1], commands[:-1])
+    off = ~np.all(np.abs(poses[1:] - expected) <= 1e-9 + 1e-5 * np.abs(expected), axis=1)   # np.allclose per row
+    bad[:-1] |= off
+    bad |= np.hypot(poses[:, 0], poses[:, 1]) < pc.RHO_STOP
+    hits = np.flatnonzero(bad)
+    return int(hits[0]) if len(hits) else None
+
+
 def _drive(start):
     """The closed loop from ``start``: driven in the worker (probes.unicycle_rollout, one call), then
     judged here from the poses and commands alone: each pose follows from the one before by the exact
@@ -63,22 +91,21 @@ def _drive(start):
     if not (np.allclose(poses[0], start) and again.shape == commands[sample].shape
             and np.allclose(again, commands[sample], atol=1e-12, equal_nan=True)):
         raise CheckFailed("get_ctrl_output should give one command per pose, the same each time it is asked")
-    for k, ((V, om), pose) in enumerate(zip(commands, poses, strict=True)):
+    k = _first_event(poses, commands)
+    if k is not None:
+        (V, om), pose = commands[k], poses[k]
         if not (np.isfinite(V) and np.isfinite(om)):
             raise CheckFailed(f"get_ctrl_output gave V = {V}, om = {om} at pose {np.round(pose, 3).tolist()}: not "
                               "finite (sin(alpha) / alpha at alpha = 0 is 1)")
         if abs(V) > pc.V_MAX + 1e-9 or abs(om) > pc.OM_MAX + 1e-9:
             raise CheckFailed(f"from start {start}: command V = {V:.3f}, om = {om:.3f}; expected |V| <= {pc.V_MAX} "
                               f"m/s and |om| <= {pc.OM_MAX} rad/s (saturate)")
-        if k + 1 < len(poses) and not np.allclose(poses[k + 1], probes.unicycle_step(pose, V, om, DT), atol=1e-9):
+        if k + 1 != len(poses) or not np.hypot(*pose[:2]) < pc.RHO_STOP:   # a step off its arc, or a stop too early
             raise CheckFailed("the unicycle's poses do not follow its commands")
-        if np.hypot(*pose[:2]) < pc.RHO_STOP:
-            if k + 1 != len(poses):
-                raise CheckFailed("the unicycle's poses do not follow its commands")
-            if V != 0.0 or om != 0.0:
-                raise CheckFailed(f"within {pc.RHO_STOP} m of the goal the law should stop (V = om = 0); got "
-                                  f"V = {V:.3g}, om = {om:.3g}")
-            return k * DT
+        if V != 0.0 or om != 0.0:
+            raise CheckFailed(f"within {pc.RHO_STOP} m of the goal the law should stop (V = om = 0); got "
+                              f"V = {V:.3g}, om = {om:.3g}")
+        return k * DT
     raise CheckFailed(f"from start {start} the unicycle driven by get_ctrl_output is still "
                       f"{np.hypot(*poses[-1][:2]):.2f} m from the goal after {T_MAX:.0f} s; expected within "
                       f"{pc.RHO_STOP} m (check the signs of alpha and delta, and wrap them to (-pi, pi])")
