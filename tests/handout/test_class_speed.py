@@ -182,3 +182,93 @@ def test_the_features_check_catches_planted_mistakes(features, caught, monkeypat
             checks.check_features()
     else:
         assert "finds the true quadratic boundary" in checks.check_features()
+
+
+def _triples(k_of):
+    """undistortImages with the distortion of its A-and-k panel replaced by ``k_of(dist_k)``."""
+    from hw2lib.calibration.undistort import undistort_image
+
+    def undistort_images(images, A, dist_k, A_new=None):
+        return [(image, undistort_image(image, A, [0.0, 0.0], A_new), undistort_image(image, A, k_of(dist_k), A_new))
+                for image in images]
+
+    return undistort_images
+
+
+def _panels_swapped(images, A, dist_k, A_new=None):
+    from hw2lib.calibration.undistort import undistort_image
+
+    return [(image, undistort_image(image, A, dist_k, A_new), undistort_image(image, A, [0.0, 0.0], A_new))
+            for image in images]
+
+
+UNDISTORT_VARIANTS = {"solution": _triples(lambda k: k), "panels swapped": _panels_swapped,
+                      "k's sign": _triples(lambda k: [-v for v in k]), "k1 and k2 swapped": _triples(lambda k: k[::-1]),
+                      "k2 left out": _triples(lambda k: [k[0], 0.0]), "k halved": _triples(lambda k: [v / 2 for v in k])}
+
+
+@pytest.mark.parametrize("variant", list(UNDISTORT_VARIANTS))
+def test_the_half_resolution_undistort_check_catches_planted_mistakes(variant, monkeypatch):
+    """The probe at 320 x 240 still fails every wrong distortion, the subtlest (k2 = -0.03 left out,
+    1.2-1.4 grey levels off against 1.6-1.7 at full size) included, and passes the solution."""
+    from hw2lib.calibration import checks, zhang
+
+    monkeypatch.setattr(zhang, "undistortImages", UNDISTORT_VARIANTS[variant])
+    if variant == "solution":
+        assert "equal cv2.undistort" in checks.check_undistort_images()
+    else:
+        with pytest.raises(CheckFailed, match="differs from cv2.undistort"):
+            checks.check_undistort_images()
+
+
+def test_the_half_resolution_probe_is_the_same_camera_at_half_the_pixels():
+    """The half image's camera sees the full image's field of view: the four corner pixels' rays
+    (normalised coordinates) agree to half a full-size pixel, and the principal point is the same
+    place in the picture."""
+    from hw2lib.calibration import boards, checks
+
+    image = np.zeros((480, 640), np.uint8)
+    small, A_half = checks._half_scale(image, boards.K_TRUE)
+    assert small.shape == (240, 320)
+    corners_full = np.array([[-0.5, -0.5, 1], [639.5, -0.5, 1], [-0.5, 479.5, 1], [639.5, 479.5, 1]]).T
+    corners_half = np.array([[-0.5, -0.5, 1], [319.5, -0.5, 1], [-0.5, 239.5, 1], [319.5, 239.5, 1]]).T
+    rays_full = np.linalg.solve(boards.K_TRUE, corners_full)
+    rays_half = np.linalg.solve(A_half, corners_half)
+    np.testing.assert_allclose(rays_half, rays_full, atol=1e-12)
+
+
+def test_the_zygote_warms_every_third_party_module_a_worker_imports(tmp_path):
+    """The worker of a full hidden grade of the solution (P0-P5) has imported, by its end, no
+    third-party module that the zygote had not (remote.WARM and what they import): each fork imports
+    hw2lib and the standard library only. The worker is a copy of the repository's, made to write
+    its ``sys.modules`` when its judge closes the pipe."""
+    import json
+    import subprocess
+    import sys
+
+    from hw2lib.handout import remote
+    from hw2lib.paths import REPO_ROOT
+
+    tree = tmp_path / "tree"
+    shutil.copytree(REPO_ROOT / "hw2lib", tree / "hw2lib", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO_ROOT / "notebooks", tree / "notebooks", ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+    worker = tree / "hw2lib" / "handout" / "worker.py"
+    text = worker.read_text()
+    eof = "        except EOFError:\n            return\n"
+    assert text.count(eof) == 1
+    worker.write_text(text.replace(eof, "        except EOFError:\n            with open(os.path.join(tree, "
+                                         "'modules.txt'), 'a') as f:\n                f.write('\\n'.join(sys.modules)"
+                                         " + '\\n')\n            return\n"))
+    done, errors, _ = grade.run_checks(REPO_ROOT, tree, hidden=True, sandboxed=False)
+    assert not errors and {r.status for r in done.values()} == {"solved"}
+    imported = set((tree / "modules.txt").read_text().split())
+    zygote = subprocess.run([sys.executable, "-I", "-B", "-c", "import importlib, json, sys\n"
+                             f"for m in {remote.WARM!r}: importlib.import_module(m)\n"
+                             "print(json.dumps(sorted(sys.modules)))"],
+                            capture_output=True, text=True, env={"PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1"},
+                            timeout=300, check=True)
+    warm = set(json.loads(zygote.stdout))
+    generated = {"rosbags.usertypes"}   # rosbags writes it from hw2lib's own message definitions
+    third_party = sorted({m for m in imported - warm - generated if m.split(".")[0] not in sys.stdlib_module_names
+                          and m.split(".")[0] != "hw2lib" and not m.startswith("_")})
+    assert third_party == [], third_party
