@@ -1,7 +1,9 @@
 """Class grading through judge servers (one per job, loading the checks once, a forked judge per
 submission) and their zygotes (one sandbox per job, a forked worker per submission): the same
 grades as grading each submission alone, and nothing a hostile submission does reaches the
-submission graded after it. And the cheaper P3 (iv) check still catches the mistakes it is for."""
+submission graded after it. The cheaper checks still catch the mistakes they are for (P3 (iv)'s
+features, P1 (vi)'s undistortion on half-resolution views), and the zygote has imported every
+third-party module a worker needs."""
 
 import os
 import shutil
@@ -203,8 +205,10 @@ def _panels_swapped(images, A, dist_k, A_new=None):
 
 
 UNDISTORT_VARIANTS = {"solution": _triples(lambda k: k), "panels swapped": _panels_swapped,
-                      "k's sign": _triples(lambda k: [-v for v in k]), "k1 and k2 swapped": _triples(lambda k: k[::-1]),
-                      "k2 left out": _triples(lambda k: [k[0], 0.0]), "k halved": _triples(lambda k: [v / 2 for v in k])}
+                      "k's sign": _triples(lambda k: [-v for v in k]),
+                      "k1 and k2 swapped": _triples(lambda k: k[::-1]),
+                      "k2 left out": _triples(lambda k: [k[0], 0.0]),
+                      "k halved": _triples(lambda k: [v / 2 for v in k])}
 
 
 @pytest.mark.parametrize("variant", list(UNDISTORT_VARIANTS))
