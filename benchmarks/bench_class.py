@@ -1,5 +1,6 @@
 """Class grading speed: 20 generated submissions that differ from each other (each solves a
-different subset of the parts, seeded), graded P0-P5 with the hidden tests as `hw2 grade --hidden
+different subset of the parts, seeded, and signs its written answers; `--solved-from 1`: every
+submission solves every part), graded P0-P5 with the hidden tests as `hw2 grade --hidden
 --class` does, at --jobs 2, in submissions per minute; and where one submission's time goes.
 
 The ways of grading run on the same submissions, one after the other, each ``--repeats`` times:
@@ -18,6 +19,8 @@ code) and this process (reading and splicing); on an otherwise idle machine the 
 """
 
 import argparse
+import dataclasses
+import math
 import os
 import random
 import statistics
@@ -31,7 +34,14 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 
-def make_class(folder: Path, count: int, seed: int) -> list[Path]:
+def signed_answer(region, k: int):
+    """The written answer `region` with a last line naming submission k (so that no two answers agree)."""
+    return dataclasses.replace(region, lines=[*region.lines[:-1], f"(submission {k})\n", region.lines[-1]])
+
+
+def make_class(folder: Path, count: int, seed: int, solved_from: float = 0.5) -> list[Path]:
+    """`count` submissions, each solving a seeded random subset of the code parts (at least
+    `solved_from` of them; 1: every part) and answering every written part in words of its own."""
     from hw2lib.handout import build, grade
 
     base = grade.student_base(REPO)
@@ -39,16 +49,22 @@ def make_class(folder: Path, count: int, seed: int) -> list[Path]:
     parts = sorted({r.part for r in base.regions if r.kind == "solution"})
     paths = []
     for k in range(count):
-        solved = set(rng.sample(parts, rng.randint(len(parts) // 2, len(parts))))
+        solved = set(rng.sample(parts, rng.randint(math.ceil(len(parts) * solved_from), len(parts))))
         tree = folder / f"tree{k:02d}"
-        build.reinsert_tree(base.root, [r for r in base.regions if r.kind != "hidden" and
-                                        (r.kind == "answer" or r.part in solved)], tree)
+        build.reinsert_tree(base.root, [signed_answer(r, k) if r.kind == "answer" else r for r in base.regions
+                                        if r.kind == "answer" or (r.kind == "solution" and r.part in solved)], tree)
         path = folder / f"student{k:02d}.zip"
         with zipfile.ZipFile(path, "w") as zf:
             for name in sorted({r.path for r in base.regions if r.kind != "hidden"}):
                 zf.write(tree / name, name)
         paths.append(path)
     return paths
+
+
+def contents(path: Path) -> tuple:
+    """What a submission zip holds: (name, bytes) of each member, without the zip's timestamps."""
+    with zipfile.ZipFile(path) as zf:
+        return tuple((name, zf.read(name)) for name in sorted(zf.namelist()))
 
 
 def load_average() -> str:
@@ -120,11 +136,14 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--solved-from", type=float, default=0.5,
+                        help="the least share of code parts a submission solves (1: every part, the costliest class)")
     parser.add_argument("--ways", default="fresh,zygote", help=f"comma-separated, of {', '.join(WAYS)}")
     args = parser.parse_args()
     ways = [(way, WAYS[way]) for way in args.ways.split(",")]
     with tempfile.TemporaryDirectory() as tmp:
-        paths = make_class(Path(tmp), args.count, args.seed)
+        paths = make_class(Path(tmp), args.count, args.seed, args.solved_from)
+        assert len({contents(p) for p in paths}) == len(paths), "the generated submissions should differ"
         runs: dict[str, list[dict]] = {way: [] for way, _ in ways}
         for _ in range(args.repeats):
             for way, how in ways:
@@ -134,7 +153,6 @@ def main() -> None:
     first = [grades(r[0]["graded"]) for r in runs.values()]
     assert all(g == first[0] for g in first), "the ways graded the same submissions differently"
     scores = [g.as_json()["score"] for g in next(iter(runs.values()))[0]["graded"]]
-    assert len(set(scores)) > 1, "the generated submissions should differ"
     print(f"scores {min(scores):.1f}-{max(scores):.1f}; the same statuses, hints and points every way: "
           f"{', '.join(runs)}")
     if "fresh" in runs:
