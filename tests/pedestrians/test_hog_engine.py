@@ -34,11 +34,11 @@ def test_engine_equals_the_student_function(interpolate, dtype):
 
 
 def test_engine_equals_on_rendered_windows():
-    path = REPO_ROOT / "data" / "generated" / "pedestrian_dataset.npz"
-    if not path.exists():
-        pytest.skip(f"no rendered set at {path} (`hw2 data pedestrians` makes it)")
-    with np.load(path) as z:
-        x = np.concatenate([z["test_pos"][:64], z["test_neg"][:64]])
+    from hw2lib.datasets import pedestrian_windows
+
+    pos, neg = pedestrian_windows.render_split(3, "test", 32, 32)  # people and background as `hw2 data` renders them
+    x = np.concatenate([pos, neg])
+    assert x.shape == (64, 128, 64, 3) and x.dtype == np.uint8
     for variant in ("original", "dalal-triggs"):
         np.testing.assert_allclose(hog_descriptor(x, variant, histograms=hog_engine.cell_histograms),
                                    hog_descriptor(x, variant), atol=1e-5)
