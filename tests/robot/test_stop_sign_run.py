@@ -70,15 +70,10 @@ def test_hw2_sim_json_has_the_stop_and_says_when_it_ends_early():
     assert len(lines) == 1 and "6.0 s" in lines[0]
 
 
-def test_hw2_sim_cnn_without_a_classifier_is_one_clear_line():
-    from hw2lib.robot.stop_sign import cnn
-
-    try:
-        cnn.load_problem4_classifier()
-    except ValueError:
-        result = run_cli("sim", "--detector", "cnn", "--seconds", "1")
-        assert result.returncode == 2
-        err = result.stderr.strip().splitlines()
-        assert len(err) == 1 and "--detector cnn" in err[0] and "Traceback" not in result.stderr
-    else:
-        pytest.skip("Problem 4's classifier is available: the CNN detector runs (benchmarks/bench_sim.py)")
+def test_hw2_sim_cnn_without_a_classifier_is_one_clear_line(tmp_path):
+    empty = tmp_path / "no_model"
+    empty.mkdir()  # a folder where no classifier was retrained, whatever the default folder holds
+    result = run_cli("sim", "--detector", "cnn", "--model", str(empty), "--seconds", "1")
+    assert result.returncode == 2
+    err = result.stderr.strip().splitlines()
+    assert len(err) == 1 and "--detector cnn" in err[0] and "Traceback" not in result.stderr, result.stderr
