@@ -134,7 +134,7 @@ def test_camera_info_K_projects_within_one_pixel_on_osmesa():
     if reason is not None:
         pytest.skip(f"OSMesa: {reason}")
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "HW2_GL_AUTO")} | {"HW2_RENDERER": "osmesa"}
-    code = ("import json, sys; sys.path.insert(0, sys.argv[1]); from test_sim_world import k_projection_errors; "
+    code = ("import json, sys; sys.path.insert(0, sys.argv[1]); from test_world import k_projection_errors; "
             "print(json.dumps(k_projection_errors('osmesa')))")
     proc = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent)], capture_output=True, text=True,
                           env=env, timeout=120)
