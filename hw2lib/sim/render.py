@@ -304,18 +304,27 @@ def plane_texture_map(size, repeat, uniform: bool = True):
     return plane_uv
 
 
+def _pixels(a: np.ndarray) -> np.ndarray:
+    """`a` (..., c), its last axis contiguous, viewed as (...) elements of c values each: copies and
+    fancy indexing then move whole pixels at once (numpy's loops over a 3-long last axis are
+    several times slower). The bytes are untouched."""
+    return a.view(np.dtype((np.void, a.shape[-1] * a.itemsize)))[..., 0]
+
+
 def _upsample(full: np.ndarray, coarse: np.ndarray, rows, cols) -> None:
-    """Fill `full` (h, w, ...) from its even rows and columns `coarse`: those pixels copied, the
-    ones in between the mean of their two (or four) neighbours. For an integer array (geom ids) the
-    first neighbour is taken instead of a mean."""
-    full[::2, ::2] = coarse
+    """Fill `full` from its even rows and columns `coarse`, either (h, w) integers (geom ids) or
+    (h, w, c) floats (colours): those pixels copied, the ones in between the first of their two (or
+    four) neighbours for integers, their mean for floats."""
     if np.issubdtype(coarse.dtype, np.integer):
+        full[::2, ::2] = coarse
         full[::2, cols], full[rows, ::2], full[rows, cols] = coarse[:, :-1], coarse[:-1], coarse[:-1, :-1]
         return
     row_mean = (coarse[:, :-1] + coarse[:, 1:]) * 0.5
-    full[::2, cols] = row_mean
-    full[rows, ::2] = (coarse[:-1] + coarse[1:]) * 0.5
-    full[rows, cols] = (row_mean[:-1] + row_mean[1:]) * 0.5
+    out = _pixels(full)
+    out[::2, ::2] = _pixels(coarse)
+    out[::2, cols] = _pixels(row_mean)
+    out[rows, ::2] = _pixels((coarse[:-1] + coarse[1:]) * 0.5)
+    out[rows, cols] = _pixels((row_mean[:-1] + row_mean[1:]) * 0.5)
 
 
 class RayCastCamera:
@@ -352,10 +361,6 @@ class RayCastCamera:
         self.textured = self._textured_geoms(texture_maps)
         n = len(self.rays_cam)
         self.geom_id = np.zeros(n, np.int32)  # per pixel, -1: no hit
-        # per pixel, filled (with stride 2) only on the pixels shaded from a hit: a ray's own, or a
-        # detailed texture's interpolated one (`_interpolate_hits`)
-        self.dist = np.zeros(n, np.float32)
-        self.normal = np.zeros((n, 3), np.float32)
         self.rays_cam32 = self.rays_cam.astype(np.float32)
         self.n_rays = n  # rays cast for the last frame
         if ray_stride == 2:
@@ -367,6 +372,9 @@ class RayCastCamera:
             hc, wc = (height + 1) // 2, (width + 1) // 2
             self._between = slice(1, 2 * hc - 2, 2), slice(1, 2 * wc - 2, 2)  # rows / columns between rays
             self._coarse_idx = np.arange(n).reshape(height, width)[::2, ::2].ravel()  # pixels with a ray each
+            self._coarse32 = self.rays_cam32[self._coarse_idx]
+            self._in_between = np.ones(self.shape, bool)  # the pixels without a coarse ray
+            self._in_between[::2, ::2] = False
             self._image = np.zeros((height, width, 3), np.float32)
         self._all = np.arange(n)
         # geoms whose texture carries detail (a sign's lettering): every pixel on them is shaded from its ray
@@ -430,29 +438,52 @@ class RayCastCamera:
             self._pool = ThreadPoolExecutor(self._threads)
         return self._pool
 
-    def _shade_split(self, data, origin, R_T, idx):
-        """`_shade` of the pixels `idx` in two halves on two threads (numpy releases the GIL in its
-        loops); each pixel's colour is computed from its own hit alone, so the halves give the same
-        numbers as one call."""
-        if self._threads == 1 or len(idx) < self.SPLIT_MIN:
-            return self._shade(data, origin, R_T, idx)
-        halves = np.array_split(idx, 2)
-        return np.concatenate(list(self._thread_pool().map(lambda part: self._shade(data, origin, R_T, part),
+    def _shade_split(self, data, origin, R_T, hits):
+        """`_shade` of `hits` in two halves on two threads (numpy releases the GIL in its loops); each
+        pixel's colour is computed from its own hit alone, so the halves give the same numbers as one
+        call."""
+        n = len(hits[0])
+        if self._threads == 1 or n < self.SPLIT_MIN:
+            return self._shade(data, origin, R_T, *hits)
+        k = (n + 1) // 2
+        halves = [a[:k] for a in hits], [a[k:] for a in hits]
+        return np.concatenate(list(self._thread_pool().map(lambda part: self._shade(data, origin, R_T, *part),
                                                            halves)))
 
     def _hits(self, data, origin, R_T):
-        """Fill geom_id, dist, normal of every pixel; return the flat indices of the pixels that got
-        a ray of their own (all of them with `ray_stride` 1). With stride 2, one ray per 2 x 2 pixels,
-        the pixels in between interpolated on flat faces and cast where the rays disagree."""
+        """The pixels shaded from a hit and their hits: (flat indices, (camera rays (float32), geom
+        ids, distances, normals (float32))); fills `geom_id` of every pixel and `n_rays`.
+
+        With `ray_stride` 1 every pixel, from its own ray. With 2, in this order: the pixels with one
+        ray per 2 x 2 (the even rows and columns); the pixels in between that are cast because those
+        rays disagree (`_to_cast`); the other pixels in between on a geom with a detailed texture,
+        their hits interpolated. The remaining pixels take the colour of the rays around them."""
         if self.stride == 1:
             gid, dist, normal = self._cast(data, origin, self.rays_cam @ R_T)
-            self.geom_id[:], self.dist[:], self.normal[:] = gid, dist, normal
-            return self._all
+            self.geom_id[:], self.n_rays = gid, len(gid)
+            return self._all, (self.rays_cam32, gid, dist.astype(np.float32), normal.astype(np.float32))
         h, w = self.shape
         hc, wc = (h + 1) // 2, (w + 1) // 2
         gc, dc, nc = self._cast(data, origin, self._coarse @ R_T)
         gc, dc, nc = gc.reshape(hc, wc), dc.reshape(hc, wc).astype(np.float32), nc.reshape(hc, wc, 3).astype(np.float32)
-        G, D, N = self.geom_id.reshape(h, w), self.dist.reshape(h, w), self.normal.reshape(h, w, 3)
+        cast = self._to_cast(gc, nc)
+        idx = np.flatnonzero(cast)
+        gid, dist, normal = self._cast(data, origin, self.rays_cam[idx] @ R_T)
+        _upsample(self.geom_id.reshape(h, w), gc, *self._between)
+        self.geom_id[idx] = gid
+        self.n_rays = gc.size + len(idx)
+        detail = self._detail_pixels(gc, cast)
+        dist_detail, normal_detail = self._interpolate_hits(detail, dc, nc)
+        rays = [self._coarse32] + [np.take(self.rays_cam32, p, axis=0) for p in (idx, detail)]
+        hits = (np.concatenate(rays), np.concatenate([gc.ravel(), gid, self.geom_id[detail]]),
+                np.concatenate([dc.ravel(), dist.astype(np.float32), dist_detail]),
+                np.concatenate([nc.reshape(-1, 3), normal.astype(np.float32), normal_detail]))
+        return np.concatenate([self._coarse_idx, idx, detail]), hits
+
+    def _to_cast(self, gc, nc):
+        """(h, w) bool: the pixels that need a ray of their own, given the coarse rays' geom ids `gc`
+        and normals `nc`: those between rays that do not hit one flat face, and the last row / column
+        when it lies beyond the last even one."""
         ro, co = self._between
 
         def same(g0, g1, n0, n1):  # the same flat face (or both miss)
@@ -462,35 +493,38 @@ class RayCastCamera:
         s_row = same(gc[:, :-1], gc[:, 1:], nc[:, :-1], nc[:, 1:])
         s_col = same(gc[:-1], gc[1:], nc[:-1], nc[1:])
         s_mid = s_row[:-1] & s_row[1:] & s_col[:, :-1] & s_col[:, 1:]
-        _upsample(G, gc, ro, co)
-        D[::2, ::2], N[::2, ::2] = dc, nc
-        self._coarse_hits = dc, nc
         cast = self._always_cast.copy()
         cast[::2, co] |= ~s_row
         cast[ro, ::2] |= ~s_col
         cast[ro, co] |= ~s_mid
-        idx = np.flatnonzero(cast)
-        gid, dist, normal = self._cast(data, origin, self.rays_cam[idx] @ R_T)
-        self.geom_id[idx], self.dist[idx], self.normal[idx] = gid, dist, normal
-        return idx
+        return cast
 
-    def _interpolate_hits(self, pixels) -> None:
-        """Fill dist and normal of `pixels` (between rays, on one flat face) from the rays around them:
-        the mean of the two (or four) neighbours, in `_upsample`'s order of operations (so the same
-        numbers as a full upsampling, computed for these pixels only)."""
-        w = self.shape[1]
-        r, c = np.divmod(pixels, w)
+    def _detail_pixels(self, gc, cast):
+        """Flat indices of the pixels between rays, not cast, on a geom with a detailed texture (such a
+        pixel takes the geom id of a coarse ray, so there are none unless a coarse ray hits one)."""
+        if not self._detail[gc].any():
+            return np.empty(0, np.intp)
+        return np.flatnonzero(self._detail[self.geom_id.reshape(self.shape)] & self._in_between & ~cast)
+
+    def _interpolate_hits(self, pixels, dc, nc):
+        """Distances and normals of `pixels` (between rays, on one flat face) from the coarse rays'
+        `dc`, `nc` around them: the mean of the two (or four) neighbours, in `_upsample`'s order of
+        operations (so the same numbers as a full upsampling, computed for these pixels only)."""
+        r, c = np.divmod(pixels, self.shape[1])
         i0, j0 = r // 2, c // 2
         i1, j1 = i0 + (r & 1), j0 + (c & 1)
-        for full, coarse in zip((self.dist, self.normal), self._coarse_hits, strict=True):
+
+        def mean(coarse):
             top = (coarse[i0, j0] + coarse[i0, j1]) * 0.5
             bottom = (coarse[i1, j0] + coarse[i1, j1]) * 0.5
-            full[pixels] = (top + bottom) * 0.5
+            return (top + bottom) * 0.5
 
-    def _texture(self, data, origin, idx, rays32, base):
-        """Replace the base colour of the pixels `idx` that hit a textured geom by its texel."""
+        return mean(dc), mean(nc)
+
+    def _texture(self, data, origin, rays32, gid, dist, normal, base):
+        """Replace the base colour of the pixels that hit a textured geom by its texel."""
         m = self.model
-        gid, normal, dist = self.geom_id[idx], self.normal[idx], self.dist[idx]
+        base_pixels = _pixels(base)
         for g, (image, uv_of, face_axis, planar) in self.textured.items():
             sel = np.flatnonzero(gid == g)
             if not len(sel):
@@ -498,12 +532,13 @@ class RayCastCamera:
             R_geom = np.ascontiguousarray(data.geom_xmat[g].reshape(3, 3), dtype=np.float32)
             origin_local = (origin - data.geom_xpos[g]).astype(np.float32) @ R_geom
             if face_axis is not None:  # a box: the texture on its local +-z faces only
-                sel = sel[np.abs(normal[sel] @ R_geom[:, face_axis]) > 0.5]
+                sel = sel[np.abs(np.take(normal, sel, axis=0) @ R_geom[:, face_axis]) > 0.5]
+            rays_sel, dist_sel = np.take(rays32, sel, axis=0), np.take(dist, sel)[:, None]
             mesh = m.geom_dataid[g]
             if planar:  # a plane's texture map needs only local x, y
-                local = origin_local[:2] + (rays32[sel] @ R_geom[:, :2]) * dist[sel, None]
+                local = origin_local[:2] + (rays_sel @ R_geom[:, :2]) * dist_sel
             else:
-                local = origin_local + (rays32[sel] @ R_geom) * dist[sel, None]
+                local = origin_local + (rays_sel @ R_geom) * dist_sel
                 if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and mesh >= 0:
                     # MuJoCo re-frames mesh vertices to their principal axes; undo it (asset = R p + pos).
                     R_mesh = np.zeros(9)
@@ -512,16 +547,16 @@ class RayCastCamera:
             uv = uv_of(local)
             h, w = image.shape[:2]
             index = (np.floor(uv[:, 1] * h).astype(np.int32) % h) * w + np.floor(uv[:, 0] * w).astype(np.int32) % w
-            base[sel] = np.take(image.reshape(-1, 3), index, axis=0)
+            base_pixels[sel] = np.take(_pixels(image.reshape(-1, 3)), index)
 
-    def _shade(self, data, origin, R_T, idx):
-        """Colours (len(idx), 3) in [0, 1] of the pixels `idx`: texture or geom colour times the
-        light, the sky where a ray misses."""
+    def _shade(self, data, origin, R_T, rays, gid, dist, normal):
+        """Colours (n, 3) in [0, 1] of the pixels whose camera rays (n, 3) hit geoms `gid` (-1: none)
+        at distances `dist` with normals `normal`: texture or geom colour times the light, the sky
+        where a ray misses."""
         m = self.model
-        rays32 = self.rays_cam32[idx] @ R_T.astype(np.float32)
-        gid, normal = self.geom_id[idx], self.normal[idx]
-        base = self.colours[gid]  # misses take the last row, replaced by the sky below
-        self._texture(data, origin, idx, rays32, base)
+        rays32 = rays @ R_T.astype(np.float32)
+        base = np.take(self.colours, gid, axis=0)  # misses take the last row, replaced by the sky below
+        self._texture(data, origin, rays32, gid, dist, normal, base)
         light = self._light_ambient + self._headlight * np.abs(np.einsum("ij,ij->i", normal, rays32))
         if m.nlight:
             directions = np.ascontiguousarray(data.light_xdir[:m.nlight], dtype=np.float32)  # (nlight, 3)
@@ -532,7 +567,7 @@ class RayCastCamera:
         miss = np.flatnonzero(gid < 0)
         if len(miss):
             elevation = np.clip(rays32[miss, 2], 0, 1)[:, None]
-            colour[miss] = self.SKY_HORIZON + (self.SKY_TOP - self.SKY_HORIZON) * elevation
+            _pixels(colour)[miss] = _pixels(self.SKY_HORIZON + (self.SKY_TOP - self.SKY_HORIZON) * elevation)
         return np.clip(colour, 0, 1, out=colour)
 
     def render(self, data):
@@ -563,21 +598,14 @@ class RayCastCamera:
         # Copies: numpy's matmul on views of MuJoCo's buffers takes a slow path (~100x slower).
         R_T = np.ascontiguousarray(data.cam_xmat[self.camera_id].reshape(3, 3).T)
         origin = data.cam_xpos[self.camera_id].copy()
-        idx = self._hits(data, origin, R_T)
+        pixels, hits = self._hits(data, origin, R_T)
+        colour = self._shade_split(data, origin, R_T, hits)
         h, w = self.shape
         if self.stride == 1:
-            self.n_rays = len(idx)
-            return (self._shade_split(data, origin, R_T, idx) * 255).astype(np.uint8).reshape(h, w, 3)
-        self.n_rays = len(self._coarse_idx) + len(idx)
-        image = self._image
-        shaded = np.zeros(h * w, bool)
-        shaded[self._coarse_idx] = shaded[idx] = True
-        detail = np.flatnonzero(self._detail[self.geom_id] & ~shaded)  # interpolated hits, shaded one by one
-        self._interpolate_hits(detail)
-        colour = self._shade_split(data, origin, R_T, np.concatenate([self._coarse_idx, idx, detail]))
-        n_c = len(self._coarse_idx)
+            return (colour * 255).astype(np.uint8).reshape(h, w, 3)
+        image, n_c = self._image, len(self._coarse_idx)
         _upsample(image, colour[:n_c].reshape((h + 1) // 2, (w + 1) // 2, 3), *self._between)
-        image.reshape(-1, 3)[np.concatenate([idx, detail])] = colour[n_c:]
+        _pixels(image.reshape(-1, 3))[pixels[n_c:]] = _pixels(colour[n_c:])
         return (image * 255).astype(np.uint8)
 
     def segment(self, data):
