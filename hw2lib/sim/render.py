@@ -13,6 +13,7 @@ x right, y up, looking along -z, so optical = (x, -y, -z) of MuJoCo's.
 
 import os
 import sys
+from itertools import pairwise
 
 import mujoco
 import numpy as np
@@ -327,6 +328,49 @@ def _upsample(full: np.ndarray, coarse: np.ndarray, rows, cols) -> None:
     out[rows, cols] = _pixels((row_mean[:-1] + row_mean[1:]) * 0.5)
 
 
+class _Band:
+    """Pixel rows [top, top + height) of a ray-cast image, cast and shaded on their own (on one
+    thread); the first `keep` rows are the band's share of the image. With `ray_stride` 2 a band
+    that is not the last ends on an even row, the first of the next band, so the pixels between the
+    two bands' rays are interpolated or cast exactly as in one image of all rows."""
+
+    def __init__(self, rays_cam: np.ndarray, top: int, bottom: int, keep: int, stride: int):
+        """`rays_cam`: (H, W, 3) camera rays of the whole image, one per pixel."""
+        self.top, self.keep = top, keep
+        self.rays_cam = np.ascontiguousarray(rays_cam[top:bottom].reshape(-1, 3))
+        self.rays_cam32 = self.rays_cam.astype(np.float32)
+        height, width = bottom - top, rays_cam.shape[1]
+        self.shape = (height, width)
+        n = height * width
+        self.geom_id = np.zeros(n, np.int32)  # per pixel, -1: no hit
+        self.all = np.arange(n)
+        if stride == 2:
+            hc, wc = (height + 1) // 2, (width + 1) // 2
+            self.coarse_shape = (hc, wc)
+            self.coarse_idx = np.arange(n).reshape(height, width)[::2, ::2].ravel()  # pixels with a ray each
+            self.coarse = self.rays_cam[self.coarse_idx]
+            self.coarse32 = self.rays_cam32[self.coarse_idx]
+            edge = np.zeros(self.shape, bool)  # the last row / column when it lies beyond the last even one
+            edge[-1, :] = height % 2 == 0
+            edge[:, -1] |= width % 2 == 0
+            self.always_cast = edge
+            self.between = slice(1, 2 * hc - 2, 2), slice(1, 2 * wc - 2, 2)  # rows / columns between rays
+            self.in_between = np.ones(self.shape, bool)  # the pixels without a coarse ray
+            self.in_between[::2, ::2] = False
+            self.image = np.zeros((height, width, 3), np.float32)
+
+
+def _bands(height: int, stride: int, count: int) -> list[tuple[int, int, int]]:
+    """(top, bottom, keep) of up to `count` bands of rows that tile an image `height` rows high
+    (`_Band`): with stride 2 split at even rows, each band but the last one row longer than it keeps."""
+    if stride == 1:
+        cuts = sorted({k * height // count for k in range(count + 1)})
+        return [(a, b, b - a) for a, b in pairwise(cuts)]
+    coarse_rows = (height + 1) // 2
+    cuts = sorted({2 * (k * coarse_rows // count) for k in range(count)} | {height})
+    return [(a, b if b == height else b + 1, b - a) for a, b in pairwise(cuts)]
+
+
 class RayCastCamera:
     """A camera without OpenGL: `mj_multiRay` rays shaded by geom colour and texture, per pixel.
 
@@ -335,8 +379,10 @@ class RayCastCamera:
     geom with the same normal (a flat face: the interpolated hit lies on it to second order in the
     pixel spacing), and gets a ray of its own otherwise (silhouettes, box edges, curved surfaces),
     so edges stay exact to the pixel (only an object thinner than two pixels that falls between two
-    rays on one face is missed). The rays are cast, and the pixels shaded, in two halves on two
-    threads (mj_multiRay and numpy's loops release the GIL). `ray_stride` 1 casts one ray per pixel.
+    rays on one face is missed). The image is rendered in bands of rows, one per thread (two on a
+    machine of several cores; mj_multiRay and numpy's loops release the GIL), each cast and shaded
+    on its own: every pixel's colour depends on its own rays alone, so the bands give the image of
+    one band. `ray_stride` 1 casts one ray per pixel.
 
     Shading, per pixel, in float32: colour * (ambient + sum of diffuse * max(0, n . -light_dir))
     with the world's directional lights and a headlight. Textured: planes and boxes with a 2-D
@@ -359,24 +405,12 @@ class RayCastCamera:
         self.geomgroup = visible_groups
         self.colours = np.vstack([_geom_colours(model), np.zeros(3)]).astype(np.float32)  # row -1: misses
         self.textured = self._textured_geoms(texture_maps)
-        n = len(self.rays_cam)
-        self.geom_id = np.zeros(n, np.int32)  # per pixel, -1: no hit
-        self.rays_cam32 = self.rays_cam.astype(np.float32)
-        self.n_rays = n  # rays cast for the last frame
-        if ray_stride == 2:
-            self._coarse = self.rays_cam.reshape(height, width, 3)[::2, ::2].reshape(-1, 3).copy()
-            edge = np.zeros(self.shape, bool)  # the last row / column when it lies beyond the last even one
-            edge[-1, :] = height % 2 == 0
-            edge[:, -1] |= width % 2 == 0
-            self._always_cast = edge
-            hc, wc = (height + 1) // 2, (width + 1) // 2
-            self._between = slice(1, 2 * hc - 2, 2), slice(1, 2 * wc - 2, 2)  # rows / columns between rays
-            self._coarse_idx = np.arange(n).reshape(height, width)[::2, ::2].ravel()  # pixels with a ray each
-            self._coarse32 = self.rays_cam32[self._coarse_idx]
-            self._in_between = np.ones(self.shape, bool)  # the pixels without a coarse ray
-            self._in_between[::2, ::2] = False
-            self._image = np.zeros((height, width, 3), np.float32)
-        self._all = np.arange(n)
+        self.geom_id = np.zeros(height * width, np.int32)  # per pixel, -1: no hit
+        self.n_rays = height * width  # rays cast for the last frame
+        self._threads = 2 if (os.cpu_count() or 1) > 1 else 1
+        self._bands = [_Band(self.rays_cam.reshape(height, width, 3), *rows, ray_stride)
+                       for rows in _bands(height, ray_stride, self._threads)]
+        self._pool = None
         # geoms whose texture carries detail (a sign's lettering): every pixel on them is shaded from its ray
         self._detail = np.zeros(model.ngeom + 1, bool)  # index -1: misses
         self._detail[[g for g, (*_, planar) in self.textured.items() if not planar]] = True
@@ -384,8 +418,6 @@ class RayCastCamera:
         self._light_ambient = np.float32(hd.ambient[0] + model.light_ambient[:, 0].sum())
         self._headlight = np.float32(hd.diffuse[0])
         self._light_diffuse = model.light_diffuse[:, 0].astype(np.float32)
-        self._threads = 2 if (os.cpu_count() or 1) > 1 else 1
-        self._pool = None
         self._visible = np.flatnonzero(visible_groups[np.clip(model.geom_group, 0, 5)] > 0)
         self._last_state, self._last_image = None, None
 
@@ -411,25 +443,13 @@ class RayCastCamera:
         return out
 
     def _cast(self, data, origin, rays_world: np.ndarray):
-        """(geom id, distance, normal) of rays (n, 3) from `origin`, cast on up to two threads."""
+        """(geom id, distance, normal) of rays (n, 3) from `origin`."""
         n = len(rays_world)
         gid, dist, normal = np.empty(n, np.int32), np.empty(n), np.empty((n, 3))
-        rays = np.ascontiguousarray(rays_world, dtype=float)
-        m = self.model
-
-        def cast(ab):
-            a, b = ab
-            if b > a:
-                mujoco.mj_multiRay(m, data, origin, rays[a:b].ravel(), self.geomgroup, 1, -1, gid[a:b],
-                                   dist[a:b], normal[a:b].reshape(-1), b - a, 100.0)
-
-        if self._threads == 1 or n < self.SPLIT_MIN:
-            cast((0, n))
-        else:
-            list(self._thread_pool().map(cast, [(0, n // 2), (n // 2, n)]))
+        if n:
+            mujoco.mj_multiRay(self.model, data, origin, np.ascontiguousarray(rays_world, dtype=float).ravel(),
+                               self.geomgroup, 1, -1, gid, dist, normal.reshape(-1), n, 100.0)
         return gid, dist, normal
-
-    SPLIT_MIN = 2000  # rays or pixels: fewer are not worth a second thread
 
     def _thread_pool(self):
         if self._pool is None:
@@ -438,53 +458,41 @@ class RayCastCamera:
             self._pool = ThreadPoolExecutor(self._threads)
         return self._pool
 
-    def _shade_split(self, data, origin, R_T, hits):
-        """`_shade` of `hits` in two halves on two threads (numpy releases the GIL in its loops); each
-        pixel's colour is computed from its own hit alone, so the halves give the same numbers as one
-        call."""
-        n = len(hits[0])
-        if self._threads == 1 or n < self.SPLIT_MIN:
-            return self._shade(data, origin, R_T, *hits)
-        k = (n + 1) // 2
-        halves = [a[:k] for a in hits], [a[k:] for a in hits]
-        return np.concatenate(list(self._thread_pool().map(lambda part: self._shade(data, origin, R_T, *part),
-                                                           halves)))
-
-    def _hits(self, data, origin, R_T):
-        """The pixels shaded from a hit and their hits: (flat indices, (camera rays (float32), geom
-        ids, distances, normals (float32))); fills `geom_id` of every pixel and `n_rays`.
+    def _hits(self, band, data, origin, R_T):
+        """The band's pixels shaded from a hit and their hits: (flat indices in the band, (camera rays
+        (float32), geom ids, distances, normals (float32))), the number of rays cast; fills the
+        band's `geom_id` of every pixel.
 
         With `ray_stride` 1 every pixel, from its own ray. With 2, in this order: the pixels with one
         ray per 2 x 2 (the even rows and columns); the pixels in between that are cast because those
         rays disagree (`_to_cast`); the other pixels in between on a geom with a detailed texture,
         their hits interpolated. The remaining pixels take the colour of the rays around them."""
         if self.stride == 1:
-            gid, dist, normal = self._cast(data, origin, self.rays_cam @ R_T)
-            self.geom_id[:], self.n_rays = gid, len(gid)
-            return self._all, (self.rays_cam32, gid, dist.astype(np.float32), normal.astype(np.float32))
-        h, w = self.shape
-        hc, wc = (h + 1) // 2, (w + 1) // 2
-        gc, dc, nc = self._cast(data, origin, self._coarse @ R_T)
+            gid, dist, normal = self._cast(data, origin, band.rays_cam @ R_T)
+            band.geom_id[:] = gid
+            return band.all, (band.rays_cam32, gid, dist.astype(np.float32), normal.astype(np.float32)), len(gid)
+        h, w = band.shape
+        hc, wc = band.coarse_shape
+        gc, dc, nc = self._cast(data, origin, band.coarse @ R_T)
         gc, dc, nc = gc.reshape(hc, wc), dc.reshape(hc, wc).astype(np.float32), nc.reshape(hc, wc, 3).astype(np.float32)
-        cast = self._to_cast(gc, nc)
+        cast = self._to_cast(band, gc, nc)
         idx = np.flatnonzero(cast)
-        gid, dist, normal = self._cast(data, origin, self.rays_cam[idx] @ R_T)
-        _upsample(self.geom_id.reshape(h, w), gc, *self._between)
-        self.geom_id[idx] = gid
-        self.n_rays = gc.size + len(idx)
-        detail = self._detail_pixels(gc, cast)
-        dist_detail, normal_detail = self._interpolate_hits(detail, dc, nc)
-        rays = [self._coarse32] + [np.take(self.rays_cam32, p, axis=0) for p in (idx, detail)]
-        hits = (np.concatenate(rays), np.concatenate([gc.ravel(), gid, self.geom_id[detail]]),
+        gid, dist, normal = self._cast(data, origin, band.rays_cam[idx] @ R_T)
+        _upsample(band.geom_id.reshape(h, w), gc, *band.between)
+        band.geom_id[idx] = gid
+        detail = self._detail_pixels(band, gc, cast)
+        dist_detail, normal_detail = self._interpolate_hits(detail, w, dc, nc)
+        rays = [band.coarse32] + [np.take(band.rays_cam32, p, axis=0) for p in (idx, detail)]
+        hits = (np.concatenate(rays), np.concatenate([gc.ravel(), gid, band.geom_id[detail]]),
                 np.concatenate([dc.ravel(), dist.astype(np.float32), dist_detail]),
                 np.concatenate([nc.reshape(-1, 3), normal.astype(np.float32), normal_detail]))
-        return np.concatenate([self._coarse_idx, idx, detail]), hits
+        return np.concatenate([band.coarse_idx, idx, detail]), hits, gc.size + len(idx)
 
-    def _to_cast(self, gc, nc):
-        """(h, w) bool: the pixels that need a ray of their own, given the coarse rays' geom ids `gc`
-        and normals `nc`: those between rays that do not hit one flat face, and the last row / column
-        when it lies beyond the last even one."""
-        ro, co = self._between
+    def _to_cast(self, band, gc, nc):
+        """(h, w) bool: the band's pixels that need a ray of their own, given the coarse rays' geom
+        ids `gc` and normals `nc`: those between rays that do not hit one flat face, and the last
+        row / column when it lies beyond the last even one."""
+        ro, co = band.between
 
         def same(g0, g1, n0, n1):  # the same flat face (or both miss)
             return (g0 == g1) & ((g0 < 0) | (np.einsum("...i,...i->...", n0, n1) > self.SAME_FACE_COS))
@@ -493,24 +501,26 @@ class RayCastCamera:
         s_row = same(gc[:, :-1], gc[:, 1:], nc[:, :-1], nc[:, 1:])
         s_col = same(gc[:-1], gc[1:], nc[:-1], nc[1:])
         s_mid = s_row[:-1] & s_row[1:] & s_col[:, :-1] & s_col[:, 1:]
-        cast = self._always_cast.copy()
+        cast = band.always_cast.copy()
         cast[::2, co] |= ~s_row
         cast[ro, ::2] |= ~s_col
         cast[ro, co] |= ~s_mid
         return cast
 
-    def _detail_pixels(self, gc, cast):
-        """Flat indices of the pixels between rays, not cast, on a geom with a detailed texture (such a
-        pixel takes the geom id of a coarse ray, so there are none unless a coarse ray hits one)."""
+    def _detail_pixels(self, band, gc, cast):
+        """Flat indices of the band's pixels between rays, not cast, on a geom with a detailed texture
+        (such a pixel takes the geom id of a coarse ray, so there are none unless a coarse ray hits one)."""
         if not self._detail[gc].any():
             return np.empty(0, np.intp)
-        return np.flatnonzero(self._detail[self.geom_id.reshape(self.shape)] & self._in_between & ~cast)
+        return np.flatnonzero(self._detail[band.geom_id.reshape(band.shape)] & band.in_between & ~cast)
 
-    def _interpolate_hits(self, pixels, dc, nc):
-        """Distances and normals of `pixels` (between rays, on one flat face) from the coarse rays'
-        `dc`, `nc` around them: the mean of the two (or four) neighbours, in `_upsample`'s order of
-        operations (so the same numbers as a full upsampling, computed for these pixels only)."""
-        r, c = np.divmod(pixels, self.shape[1])
+    @staticmethod
+    def _interpolate_hits(pixels, width, dc, nc):
+        """Distances and normals of `pixels` (flat indices in rows `width` wide, between rays, on one
+        flat face) from the coarse rays' `dc`, `nc` around them: the mean of the two (or four)
+        neighbours, in `_upsample`'s order of operations (so the same numbers as a full upsampling,
+        computed for these pixels only)."""
+        r, c = np.divmod(pixels, width)
         i0, j0 = r // 2, c // 2
         i1, j1 = i0 + (r & 1), j0 + (c & 1)
 
@@ -595,18 +605,33 @@ class RayCastCamera:
                                data.geom_xpos[v].ravel(), data.geom_xmat[v].ravel(), data.light_xdir.ravel()])
 
     def _render(self, data):
+        """The image (uint8), its bands rendered on the thread pool; fills `geom_id` and `n_rays`."""
         # Copies: numpy's matmul on views of MuJoCo's buffers takes a slow path (~100x slower).
         R_T = np.ascontiguousarray(data.cam_xmat[self.camera_id].reshape(3, 3).T)
         origin = data.cam_xpos[self.camera_id].copy()
-        pixels, hits = self._hits(data, origin, R_T)
-        colour = self._shade_split(data, origin, R_T, hits)
+        if len(self._bands) == 1:
+            parts = [self._render_band(self._bands[0], data, origin, R_T)]
+        else:
+            parts = list(self._thread_pool().map(lambda band: self._render_band(band, data, origin, R_T), self._bands))
         h, w = self.shape
+        image, geom_id = np.empty((h, w, 3), np.uint8), self.geom_id.reshape(h, w)
+        for band, (rgb, _) in zip(self._bands, parts, strict=True):
+            rows = slice(band.top, band.top + band.keep)
+            image[rows], geom_id[rows] = rgb[:band.keep], band.geom_id.reshape(band.shape)[:band.keep]
+        self.n_rays = sum(n for _, n in parts)
+        return image
+
+    def _render_band(self, band, data, origin, R_T):
+        """The band's image (uint8) and the number of rays cast; fills the band's `geom_id`."""
+        pixels, hits, n_rays = self._hits(band, data, origin, R_T)
+        colour = self._shade(data, origin, R_T, *hits)
+        h, w = band.shape
         if self.stride == 1:
-            return (colour * 255).astype(np.uint8).reshape(h, w, 3)
-        image, n_c = self._image, len(self._coarse_idx)
-        _upsample(image, colour[:n_c].reshape((h + 1) // 2, (w + 1) // 2, 3), *self._between)
+            return (colour * 255).astype(np.uint8).reshape(h, w, 3), n_rays
+        image, n_c = band.image, len(band.coarse_idx)
+        _upsample(image, colour[:n_c].reshape(*band.coarse_shape, 3), *band.between)
         _pixels(image.reshape(-1, 3))[pixels[n_c:]] = _pixels(colour[n_c:])
-        return (image * 255).astype(np.uint8)
+        return (image * 255).astype(np.uint8), n_rays
 
     def segment(self, data):
         self.render(data)
