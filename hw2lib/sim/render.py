@@ -329,7 +329,7 @@ def _upsample(full: np.ndarray, coarse: np.ndarray, rows, cols) -> None:
 
 
 class _Band:
-    """Pixel rows [top, top + height) of a ray-cast image, cast and shaded on their own (on one
+    """Pixel rows [top, bottom) of a ray-cast image, cast and shaded on their own (on one
     thread); the first `keep` rows are the band's share of the image. With `ray_stride` 2 a band
     that is not the last ends on an even row, the first of the next band, so the pixels between the
     two bands' rays are interpolated or cast exactly as in one image of all rows."""
