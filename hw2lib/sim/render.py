@@ -13,6 +13,7 @@ x right, y up, looking along -z, so optical = (x, -y, -z) of MuJoCo's.
 
 import os
 import sys
+from itertools import pairwise
 
 import mujoco
 import numpy as np
@@ -304,18 +305,70 @@ def plane_texture_map(size, repeat, uniform: bool = True):
     return plane_uv
 
 
+def _pixels(a: np.ndarray) -> np.ndarray:
+    """`a` (..., c), its last axis contiguous, viewed as (...) elements of c values each: copies and
+    fancy indexing then move whole pixels at once (numpy's loops over a 3-long last axis are
+    several times slower). The bytes are untouched."""
+    return a.view(np.dtype((np.void, a.shape[-1] * a.itemsize)))[..., 0]
+
+
 def _upsample(full: np.ndarray, coarse: np.ndarray, rows, cols) -> None:
-    """Fill `full` (h, w, ...) from its even rows and columns `coarse`: those pixels copied, the
-    ones in between the mean of their two (or four) neighbours. For an integer array (geom ids) the
-    first neighbour is taken instead of a mean."""
-    full[::2, ::2] = coarse
+    """Fill `full` from its even rows and columns `coarse`, either (h, w) integers (geom ids) or
+    (h, w, c) floats (colours): those pixels copied, the ones in between the first of their two (or
+    four) neighbours for integers, their mean for floats."""
     if np.issubdtype(coarse.dtype, np.integer):
+        full[::2, ::2] = coarse
         full[::2, cols], full[rows, ::2], full[rows, cols] = coarse[:, :-1], coarse[:-1], coarse[:-1, :-1]
         return
     row_mean = (coarse[:, :-1] + coarse[:, 1:]) * 0.5
-    full[::2, cols] = row_mean
-    full[rows, ::2] = (coarse[:-1] + coarse[1:]) * 0.5
-    full[rows, cols] = (row_mean[:-1] + row_mean[1:]) * 0.5
+    out = _pixels(full)
+    out[::2, ::2] = _pixels(coarse)
+    out[::2, cols] = _pixels(row_mean)
+    out[rows, ::2] = _pixels((coarse[:-1] + coarse[1:]) * 0.5)
+    out[rows, cols] = _pixels((row_mean[:-1] + row_mean[1:]) * 0.5)
+
+
+class _Band:
+    """Pixel rows [top, bottom) of a ray-cast image, cast and shaded on their own (on one
+    thread); the first `keep` rows are the band's share of the image. With `ray_stride` 2 a band
+    that is not the last ends on an even row, the first of the next band, so the pixels between the
+    two bands' rays are interpolated or cast exactly as in one image of all rows."""
+
+    def __init__(self, rays_cam: np.ndarray, top: int, bottom: int, keep: int, stride: int):
+        """`rays_cam`: (H, W, 3) camera rays of the whole image, one per pixel."""
+        self.top, self.keep = top, keep
+        self.rays_cam = np.ascontiguousarray(rays_cam[top:bottom].reshape(-1, 3))
+        self.rays_cam32 = self.rays_cam.astype(np.float32)
+        height, width = bottom - top, rays_cam.shape[1]
+        self.shape = (height, width)
+        n = height * width
+        self.geom_id = np.zeros(n, np.int32)  # per pixel, -1: no hit
+        self.all = np.arange(n)
+        if stride == 2:
+            hc, wc = (height + 1) // 2, (width + 1) // 2
+            self.coarse_shape = (hc, wc)
+            self.coarse_idx = np.arange(n).reshape(height, width)[::2, ::2].ravel()  # pixels with a ray each
+            self.coarse = self.rays_cam[self.coarse_idx]
+            self.coarse32 = self.rays_cam32[self.coarse_idx]
+            edge = np.zeros(self.shape, bool)  # the last row / column when it lies beyond the last even one
+            edge[-1, :] = height % 2 == 0
+            edge[:, -1] |= width % 2 == 0
+            self.always_cast = edge
+            self.between = slice(1, 2 * hc - 2, 2), slice(1, 2 * wc - 2, 2)  # rows / columns between rays
+            self.in_between = np.ones(self.shape, bool)  # the pixels without a coarse ray
+            self.in_between[::2, ::2] = False
+            self.image = np.zeros((height, width, 3), np.float32)
+
+
+def _bands(height: int, stride: int, count: int) -> list[tuple[int, int, int]]:
+    """(top, bottom, keep) of up to `count` bands of rows that tile an image `height` rows high
+    (`_Band`): with stride 2 split at even rows, each band but the last one row longer than it keeps."""
+    if stride == 1:
+        cuts = sorted({k * height // count for k in range(count + 1)})
+        return [(a, b, b - a) for a, b in pairwise(cuts)]
+    coarse_rows = (height + 1) // 2
+    cuts = sorted({2 * (k * coarse_rows // count) for k in range(count)} | {height})
+    return [(a, b if b == height else b + 1, b - a) for a, b in pairwise(cuts)]
 
 
 class RayCastCamera:
@@ -326,8 +379,10 @@ class RayCastCamera:
     geom with the same normal (a flat face: the interpolated hit lies on it to second order in the
     pixel spacing), and gets a ray of its own otherwise (silhouettes, box edges, curved surfaces),
     so edges stay exact to the pixel (only an object thinner than two pixels that falls between two
-    rays on one face is missed). The rays are cast, and the pixels shaded, in two halves on two
-    threads (mj_multiRay and numpy's loops release the GIL). `ray_stride` 1 casts one ray per pixel.
+    rays on one face is missed). The image is rendered in bands of rows, one per thread (two on a
+    machine of several cores; mj_multiRay and numpy's loops release the GIL), each cast and shaded
+    on its own: every pixel's colour depends on its own rays alone, so the bands give the image of
+    one band. `ray_stride` 1 casts one ray per pixel.
 
     Shading, per pixel, in float32: colour * (ambient + sum of diffuse * max(0, n . -light_dir))
     with the world's directional lights and a headlight. Textured: planes and boxes with a 2-D
@@ -350,25 +405,12 @@ class RayCastCamera:
         self.geomgroup = visible_groups
         self.colours = np.vstack([_geom_colours(model), np.zeros(3)]).astype(np.float32)  # row -1: misses
         self.textured = self._textured_geoms(texture_maps)
-        n = len(self.rays_cam)
-        self.geom_id = np.zeros(n, np.int32)  # per pixel, -1: no hit
-        # per pixel, filled (with stride 2) only on the pixels shaded from a hit: a ray's own, or a
-        # detailed texture's interpolated one (`_interpolate_hits`)
-        self.dist = np.zeros(n, np.float32)
-        self.normal = np.zeros((n, 3), np.float32)
-        self.rays_cam32 = self.rays_cam.astype(np.float32)
-        self.n_rays = n  # rays cast for the last frame
-        if ray_stride == 2:
-            self._coarse = self.rays_cam.reshape(height, width, 3)[::2, ::2].reshape(-1, 3).copy()
-            edge = np.zeros(self.shape, bool)  # the last row / column when it lies beyond the last even one
-            edge[-1, :] = height % 2 == 0
-            edge[:, -1] |= width % 2 == 0
-            self._always_cast = edge
-            hc, wc = (height + 1) // 2, (width + 1) // 2
-            self._between = slice(1, 2 * hc - 2, 2), slice(1, 2 * wc - 2, 2)  # rows / columns between rays
-            self._coarse_idx = np.arange(n).reshape(height, width)[::2, ::2].ravel()  # pixels with a ray each
-            self._image = np.zeros((height, width, 3), np.float32)
-        self._all = np.arange(n)
+        self.geom_id = np.zeros(height * width, np.int32)  # per pixel, -1: no hit
+        self.n_rays = height * width  # rays cast for the last frame
+        self._threads = 2 if (os.cpu_count() or 1) > 1 else 1
+        self._bands = [_Band(self.rays_cam.reshape(height, width, 3), *rows, ray_stride)
+                       for rows in _bands(height, ray_stride, self._threads)]
+        self._pool = None
         # geoms whose texture carries detail (a sign's lettering): every pixel on them is shaded from its ray
         self._detail = np.zeros(model.ngeom + 1, bool)  # index -1: misses
         self._detail[[g for g, (*_, planar) in self.textured.items() if not planar]] = True
@@ -376,8 +418,6 @@ class RayCastCamera:
         self._light_ambient = np.float32(hd.ambient[0] + model.light_ambient[:, 0].sum())
         self._headlight = np.float32(hd.diffuse[0])
         self._light_diffuse = model.light_diffuse[:, 0].astype(np.float32)
-        self._threads = 2 if (os.cpu_count() or 1) > 1 else 1
-        self._pool = None
         self._visible = np.flatnonzero(visible_groups[np.clip(model.geom_group, 0, 5)] > 0)
         self._last_state, self._last_image = None, None
 
@@ -403,25 +443,13 @@ class RayCastCamera:
         return out
 
     def _cast(self, data, origin, rays_world: np.ndarray):
-        """(geom id, distance, normal) of rays (n, 3) from `origin`, cast on up to two threads."""
+        """(geom id, distance, normal) of rays (n, 3) from `origin`."""
         n = len(rays_world)
         gid, dist, normal = np.empty(n, np.int32), np.empty(n), np.empty((n, 3))
-        rays = np.ascontiguousarray(rays_world, dtype=float)
-        m = self.model
-
-        def cast(ab):
-            a, b = ab
-            if b > a:
-                mujoco.mj_multiRay(m, data, origin, rays[a:b].ravel(), self.geomgroup, 1, -1, gid[a:b],
-                                   dist[a:b], normal[a:b].reshape(-1), b - a, 100.0)
-
-        if self._threads == 1 or n < self.SPLIT_MIN:
-            cast((0, n))
-        else:
-            list(self._thread_pool().map(cast, [(0, n // 2), (n // 2, n)]))
+        if n:
+            mujoco.mj_multiRay(self.model, data, origin, np.ascontiguousarray(rays_world, dtype=float).ravel(),
+                               self.geomgroup, 1, -1, gid, dist, normal.reshape(-1), n, 100.0)
         return gid, dist, normal
-
-    SPLIT_MIN = 2000  # rays or pixels: fewer are not worth a second thread
 
     def _thread_pool(self):
         if self._pool is None:
@@ -430,30 +458,41 @@ class RayCastCamera:
             self._pool = ThreadPoolExecutor(self._threads)
         return self._pool
 
-    def _shade_split(self, data, origin, R_T, idx):
-        """`_shade` of the pixels `idx` in two halves on two threads (numpy releases the GIL in its
-        loops); each pixel's colour is computed from its own hit alone, so the halves give the same
-        numbers as one call."""
-        if self._threads == 1 or len(idx) < self.SPLIT_MIN:
-            return self._shade(data, origin, R_T, idx)
-        halves = np.array_split(idx, 2)
-        return np.concatenate(list(self._thread_pool().map(lambda part: self._shade(data, origin, R_T, part),
-                                                           halves)))
+    def _hits(self, band, data, origin, R_T):
+        """The band's pixels shaded from a hit and their hits: (flat indices in the band, (camera rays
+        (float32), geom ids, distances, normals (float32))), the number of rays cast; fills the
+        band's `geom_id` of every pixel.
 
-    def _hits(self, data, origin, R_T):
-        """Fill geom_id, dist, normal of every pixel; return the flat indices of the pixels that got
-        a ray of their own (all of them with `ray_stride` 1). With stride 2, one ray per 2 x 2 pixels,
-        the pixels in between interpolated on flat faces and cast where the rays disagree."""
+        With `ray_stride` 1 every pixel, from its own ray. With 2, in this order: the pixels with one
+        ray per 2 x 2 (the even rows and columns); the pixels in between that are cast because those
+        rays disagree (`_to_cast`); the other pixels in between on a geom with a detailed texture,
+        their hits interpolated. The remaining pixels take the colour of the rays around them."""
         if self.stride == 1:
-            gid, dist, normal = self._cast(data, origin, self.rays_cam @ R_T)
-            self.geom_id[:], self.dist[:], self.normal[:] = gid, dist, normal
-            return self._all
-        h, w = self.shape
-        hc, wc = (h + 1) // 2, (w + 1) // 2
-        gc, dc, nc = self._cast(data, origin, self._coarse @ R_T)
+            gid, dist, normal = self._cast(data, origin, band.rays_cam @ R_T)
+            band.geom_id[:] = gid
+            return band.all, (band.rays_cam32, gid, dist.astype(np.float32), normal.astype(np.float32)), len(gid)
+        h, w = band.shape
+        hc, wc = band.coarse_shape
+        gc, dc, nc = self._cast(data, origin, band.coarse @ R_T)
         gc, dc, nc = gc.reshape(hc, wc), dc.reshape(hc, wc).astype(np.float32), nc.reshape(hc, wc, 3).astype(np.float32)
-        G, D, N = self.geom_id.reshape(h, w), self.dist.reshape(h, w), self.normal.reshape(h, w, 3)
-        ro, co = self._between
+        cast = self._to_cast(band, gc, nc)
+        idx = np.flatnonzero(cast)
+        gid, dist, normal = self._cast(data, origin, band.rays_cam[idx] @ R_T)
+        _upsample(band.geom_id.reshape(h, w), gc, *band.between)
+        band.geom_id[idx] = gid
+        detail = self._detail_pixels(band, gc, cast)
+        dist_detail, normal_detail = self._interpolate_hits(detail, w, dc, nc)
+        rays = [band.coarse32] + [np.take(band.rays_cam32, p, axis=0) for p in (idx, detail)]
+        hits = (np.concatenate(rays), np.concatenate([gc.ravel(), gid, band.geom_id[detail]]),
+                np.concatenate([dc.ravel(), dist.astype(np.float32), dist_detail]),
+                np.concatenate([nc.reshape(-1, 3), normal.astype(np.float32), normal_detail]))
+        return np.concatenate([band.coarse_idx, idx, detail]), hits, gc.size + len(idx)
+
+    def _to_cast(self, band, gc, nc):
+        """(h, w) bool: the band's pixels that need a ray of their own, given the coarse rays' geom
+        ids `gc` and normals `nc`: those between rays that do not hit one flat face, and the last
+        row / column when it lies beyond the last even one."""
+        ro, co = band.between
 
         def same(g0, g1, n0, n1):  # the same flat face (or both miss)
             return (g0 == g1) & ((g0 < 0) | (np.einsum("...i,...i->...", n0, n1) > self.SAME_FACE_COS))
@@ -462,35 +501,40 @@ class RayCastCamera:
         s_row = same(gc[:, :-1], gc[:, 1:], nc[:, :-1], nc[:, 1:])
         s_col = same(gc[:-1], gc[1:], nc[:-1], nc[1:])
         s_mid = s_row[:-1] & s_row[1:] & s_col[:, :-1] & s_col[:, 1:]
-        _upsample(G, gc, ro, co)
-        D[::2, ::2], N[::2, ::2] = dc, nc
-        self._coarse_hits = dc, nc
-        cast = self._always_cast.copy()
+        cast = band.always_cast.copy()
         cast[::2, co] |= ~s_row
         cast[ro, ::2] |= ~s_col
         cast[ro, co] |= ~s_mid
-        idx = np.flatnonzero(cast)
-        gid, dist, normal = self._cast(data, origin, self.rays_cam[idx] @ R_T)
-        self.geom_id[idx], self.dist[idx], self.normal[idx] = gid, dist, normal
-        return idx
+        return cast
 
-    def _interpolate_hits(self, pixels) -> None:
-        """Fill dist and normal of `pixels` (between rays, on one flat face) from the rays around them:
-        the mean of the two (or four) neighbours, in `_upsample`'s order of operations (so the same
-        numbers as a full upsampling, computed for these pixels only)."""
-        w = self.shape[1]
-        r, c = np.divmod(pixels, w)
+    def _detail_pixels(self, band, gc, cast):
+        """Flat indices of the band's pixels between rays, not cast, on a geom with a detailed texture
+        (such a pixel takes the geom id of a coarse ray, so there are none unless a coarse ray hits one)."""
+        if not self._detail[gc].any():
+            return np.empty(0, np.intp)
+        return np.flatnonzero(self._detail[band.geom_id.reshape(band.shape)] & band.in_between & ~cast)
+
+    @staticmethod
+    def _interpolate_hits(pixels, width, dc, nc):
+        """Distances and normals of `pixels` (flat indices in rows `width` wide, between rays, on one
+        flat face) from the coarse rays' `dc`, `nc` around them: the mean of the two (or four)
+        neighbours, in `_upsample`'s order of operations (so the same numbers as a full upsampling,
+        computed for these pixels only)."""
+        r, c = np.divmod(pixels, width)
         i0, j0 = r // 2, c // 2
         i1, j1 = i0 + (r & 1), j0 + (c & 1)
-        for full, coarse in zip((self.dist, self.normal), self._coarse_hits, strict=True):
+
+        def mean(coarse):
             top = (coarse[i0, j0] + coarse[i0, j1]) * 0.5
             bottom = (coarse[i1, j0] + coarse[i1, j1]) * 0.5
-            full[pixels] = (top + bottom) * 0.5
+            return (top + bottom) * 0.5
 
-    def _texture(self, data, origin, idx, rays32, base):
-        """Replace the base colour of the pixels `idx` that hit a textured geom by its texel."""
+        return mean(dc), mean(nc)
+
+    def _texture(self, data, origin, rays32, gid, dist, normal, base):
+        """Replace the base colour of the pixels that hit a textured geom by its texel."""
         m = self.model
-        gid, normal, dist = self.geom_id[idx], self.normal[idx], self.dist[idx]
+        base_pixels = _pixels(base)
         for g, (image, uv_of, face_axis, planar) in self.textured.items():
             sel = np.flatnonzero(gid == g)
             if not len(sel):
@@ -498,12 +542,13 @@ class RayCastCamera:
             R_geom = np.ascontiguousarray(data.geom_xmat[g].reshape(3, 3), dtype=np.float32)
             origin_local = (origin - data.geom_xpos[g]).astype(np.float32) @ R_geom
             if face_axis is not None:  # a box: the texture on its local +-z faces only
-                sel = sel[np.abs(normal[sel] @ R_geom[:, face_axis]) > 0.5]
+                sel = sel[np.abs(np.take(normal, sel, axis=0) @ R_geom[:, face_axis]) > 0.5]
+            rays_sel, dist_sel = np.take(rays32, sel, axis=0), np.take(dist, sel)[:, None]
             mesh = m.geom_dataid[g]
             if planar:  # a plane's texture map needs only local x, y
-                local = origin_local[:2] + (rays32[sel] @ R_geom[:, :2]) * dist[sel, None]
+                local = origin_local[:2] + (rays_sel @ R_geom[:, :2]) * dist_sel
             else:
-                local = origin_local + (rays32[sel] @ R_geom) * dist[sel, None]
+                local = origin_local + (rays_sel @ R_geom) * dist_sel
                 if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and mesh >= 0:
                     # MuJoCo re-frames mesh vertices to their principal axes; undo it (asset = R p + pos).
                     R_mesh = np.zeros(9)
@@ -512,16 +557,16 @@ class RayCastCamera:
             uv = uv_of(local)
             h, w = image.shape[:2]
             index = (np.floor(uv[:, 1] * h).astype(np.int32) % h) * w + np.floor(uv[:, 0] * w).astype(np.int32) % w
-            base[sel] = np.take(image.reshape(-1, 3), index, axis=0)
+            base_pixels[sel] = np.take(_pixels(image.reshape(-1, 3)), index)
 
-    def _shade(self, data, origin, R_T, idx):
-        """Colours (len(idx), 3) in [0, 1] of the pixels `idx`: texture or geom colour times the
-        light, the sky where a ray misses."""
+    def _shade(self, data, origin, R_T, rays, gid, dist, normal):
+        """Colours (n, 3) in [0, 1] of the pixels whose camera rays (n, 3) hit geoms `gid` (-1: none)
+        at distances `dist` with normals `normal`: texture or geom colour times the light, the sky
+        where a ray misses."""
         m = self.model
-        rays32 = self.rays_cam32[idx] @ R_T.astype(np.float32)
-        gid, normal = self.geom_id[idx], self.normal[idx]
-        base = self.colours[gid]  # misses take the last row, replaced by the sky below
-        self._texture(data, origin, idx, rays32, base)
+        rays32 = rays @ R_T.astype(np.float32)
+        base = np.take(self.colours, gid, axis=0)  # misses take the last row, replaced by the sky below
+        self._texture(data, origin, rays32, gid, dist, normal, base)
         light = self._light_ambient + self._headlight * np.abs(np.einsum("ij,ij->i", normal, rays32))
         if m.nlight:
             directions = np.ascontiguousarray(data.light_xdir[:m.nlight], dtype=np.float32)  # (nlight, 3)
@@ -532,7 +577,7 @@ class RayCastCamera:
         miss = np.flatnonzero(gid < 0)
         if len(miss):
             elevation = np.clip(rays32[miss, 2], 0, 1)[:, None]
-            colour[miss] = self.SKY_HORIZON + (self.SKY_TOP - self.SKY_HORIZON) * elevation
+            _pixels(colour)[miss] = _pixels(self.SKY_HORIZON + (self.SKY_TOP - self.SKY_HORIZON) * elevation)
         return np.clip(colour, 0, 1, out=colour)
 
     def render(self, data):
@@ -560,25 +605,33 @@ class RayCastCamera:
                                data.geom_xpos[v].ravel(), data.geom_xmat[v].ravel(), data.light_xdir.ravel()])
 
     def _render(self, data):
+        """The image (uint8), its bands rendered on the thread pool; fills `geom_id` and `n_rays`."""
         # Copies: numpy's matmul on views of MuJoCo's buffers takes a slow path (~100x slower).
         R_T = np.ascontiguousarray(data.cam_xmat[self.camera_id].reshape(3, 3).T)
         origin = data.cam_xpos[self.camera_id].copy()
-        idx = self._hits(data, origin, R_T)
+        if len(self._bands) == 1:
+            parts = [self._render_band(self._bands[0], data, origin, R_T)]
+        else:
+            parts = list(self._thread_pool().map(lambda band: self._render_band(band, data, origin, R_T), self._bands))
         h, w = self.shape
+        image, geom_id = np.empty((h, w, 3), np.uint8), self.geom_id.reshape(h, w)
+        for band, (rgb, _) in zip(self._bands, parts, strict=True):
+            rows = slice(band.top, band.top + band.keep)
+            image[rows], geom_id[rows] = rgb[:band.keep], band.geom_id.reshape(band.shape)[:band.keep]
+        self.n_rays = sum(n for _, n in parts)
+        return image
+
+    def _render_band(self, band, data, origin, R_T):
+        """The band's image (uint8) and the number of rays cast; fills the band's `geom_id`."""
+        pixels, hits, n_rays = self._hits(band, data, origin, R_T)
+        colour = self._shade(data, origin, R_T, *hits)
+        h, w = band.shape
         if self.stride == 1:
-            self.n_rays = len(idx)
-            return (self._shade_split(data, origin, R_T, idx) * 255).astype(np.uint8).reshape(h, w, 3)
-        self.n_rays = len(self._coarse_idx) + len(idx)
-        image = self._image
-        shaded = np.zeros(h * w, bool)
-        shaded[self._coarse_idx] = shaded[idx] = True
-        detail = np.flatnonzero(self._detail[self.geom_id] & ~shaded)  # interpolated hits, shaded one by one
-        self._interpolate_hits(detail)
-        colour = self._shade_split(data, origin, R_T, np.concatenate([self._coarse_idx, idx, detail]))
-        n_c = len(self._coarse_idx)
-        _upsample(image, colour[:n_c].reshape((h + 1) // 2, (w + 1) // 2, 3), *self._between)
-        image.reshape(-1, 3)[np.concatenate([idx, detail])] = colour[n_c:]
-        return (image * 255).astype(np.uint8)
+            return (colour * 255).astype(np.uint8).reshape(h, w, 3), n_rays
+        image, n_c = band.image, len(band.coarse_idx)
+        _upsample(image, colour[:n_c].reshape(*band.coarse_shape, 3), *band.between)
+        _pixels(image.reshape(-1, 3))[pixels[n_c:]] = _pixels(colour[n_c:])
+        return (image * 255).astype(np.uint8), n_rays
 
     def segment(self, data):
         self.render(data)
