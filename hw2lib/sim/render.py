@@ -337,6 +337,7 @@ class _Band:
     def __init__(self, rays_cam: np.ndarray, top: int, bottom: int, keep: int, stride: int):
         """`rays_cam`: (H, W, 3) camera rays of the whole image, one per pixel."""
         self.top, self.keep = top, keep
+        self.cast_data = None  # an MjData of the band's own to cast on, a copy of the scene's each frame
         self.rays_cam = np.ascontiguousarray(rays_cam[top:bottom].reshape(-1, 3))
         self.rays_cam32 = self.rays_cam.astype(np.float32)
         height, width = bottom - top, rays_cam.shape[1]
@@ -410,6 +411,9 @@ class RayCastCamera:
         self._threads = 2 if (os.cpu_count() or 1) > 1 else 1
         self._bands = [_Band(self.rays_cam.reshape(height, width, 3), *rows, ray_stride)
                        for rows in _bands(height, ray_stride, self._threads)]
+        if len(self._bands) > 1:  # each band's thread casts on an MjData of its own (MuJoCo's scratch stack)
+            for band in self._bands:
+                band.cast_data = mujoco.MjData(model)
         self._pool = None
         # geoms whose texture carries detail (a sign's lettering): every pixel on them is shaded from its ray
         self._detail = np.zeros(model.ngeom + 1, bool)  # index -1: misses
@@ -623,7 +627,11 @@ class RayCastCamera:
 
     def _render_band(self, band, data, origin, R_T):
         """The band's image (uint8) and the number of rays cast; fills the band's `geom_id`."""
-        pixels, hits, n_rays = self._hits(band, data, origin, R_T)
+        cast_data = data
+        if band.cast_data is not None:  # two threads never cast on one MjData (mj_multiRay uses its scratch stack)
+            mujoco.mj_copyData(band.cast_data, self.model, data)
+            cast_data = band.cast_data
+        pixels, hits, n_rays = self._hits(band, cast_data, origin, R_T)
         colour = self._shade(data, origin, R_T, *hits)
         h, w = band.shape
         if self.stride == 1:
