@@ -17,9 +17,11 @@ class _LazyPackage(types.ModuleType):
         super().__setattr__(name, value)
 
 
-def make_lazy(package: str, lazy: dict[str, str]):
-    """Make ``package`` lazy: ``lazy`` maps a public name to the module that defines it; any other
-    name is tried as a submodule. Returns the package's ``__getattr__``."""
+def make_lazy(package: str, names_by_module: dict[str, tuple[str, ...]]):
+    """Make ``package`` lazy: ``names_by_module`` maps a module to the public names it defines, each
+    imported from it on first use; any other name is tried as a submodule. Returns the package's
+    ``__getattr__`` and its ``__all__`` (the public names, sorted)."""
+    lazy = {name: module for module, names in names_by_module.items() for name in names}
     module = sys.modules[package]
     module._LAZY = lazy
     module.__class__ = _LazyPackage
@@ -35,4 +37,4 @@ def make_lazy(package: str, lazy: dict[str, str]):
                 raise
         raise AttributeError(f"module {package!r} has no attribute {name!r}")
 
-    return __getattr__
+    return __getattr__, sorted(lazy)

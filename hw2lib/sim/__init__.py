@@ -12,16 +12,11 @@ GL_PLATFORM = choose_gl_platform()
 
 import mujoco  # noqa: E402,F401  (imported after MUJOCO_GL is set, on purpose)
 
-_LAZY = {"TurtleBotSim": "hw2lib.sim.simulator", "signs_world": "hw2lib.sim.worlds",
-         "room_world": "hw2lib.sim.worlds", "random_scene": "hw2lib.sim.scenes"}
+from hw2lib.lazy import make_lazy  # noqa: E402
 
-
-def __getattr__(name):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'hw2lib.sim' has no attribute {name!r}")
-
-
-__all__ = list(_LAZY)
+# module -> the public names it defines: imported on first use
+__getattr__, __all__ = make_lazy(__name__, {
+    "hw2lib.sim.simulator": ("TurtleBotSim",),
+    "hw2lib.sim.worlds": ("room_world", "signs_world"),
+    "hw2lib.sim.scenes": ("random_scene",),
+})
