@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from hw2lib import safe_io
-from hw2lib.html_export import bundle_mathjax, export_html
+from hw2lib.html_export import WIDGET_VIEW, bundle_mathjax, export_html
 from hw2lib.paths import REPO_ROOT
 
 NOTEBOOK_DIR = REPO_ROOT / "notebooks"
@@ -38,7 +38,6 @@ def notebook_environment(environ) -> dict:
 
 # The text of a tqdm progress bar ("desc:  40%|####      | 4/10 [00:01<00:02, 3.1it/s]").
 PROGRESS_BAR = re.compile(r"\|[^|]*\| *[\d.]+[kMG]?(/[\d.?]+[kMG]?)? \[")
-WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
 
 def is_progress_bar(output) -> bool:

@@ -27,6 +27,7 @@ from pathlib import Path
 
 from hw2lib.handout import markers, points, sandbox
 from hw2lib.handout.checks import PART_RE
+from hw2lib.handout.markers import part_key
 
 RUNNER = Path(__file__).with_name("runner.py")
 INSTRUCTOR_ROOT = Path(__file__).resolve().parents[2]
@@ -36,7 +37,6 @@ JUDGE_MARGIN = 60.0   # s: the judge stops a part's worker at its limit; this is
 PROBLEMS = ("P0", "P1", "P2", "P3", "P4", "P5")
 STATUSES = ("solved", "not yet", "wrong", "blocked", "missing", "to mark", "marked")
 BLOCKED_BY = re.compile(r"^blocked by (P[0-5] \((?:[ivx]+|[a-z])\))")
-ROMAN = ["i", "ii", "iii", "iv", "v", "vi", "vii", "viii", "ix", "x", "xi", "xii"]
 
 
 @dataclass
@@ -63,15 +63,6 @@ def find_tree(start: Path) -> Path | None:
         if (folder / "hw2lib" / "__init__.py").is_file() and (folder / "hw2lib" / "handout").is_dir():
             return folder
     return None
-
-
-def part_key(part: str):
-    """Handout order: problem, then roman numeral (parts sharing one keep their own order)."""
-    m = PART_RE.match(part)
-    if not m:
-        return (part, 99)
-    n = m.group(2)
-    return (m.group(1), ROMAN.index(n) if n in ROMAN else 50 + ord(n[0]))
 
 
 def written_parts(tree: Path) -> dict[str, Result]:

@@ -44,6 +44,19 @@ STUB_RE = re.compile(r"""^[ \t]*raise NotImplementedError\("(?P<label>P[0-5] \((
 ANSWER_PLACEHOLDER = "*Write your answer here, in place of this line (`hw2 grade` counts the part once it is filled).*"
 
 
+ROMAN = ["i", "ii", "iii", "iv", "v", "vi", "vii", "viii", "ix", "x", "xi", "xii"]
+
+
+def part_key(part: str):
+    """Handout order of a part name or label ("P1 (iv) getExtrinsics", "P1 (iv)"): problem, then
+    roman numeral (parts sharing one keep their own order)."""
+    m = PART_RE.match(part)
+    if not m:
+        return (part, 99)
+    n = m.group(2)
+    return (m.group(1), ROMAN.index(n) if n in ROMAN else 50 + ord(n[0]))
+
+
 def label_of(part: str) -> str:
     """``"P1 (ii)"`` of ``"P1 (ii) estimateHomography"``."""
     m = PART_RE.match(part)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import re
 
-from hw2lib.handout.markers import Region
+from hw2lib.handout.markers import Region, part_key
 
 STUDENT_FILES = ("README.md", "Makefile")   # replaced in the student tree; the instructor's are not shipped
 NOTEBOOK = re.compile(r"notebooks/(P\d)_[^/]*\.ipynb")
@@ -73,21 +73,10 @@ def part_rows(regions: list[Region]) -> list[tuple[str, str, str]]:
     return [(label, "; ".join(dict.fromkeys(whats)), where) for (label, _, where), whats in rows.items()]
 
 
-NUMERALS = ("i", "ii", "iii", "iv", "v", "vi", "vii", "viii", "ix", "x")
-
-
-def _order(label: str) -> tuple[int, int]:
-    """Sort key of a part label ("P1 (iv)" -> (1, 4)); unknown forms sort last."""
-    problem, _, numeral = label.partition(" (")
-    numeral = numeral.rstrip(")")
-    return (int(problem[1:]) if problem[1:].isdigit() else 99,
-            NUMERALS.index(numeral) if numeral in NUMERALS else 99)
-
-
 def parts_table(regions: list[Region], files: list[str]) -> str:
     """The README's table: one section per problem (its notebook), one row per part."""
     notebooks = {m.group(1): name for name in files if (m := NOTEBOOK.fullmatch(name))}
-    rows = sorted(part_rows(regions), key=lambda row: _order(row[0]))
+    rows = sorted(part_rows(regions), key=lambda row: part_key(row[0]))
     out: list[str] = []
     for problem in dict.fromkeys(label.split(" ")[0] for label, _, _ in rows):
         out += ["", f"**{problem}**" + (f" (`{notebooks[problem]}`)" if problem in notebooks else ""), "",
